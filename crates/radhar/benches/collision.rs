@@ -1,0 +1,2 @@
+//! Criterion benchmarks of the collision table (placeholder, filled below).
+fn main() {}

@@ -1,0 +1,363 @@
+//! Offline construction of the collision table.
+
+use rayon::prelude::*;
+
+use super::raster::{spans_of_piece, Coverage, RowRanges, Span};
+use super::{dwell_coordinate, CollisionTable, Dwell, Layer, DWELL_ALL, DWELL_BINS, MAX_STEPS, RUN_MAX, WIDE};
+use crate::geometry::{Footprint, Point};
+use crate::grid::GridSpec;
+use crate::paths::{CircularPath, PathSet};
+
+/// Errors of table construction.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    /// A table needs at least one footprint.
+    #[error("no footprint given; give at least one")]
+    NoFootprint,
+    /// Too many footprints (indices are 8-bit in queries and files).
+    #[error("{0} footprints exceed the limit of 255")]
+    TooManyFootprints(usize),
+    /// A path would need more pose steps than a table holds.
+    #[error("path {index} needs {steps} pose steps (its fastest footprint point travels {travel:.1} m at half a cell per step); the limit is {MAX_STEPS}: shorten its horizon or coarsen the grid")]
+    PathTooLong {
+        /// Index of the path (user order).
+        index: usize,
+        /// Steps it would need.
+        steps: usize,
+        /// Distance its fastest point travels [m].
+        travel: f64,
+    },
+    /// The table would not fit the 32-bit offsets of its layout.
+    #[error("the table would hold {0} entries, more than 2³² − 1; use fewer paths or a coarser grid")]
+    TooLarge(usize),
+}
+
+/// One internal path's sampling: `steps` poses `dt` [s] apart.
+#[derive(Clone, Copy)]
+struct Sampling {
+    steps: usize,
+    dt: f64,
+    /// Largest footprint-point displacement between two poses [m] (≤ r/2).
+    dil: f64,
+}
+
+fn sampling(p: &CircularPath, fps: &[Footprint], r: f64, index: usize) -> Result<Sampling, BuildError> {
+    // A rigid motion with constant twist moves each point at a constant speed, the
+    // largest at a vertex (the farthest point from the centre of rotation).
+    let speed = fps.iter().flat_map(|f| f.vertices()).map(|v| p.point_speed(v)).fold(0.0, f64::max);
+    let travel = speed * p.horizon;
+    let steps = ((travel / (0.5 * r)).ceil() as usize).max(1);
+    if steps > MAX_STEPS {
+        return Err(BuildError::PathTooLong { index, steps, travel });
+    }
+    let dt = p.horizon / steps as f64;
+    Ok(Sampling { steps, dt, dil: speed * dt })
+}
+
+/// Internal order: by turn rate, then speed, so that the paths crossing a cell form
+/// long runs of consecutive indices.
+fn internal_order(paths: &PathSet) -> Vec<u16> {
+    let mut order: Vec<u16> = (0..paths.len() as u16).collect();
+    let p = paths.paths();
+    let bins: f64 = std::env::var("RADHAR_ORDER_BINS").ok().and_then(|s| s.parse().ok()).unwrap_or(0.0);
+    let key = |q: &CircularPath| -> (i64, f64, f64) {
+        if bins == 0.0 {
+            return if std::env::var("RADHAR_WMAJOR").is_ok() { (0, q.omega, q.v) } else { (0, q.v, q.omega) };
+        }
+        let th = q.omega.atan2(q.v);
+        let b = ((th + std::f64::consts::PI) / std::f64::consts::TAU * bins).floor() as i64;
+        (b, q.v.hypot(q.omega), th)
+    };
+    order.sort_by(|&a, &b| {
+        key(&p[a as usize]).partial_cmp(&key(&p[b as usize])).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    order
+}
+
+/// Per-thread scratch of the sweep.
+struct Sweep {
+    cover: Coverage,
+    rr: RowRanges,
+    spans: Vec<Span>,
+    pose_start: Vec<u32>,
+    first: Vec<u16>,
+    last: Vec<u16>,
+    cells: Vec<u32>,
+    verts: Vec<Point>,
+}
+
+impl Sweep {
+    fn new(spec: &GridSpec) -> Self {
+        Self {
+            cover: Coverage::new(spec.ny),
+            rr: RowRanges::default(),
+            spans: Vec::new(),
+            pose_start: Vec::new(),
+            first: vec![0; spec.cells()],
+            last: vec![0; spec.cells()],
+            cells: Vec::new(),
+            verts: Vec::new(),
+        }
+    }
+}
+
+/// Entries of one path: (cell, first step) outside the zero cells, and its dwell bins.
+#[derive(Default)]
+struct PathEntries {
+    cells: Vec<(u32, i16)>,
+    lo: f32,
+    scale: f32,
+    moving: Vec<u16>,
+    zero: Vec<u16>,
+}
+
+fn sweep_path(
+    spec: &GridSpec,
+    pieces: &[Vec<Point>],
+    path: &CircularPath,
+    s: Sampling,
+    zero_mask: &[u64],
+    w: &mut Sweep,
+) -> PathEntries {
+    w.spans.clear();
+    w.pose_start.clear();
+    w.cells.clear();
+    let nx = spec.nx;
+    // Forward: cells met first at pose k get first = k. The pose at k·dt grown by the
+    // largest displacement within a step covers everything swept until (k+1)·dt.
+    w.cover.clear();
+    for k in 0..s.steps {
+        let pose = path.pose_at(k as f64 * s.dt);
+        w.pose_start.push(w.spans.len() as u32);
+        for piece in pieces {
+            w.verts.clear();
+            w.verts.extend(piece.iter().map(|&v| pose.transform(v)));
+            spans_of_piece(spec, &w.verts, s.dil, &mut w.rr, &mut w.spans);
+        }
+        let (a, b) = (w.pose_start[k] as usize, w.spans.len());
+        for sp in &w.spans[a..b] {
+            let row = sp.row * nx;
+            let (first, cells) = (&mut w.first, &mut w.cells);
+            w.cover.insert(*sp, |x, y| {
+                for i in x..=y {
+                    let c = row + (i - spec.i_min) as u32;
+                    first[c as usize] = k as u16;
+                    cells.push(c);
+                }
+            });
+        }
+    }
+    w.pose_start.push(w.spans.len() as u32);
+    // Backward over the same spans: cells met first going back from the end get
+    // last = k, the last pose whose grown footprint covers them.
+    w.cover.clear();
+    for k in (0..s.steps).rev() {
+        let (a, b) = (w.pose_start[k] as usize, w.pose_start[k + 1] as usize);
+        for sp in &w.spans[a..b] {
+            let row = sp.row * nx;
+            let last = &mut w.last;
+            w.cover.insert(*sp, |x, y| {
+                for i in x..=y {
+                    last[(row + (i - spec.i_min) as u32) as usize] = k as u16;
+                }
+            });
+        }
+    }
+    // Dwell bins over the distance coordinate of the cells' centres.
+    let r = spec.resolution;
+    let coord = |c: u32| {
+        let (i, j) = spec.ij(c);
+        dwell_coordinate(path.v, path.omega, (i as f64 + 0.5) * r, (j as f64 + 0.5) * r)
+    };
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &c in &w.cells {
+        let d = coord(c);
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    let scale = DWELL_BINS as f64 / (hi - lo).max(1e-6) * (1.0 - 1e-6);
+    let mut out = PathEntries {
+        cells: Vec::with_capacity(w.cells.len()),
+        lo: lo as f32,
+        scale: scale as f32,
+        moving: vec![0; DWELL_BINS],
+        zero: vec![0; DWELL_BINS],
+    };
+    for &c in &w.cells {
+        let (f, l) = (w.first[c as usize], w.last[c as usize]);
+        let bin = dwell_bin(coord(c) as f32, out.lo, out.scale);
+        // Covered through the last pose: blocked until the horizon.
+        let to_horizon = l as usize + 1 >= s.steps;
+        if zero_mask[(c >> 6) as usize] >> (c & 63) & 1 != 0 {
+            let z = &mut out.zero[bin];
+            *z = if to_horizon { DWELL_ALL } else { (*z).max(l) };
+        } else {
+            let m = &mut out.moving[bin];
+            *m = if to_horizon { DWELL_ALL } else { (*m).max(l - f) };
+            out.cells.push((c, f as i16));
+        }
+    }
+    out
+}
+
+/// The dwell bin of distance coordinate `d` [m]; the f32 rounding of the query side
+/// is the same as here, so a cell always finds the bin it was counted in.
+#[inline]
+pub(super) fn dwell_bin(d: f32, lo: f32, scale: f32) -> usize {
+    (((d - lo) * scale).max(0.0) as usize).min(DWELL_BINS - 1)
+}
+
+/// Cells whose closed square meets the footprint at the start pose, sorted.
+fn zero_cells(spec: &GridSpec, pieces: &[Vec<Point>]) -> Vec<u32> {
+    let mut spans = Vec::new();
+    let mut rr = RowRanges::default();
+    for p in pieces {
+        spans_of_piece(spec, p, 0.0, &mut rr, &mut spans);
+    }
+    let mut cells: Vec<u32> = spans
+        .iter()
+        .flat_map(|s| (s.a..=s.b).map(move |i| s.row * spec.nx + (i - spec.i_min) as u32))
+        .collect();
+    cells.sort_unstable();
+    cells.dedup();
+    cells
+}
+
+impl CollisionTable {
+    /// Builds the table of `paths` × `footprints` over the local grid `spec`, in
+    /// parallel on all cores (rayon).
+    ///
+    /// Poses are `dt = Δt / ⌈travel / (r/2)⌉` apart, `travel` [m] being the distance
+    /// the fastest footprint point moves along the path; each pose's footprint grown
+    /// by that step's displacement covers every cell swept until the next pose, so no
+    /// collision is missed.
+    pub fn build(paths: &PathSet, footprints: &[Footprint], spec: &GridSpec) -> Result<Self, BuildError> {
+        if footprints.is_empty() {
+            return Err(BuildError::NoFootprint);
+        }
+        if footprints.len() > 255 {
+            return Err(BuildError::TooManyFootprints(footprints.len()));
+        }
+        let order = internal_order(paths);
+        let r = spec.resolution;
+        let samplings: Vec<Sampling> = order
+            .iter()
+            .map(|&u| sampling(&paths.paths()[u as usize], footprints, r, u as usize))
+            .collect::<Result<_, _>>()?;
+        let layers = footprints
+            .iter()
+            .map(|f| build_layer(spec, paths, &order, &samplings, f))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            spec: *spec,
+            paths: paths.clone(),
+            footprints: footprints.to_vec(),
+            dt: samplings.iter().map(|s| s.dt as f32).collect(),
+            steps: samplings.iter().map(|s| s.steps as i16).collect(),
+            order,
+            layers,
+        })
+    }
+}
+
+fn build_layer(
+    spec: &GridSpec,
+    paths: &PathSet,
+    order: &[u16],
+    samplings: &[Sampling],
+    footprint: &Footprint,
+) -> Result<Layer, BuildError> {
+    let pieces = footprint.convex_pieces();
+    let ncells = spec.cells();
+    let zero_cells = zero_cells(spec, &pieces);
+    let mut zero_mask = vec![0u64; ncells.div_ceil(64)];
+    for &c in &zero_cells {
+        zero_mask[(c >> 6) as usize] |= 1 << (c & 63);
+    }
+    let per_path: Vec<PathEntries> = order
+        .par_iter()
+        .zip(samplings.par_iter())
+        .map_init(
+            || Sweep::new(spec),
+            |w, (&u, &s)| sweep_path(spec, &pieces, &paths.paths()[u as usize], s, &zero_mask, w),
+        )
+        .collect();
+    let mut dwell = Dwell::default();
+    for e in &per_path {
+        dwell.lo.push(e.lo);
+        dwell.scale.push(e.scale);
+        dwell.moving.extend_from_slice(&e.moving);
+        dwell.zero.extend_from_slice(&e.zero);
+    }
+    // Transpose path-major entries into cell-major records (a counting sort by cell
+    // keeps the internal path order inside each cell).
+    let mut count = vec![0u32; ncells + 1];
+    for e in &per_path {
+        for &(c, _) in &e.cells {
+            count[c as usize + 1] += 1;
+        }
+    }
+    let total: usize = count.iter().map(|&c| c as usize).sum();
+    if total > u32::MAX as usize / 4 {
+        return Err(BuildError::TooLarge(total));
+    }
+    for c in 0..ncells {
+        count[c + 1] += count[c];
+    }
+    let mut cursor = count.clone();
+    let mut ent_path = vec![0u16; total];
+    let mut ent_step = vec![0i16; total];
+    for (k, e) in per_path.iter().enumerate() {
+        for &(c, f) in &e.cells {
+            let at = &mut cursor[c as usize];
+            ent_path[*at as usize] = k as u16;
+            ent_step[*at as usize] = f;
+            *at += 1;
+        }
+    }
+    drop(per_path);
+    let mut offsets = Vec::with_capacity(ncells + 1);
+    let mut data: Vec<u8> = Vec::with_capacity(total + total / 2);
+    for c in 0..ncells {
+        offsets.push(data.len() as u32);
+        let (a, b) = (count[c] as usize, count[c + 1] as usize);
+        if a == b {
+            continue;
+        }
+        let base = *ent_step[a..b].iter().min().expect("non-empty") as u16;
+        data.extend_from_slice(&base.to_le_bytes());
+        let mut runs: Vec<(usize, usize, bool)> = Vec::new();
+        let mut i = a;
+        while i < b {
+            let mut j = i + 1;
+            while j < b && ent_path[j] == ent_path[j - 1] + 1 && j - i < RUN_MAX {
+                j += 1;
+            }
+            runs.push((i, j, ent_step[i..j].iter().any(|&s| s as u16 - base >= 255)));
+            i = j;
+        }
+        if runs.len() > u16::MAX as usize {
+            return Err(BuildError::TooLarge(runs.len()));
+        }
+        data.extend_from_slice(&(runs.len() as u16).to_le_bytes());
+        for &(i, j, wide) in &runs {
+            data.extend_from_slice(&ent_path[i].to_le_bytes());
+            data.push((j - i) as u8 | if wide { WIDE } else { 0 });
+        }
+        for &(i, j, wide) in &runs {
+            for &s in &ent_step[i..j] {
+                if wide {
+                    data.extend_from_slice(&s.to_le_bytes());
+                } else {
+                    data.push((s as u16 - base) as u8);
+                }
+            }
+        }
+    }
+    if data.len() > u32::MAX as usize {
+        return Err(BuildError::TooLarge(data.len()));
+    }
+    offsets.push(data.len() as u32);
+    data.shrink_to_fit();
+    Ok(Layer { zero_mask, zero_cells, offsets, data, dwell })
+}

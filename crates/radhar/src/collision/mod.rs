@@ -1,0 +1,242 @@
+//! Fast collision checking of a large, fixed set of circular paths (paper section III).
+//!
+//! Offline, [`CollisionTable::build`] sweeps each footprint along each path and records,
+//! for every cell of the robot-centred local grid, which paths cross it and the
+//! earliest time along each at which the footprint touches it. Online,
+//! [`CollisionTable::query`] walks only the occupied cells (Algorithm 1 of the paper)
+//! and yields every path's collision-free time.
+//!
+//! The promise: the reported time is never later than the exact first contact of the
+//! footprint with an occupied cell's square, and never earlier than the first contact
+//! of the footprint grown by one cell width on every side. [`reference`] holds the
+//! exact, table-free checker that the randomized tests hold the table to.
+
+mod build;
+mod clearance;
+mod io;
+mod query;
+mod raster;
+pub mod reference;
+
+pub use build::BuildError;
+pub use clearance::ClearanceScratch;
+pub use io::{CacheStatus, TableIoError};
+pub use query::{QueryError, QueryScratch};
+
+use crate::geometry::Footprint;
+use crate::grid::GridSpec;
+use crate::paths::PathSet;
+
+/// Longest path a table may hold, in pose steps (step indices are `i16`).
+pub const MAX_STEPS: usize = i16::MAX as usize;
+
+/// The precomputed path-set collision table for one grid, one path set and one or
+/// more footprints.
+///
+/// Time along path k is measured in pose steps of `dt[k]` seconds, chosen so that no
+/// footprint point moves more than half a cell between poses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CollisionTable {
+    spec: GridSpec,
+    paths: PathSet,
+    footprints: Vec<Footprint>,
+    /// Internal path k is user path `order[k]`; internal order groups similar paths.
+    order: Vec<u16>,
+    /// Step length of internal path k [s].
+    dt: Vec<f32>,
+    /// Number of steps of internal path k (its horizon is `steps[k]·dt[k]`).
+    steps: Vec<i16>,
+    layers: Vec<Layer>,
+}
+
+/// The part of a table for one footprint.
+///
+/// Cell c's record is `data[offsets[c]..offsets[c+1]]`: empty, or a base step
+/// `u16`, a run count `u16`, the run headers, then the runs' steps. A run header is
+/// `[first internal path: u16][flags|count: u8]`; its `count` (1..=32) steps, of
+/// consecutive paths, take one byte each above the base or, with flag `WIDE`, two
+/// bytes each (`i16`, absolute). Headers come first so that the query reads them
+/// independently instead of chasing each run's length. Little-endian throughout.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Layer {
+    /// Cells that meet the footprint at the start pose: every path collides at t = 0.
+    zero_mask: Vec<u64>,
+    /// The same cells, sorted.
+    zero_cells: Vec<u32>,
+    offsets: Vec<u32>,
+    data: Vec<u8>,
+    /// How long the footprint stays on a cell, for timed cells.
+    dwell: Dwell,
+}
+
+/// Flag of a run whose steps are stored as absolute `i16`.
+const WIDE: u8 = 0x80;
+/// Most paths in one run (one 32-lane vector operation).
+const RUN_MAX: usize = 32;
+/// Bins of [`Dwell`] per path.
+const DWELL_BINS: usize = 64;
+/// Dwell meaning "until the horizon".
+const DWELL_ALL: u16 = u16::MAX;
+
+/// How long (in steps) the footprint of each path stays on a cell once it entered it,
+/// at most, by the cell's distance from the path's centre of rotation (its y for a
+/// straight path): cells at the same distance ride the same circle through the
+/// footprint. Cautious, bin by bin: the longest stay seen in the bin.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Dwell {
+    /// Smallest distance of each internal path's bins [m].
+    lo: Vec<f32>,
+    /// Bins per metre of each internal path.
+    scale: Vec<f32>,
+    /// Stay after entering, cells outside the zero cells: `paths × DWELL_BINS`.
+    moving: Vec<u16>,
+    /// Last step covered, zero cells: `paths × DWELL_BINS`.
+    zero: Vec<u16>,
+}
+
+impl Layer {
+    #[inline]
+    fn is_zero(&self, cell: u32) -> bool {
+        self.zero_mask[(cell >> 6) as usize] >> (cell & 63) & 1 != 0
+    }
+
+    fn bytes(&self) -> usize {
+        self.zero_mask.len() * 8
+            + self.zero_cells.len() * 4
+            + self.offsets.len() * 4
+            + self.data.len()
+            + (self.dwell.lo.len() + self.dwell.scale.len()) * 4
+            + (self.dwell.moving.len() + self.dwell.zero.len()) * 2
+    }
+
+    /// Calls `f(first path, count, wide, steps bytes)` for each run of cell `c`, and
+    /// returns the cell's base step.
+    #[inline]
+    fn runs(&self, c: u32, mut f: impl FnMut(usize, usize, bool, &[u8])) -> u16 {
+        let rec = &self.data[self.offsets[c as usize] as usize..self.offsets[c as usize + 1] as usize];
+        if rec.is_empty() {
+            return 0;
+        }
+        let base = u16::from_le_bytes([rec[0], rec[1]]);
+        let nruns = u16::from_le_bytes([rec[2], rec[3]]) as usize;
+        let mut at = 4 + 3 * nruns;
+        for h in rec[4..4 + 3 * nruns].chunks_exact(3) {
+            let first = u16::from_le_bytes([h[0], h[1]]) as usize;
+            let (wide, n) = (h[2] & WIDE != 0, (h[2] & !WIDE) as usize);
+            let len = if wide { 2 * n } else { n };
+            f(first, n, wide, &rec[at..at + len]);
+            at += len;
+        }
+        base
+    }
+}
+
+/// A cell's distance coordinate for path `(v, ω)`: from the centre of rotation, or
+/// the lateral offset y for a straight path [m].
+#[inline]
+fn dwell_coordinate(v: f64, omega: f64, x: f64, y: f64) -> f64 {
+    if omega.abs() < 1e-12 {
+        y
+    } else {
+        x.hypot(y - v / omega)
+    }
+}
+
+/// Size figures of a table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct TableStats {
+    /// (cell, path) entries outside the start footprint, all footprints.
+    pub entries: usize,
+    /// Runs of consecutive paths in those entries.
+    pub runs: usize,
+    /// Cells covered by a footprint at the start pose, all footprints.
+    pub zero_cells: usize,
+    /// Memory of the table's arrays [bytes].
+    pub bytes: usize,
+}
+
+impl CollisionTable {
+    /// The grid the table was built for.
+    pub fn spec(&self) -> &GridSpec {
+        &self.spec
+    }
+
+    /// The paths, in the user's order.
+    pub fn paths(&self) -> &PathSet {
+        &self.paths
+    }
+
+    /// The footprints; queries choose one by index.
+    pub fn footprints(&self) -> &[Footprint] {
+        &self.footprints
+    }
+
+    /// Number of paths.
+    pub fn len(&self) -> usize {
+        self.order.len()
+    }
+
+    /// Never true: a table holds at least one path.
+    pub fn is_empty(&self) -> bool {
+        self.order.is_empty()
+    }
+
+    /// Memory of the table's arrays [bytes].
+    pub fn bytes(&self) -> usize {
+        self.stats().bytes
+    }
+
+    /// Size figures.
+    pub fn stats(&self) -> TableStats {
+        let (mut entries, mut runs) = (0, 0);
+        for l in &self.layers {
+            for c in 0..l.offsets.len() as u32 - 1 {
+                l.runs(c, |_, n, _, _| {
+                    runs += 1;
+                    entries += n;
+                });
+            }
+        }
+        TableStats {
+            entries,
+            runs,
+            zero_cells: self.layers.iter().map(|l| l.zero_cells.len()).sum(),
+            bytes: self.layers.iter().map(Layer::bytes).sum::<usize>() + self.order.len() * 8,
+        }
+    }
+
+    /// Runs and entries the static query visits for these cells (for benchmarks).
+    pub fn visit_counts(&self, cells: &[u32], footprint: usize) -> (usize, usize) {
+        let (mut runs, mut entries) = (0, 0);
+        if let Some(l) = self.layers.get(footprint) {
+            for &c in cells.iter().filter(|&&c| (c as usize) < self.spec.cells()) {
+                l.runs(c, |_, n, _, _| {
+                    runs += 1;
+                    entries += n;
+                });
+            }
+        }
+        (runs, entries)
+    }
+
+    /// Step length [s] of each path, user order.
+    pub fn step_durations(&self) -> Vec<f32> {
+        let mut out = vec![0.0; self.len()];
+        for (k, &u) in self.order.iter().enumerate() {
+            out[u as usize] = self.dt[k];
+        }
+        out
+    }
+
+    /// Collision-free length [m] of each path from its collision-free time [s]: the
+    /// distance the robot origin travels, |v|·t (0 for turning on the spot).
+    pub fn free_length(&self, free_time: &[f32], out: &mut [f32]) -> Result<(), QueryError> {
+        query::check_len(free_time.len(), self.len())?;
+        query::check_len(out.len(), self.len())?;
+        for ((o, &t), p) in out.iter_mut().zip(free_time).zip(self.paths.paths()) {
+            *o = (p.v.abs() * t as f64) as f32;
+        }
+        Ok(())
+    }
+}
+

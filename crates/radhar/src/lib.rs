@@ -1,0 +1,34 @@
+//! radhar: semi-autonomous wheelchair navigation after the RADHAR framework (KU Leuven).
+//!
+//! The core is pure Rust, deterministic and free of Python. Its stages follow the
+//! paper's data flow, each usable on its own:
+//!
+//! * [`geometry`]: poses, polygons and robot footprints;
+//! * [`grid`]: the robot-centred local grid and world maps (ROS map_server);
+//! * [`paths`]: sets of circular (v, ω, Δt) paths;
+//! * [`collision`]: the lookup table that gives every path's collision-free time.
+//!
+//! Units are SI everywhere (m, s, rad, m/s, rad/s). The robot frame has x forward,
+//! y left, and its origin at the point that follows the path (the drive-axle midpoint
+//! of a front-wheel-drive chair).
+//!
+//! ```
+//! use radhar::{collision::{CollisionTable, QueryScratch}, geometry::Footprint,
+//!              grid::{GridSpec, Occupancy}, paths::PathSet};
+//! let paths = PathSet::grid(5, 8, 1.0, 1.0, 4.0).unwrap();
+//! let spec = GridSpec::centred(0.05, 9.8, 7.0).unwrap();
+//! let table = CollisionTable::build(&paths, &[Footprint::wheelchair()], &spec).unwrap();
+//! // A wall 1 m ahead of the chair.
+//! let wall: Vec<[f64; 2]> = (0..60).map(|k| [1.3, -1.5 + 0.05 * k as f64]).collect();
+//! let occ = Occupancy::from_points(&spec, &wall).unwrap();
+//! let mut scratch = QueryScratch::default();
+//! let mut free_time = vec![0.0f32; paths.len()];
+//! table.query(&occ, 0, &mut scratch, &mut free_time).unwrap();
+//! assert!(free_time.iter().any(|&t| t < 4.0));
+//! ```
+#![warn(missing_docs)]
+
+pub mod collision;
+pub mod geometry;
+pub mod grid;
+pub mod paths;
