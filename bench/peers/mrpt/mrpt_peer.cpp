@@ -8,6 +8,12 @@
 // with std::chrono::steady_clock, one warm-up then --repeats runs, and printed as ONE
 // JSON object on stdout. Errors go to stderr, with exit status 2 (usage) or 1 (other).
 //
+// Each scene also reports "lookup_only_us": the same table walk without MRPT's
+// per-entry post-processing (internal_TPObsDistancePostprocess, which tests whether
+// the obstacle lies inside the footprint for COLLISION_BEHAVIOR). It is not MRPT's
+// API; it shows how much of query_us is the look-up itself. "lookup_only_differs"
+// counts paths where the two disagree (0 unless obstacles lie inside the footprint).
+//
 // Units: metres, seconds, rad/s. Robot frame: x forward, y left, origin at the point
 // that follows the path (MRPT's PTG origin).
 

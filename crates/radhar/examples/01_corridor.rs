@@ -41,7 +41,7 @@ fn main() {
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let free_paths = free.iter().filter(|&&t| t >= 4.0).count();
-    println!("visits (runs, entries): {:?}", table.visit_counts(occ.cells(), 0));
+    println!("visits (windows, entries): {:?}", table.visit_counts(occ.cells(), 0));
     println!(
         "corridor: {} occupied cells, query median {:.2} µs (min {:.2}), {} of {} paths free for 4 s",
         occ.cells().len(),

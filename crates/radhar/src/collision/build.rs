@@ -3,7 +3,7 @@
 use rayon::prelude::*;
 
 use super::raster::{spans_of_piece, Coverage, RowRanges, Span};
-use super::{dwell_coordinate, CollisionTable, Dwell, Layer, DWELL_ALL, DWELL_BINS, MAX_STEPS, RUN_MAX, WIDE};
+use super::{dwell_coordinate, CollisionTable, Dwell, Layer, DWELL_ALL, DWELL_BINS, MAX_STEPS, PAD, WINDOW};
 use crate::geometry::{Footprint, Point};
 use crate::grid::GridSpec;
 use crate::paths::{CircularPath, PathSet};
@@ -56,20 +56,25 @@ fn sampling(p: &CircularPath, fps: &[Footprint], r: f64, index: usize) -> Result
 
 /// Internal order: by turn rate, then speed, so that the paths crossing a cell form
 /// long runs of consecutive indices.
+/// Internal order: tiles of 4 speeds × 8 turn rates, one 32-path block each, so that
+/// the paths crossing a cell (a compact patch of the (v, ω) plane) fill few blocks.
+/// Ranks of v and ω among the set's distinct values embed any set in that plane.
 fn internal_order(paths: &PathSet) -> Vec<u16> {
-    let mut order: Vec<u16> = (0..paths.len() as u16).collect();
+    const TILE_V: usize = 4;
+    const TILE_W: usize = 8;
     let p = paths.paths();
-    let bins: f64 = std::env::var("RADHAR_ORDER_BINS").ok().and_then(|s| s.parse().ok()).unwrap_or(0.0);
-    let key = |q: &CircularPath| -> (i64, f64, f64) {
-        if bins == 0.0 {
-            return if std::env::var("RADHAR_WMAJOR").is_ok() { (0, q.omega, q.v) } else { (0, q.v, q.omega) };
-        }
-        let th = q.omega.atan2(q.v);
-        let b = ((th + std::f64::consts::PI) / std::f64::consts::TAU * bins).floor() as i64;
-        (b, q.v.hypot(q.omega), th)
+    let rank = |vals: Vec<f64>| {
+        let mut u = vals.clone();
+        u.sort_by(f64::total_cmp);
+        u.dedup();
+        vals.iter().map(|x| u.partition_point(|y| y < x)).collect::<Vec<_>>()
     };
-    order.sort_by(|&a, &b| {
-        key(&p[a as usize]).partial_cmp(&key(&p[b as usize])).unwrap_or(std::cmp::Ordering::Equal)
+    let vr = rank(p.iter().map(|q| q.v).collect());
+    let wr = rank(p.iter().map(|q| q.omega).collect());
+    let mut order: Vec<u16> = (0..p.len() as u16).collect();
+    order.sort_by_key(|&k| {
+        let (a, b) = (vr[k as usize], wr[k as usize]);
+        (a / TILE_V, b / TILE_W, a % TILE_V, b % TILE_W, k)
     });
     order
 }
@@ -207,6 +212,19 @@ pub(super) fn dwell_bin(d: f32, lo: f32, scale: f32) -> usize {
     (((d - lo) * scale).max(0.0) as usize).min(DWELL_BINS - 1)
 }
 
+/// Whether every polygon is too wide to fit inside one cell, at any rotation (its
+/// bounding box exceeds the cell diagonal on some side), so that interior cells of
+/// occupied regions may be skipped.
+pub(super) fn prunable(footprint: &Footprint, r: f64) -> bool {
+    footprint.polygons().iter().all(|p| {
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for v in p.vertices() {
+            (x0, y0, x1, y1) = (x0.min(v[0]), y0.min(v[1]), x1.max(v[0]), y1.max(v[1]));
+        }
+        (x1 - x0).max(y1 - y0) > r * std::f64::consts::SQRT_2
+    })
+}
+
 /// Cells whose closed square meets the footprint at the start pose, sorted.
 fn zero_cells(spec: &GridSpec, pieces: &[Vec<Point>]) -> Vec<u32> {
     let mut spans = Vec::new();
@@ -325,39 +343,51 @@ fn build_layer(
             continue;
         }
         let base = *ent_step[a..b].iter().min().expect("non-empty") as u16;
-        data.extend_from_slice(&base.to_le_bytes());
-        let mut runs: Vec<(usize, usize, bool)> = Vec::new();
+        let narrow = |i: usize| (ent_step[i] as u16 - base) < 255;
+        let mut wins: Vec<(u16, u32, usize, usize)> = Vec::new();
         let mut i = a;
         while i < b {
-            let mut j = i + 1;
-            while j < b && ent_path[j] == ent_path[j - 1] + 1 && j - i < RUN_MAX {
-                j += 1;
+            if !narrow(i) {
+                i += 1;
+                continue;
             }
-            runs.push((i, j, ent_step[i..j].iter().any(|&s| s as u16 - base >= 255)));
-            i = j;
-        }
-        if runs.len() > u16::MAX as usize {
-            return Err(BuildError::TooLarge(runs.len()));
-        }
-        data.extend_from_slice(&(runs.len() as u16).to_le_bytes());
-        for &(i, j, wide) in &runs {
-            data.extend_from_slice(&ent_path[i].to_le_bytes());
-            data.push((j - i) as u8 | if wide { WIDE } else { 0 });
-        }
-        for &(i, j, wide) in &runs {
-            for &s in &ent_step[i..j] {
-                if wide {
-                    data.extend_from_slice(&s.to_le_bytes());
-                } else {
-                    data.push((s as u16 - base) as u8);
+            // Windows sit on 32-path blocks, so that the query's vector loads and
+            // stores of the paths' steps are whole, aligned blocks.
+            let first = ent_path[i] / WINDOW as u16 * WINDOW as u16;
+            let (mut mask, start) = (0u32, i);
+            while i < b && (ent_path[i] as usize) < first as usize + WINDOW {
+                if narrow(i) {
+                    mask |= 1 << (ent_path[i] - first);
                 }
+                i += 1;
             }
+            wins.push((first, mask, start, i));
+        }
+        let wide: Vec<usize> = (a..b).filter(|&i| !narrow(i)).collect();
+        if wins.len() > u16::MAX as usize || wide.len() > u16::MAX as usize {
+            return Err(BuildError::TooLarge(b - a));
+        }
+        data.extend_from_slice(&base.to_le_bytes());
+        data.extend_from_slice(&(wins.len() as u16).to_le_bytes());
+        data.extend_from_slice(&(wide.len() as u16).to_le_bytes());
+        for &(first, mask, _, _) in &wins {
+            data.extend_from_slice(&first.to_le_bytes());
+            data.extend_from_slice(&mask.to_le_bytes());
+        }
+        for &i in &wide {
+            data.extend_from_slice(&ent_path[i].to_le_bytes());
+            data.extend_from_slice(&ent_step[i].to_le_bytes());
+        }
+        for &(_, _, s0, s1) in &wins {
+            data.extend((s0..s1).filter(|&i| narrow(i)).map(|i| (ent_step[i] as u16 - base) as u8));
         }
     }
     if data.len() > u32::MAX as usize {
         return Err(BuildError::TooLarge(data.len()));
     }
     offsets.push(data.len() as u32);
+    data.extend_from_slice(&[0; PAD]);
     data.shrink_to_fit();
-    Ok(Layer { zero_mask, zero_cells, offsets, data, dwell })
+    let prune_interior = prunable(footprint, spec.resolution);
+    Ok(Layer { zero_mask, zero_cells, offsets, data, dwell, prune_interior })
 }

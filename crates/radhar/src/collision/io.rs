@@ -9,7 +9,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use super::{BuildError, CollisionTable, Dwell, Layer, DWELL_BINS, MAX_STEPS, RUN_MAX, WIDE};
+use super::{BuildError, CollisionTable, Dwell, Layer, DWELL_BINS, MAX_STEPS, PAD, WINDOW};
 use crate::geometry::{Footprint, Point, Polygon};
 use crate::grid::GridSpec;
 use crate::paths::PathSet;
@@ -102,7 +102,8 @@ impl CollisionTable {
         for l in &self.layers {
             put_u32(&mut buf, &l.zero_cells);
             put_u32(&mut buf, &l.offsets);
-            put(&mut buf, &l.data, l.data.len());
+            let data = &l.data[..l.data.len() - PAD];
+            put(&mut buf, data, data.len());
             put_u32(&mut buf, &l.dwell.lo.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
             put_u32(&mut buf, &l.dwell.scale.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
             put_u16(&mut buf, &l.dwell.moving);
@@ -270,7 +271,8 @@ fn parse(bytes: &[u8]) -> Result<CollisionTable, String> {
             moving: le_u16(r.array(2, "dwell moving")?),
             zero: le_u16(r.array(2, "dwell zero")?),
         };
-        let layer = validate_layer(&spec, &header.steps, zero_cells, offsets, data, dwell)?;
+        let mut layer = validate_layer(&spec, &header.steps, zero_cells, offsets, data, dwell)?;
+        layer.prune_interior = super::build::prunable(&footprints[layers.len()], spec.resolution);
         layers.push(layer);
     }
     if r.at != body.len() {
@@ -305,6 +307,8 @@ fn validate_layer(
     if *offsets.last().expect("non-empty") as usize != data.len() {
         return Err("data length does not match the offsets".into());
     }
+    let mut data = data;
+    data.extend_from_slice(&[0; PAD]);
     if dwell.lo.len() != np
         || dwell.scale.len() != np
         || dwell.moving.len() != np * DWELL_BINS
@@ -318,33 +322,40 @@ fn validate_layer(
         if rec.is_empty() {
             continue;
         }
-        if rec.len() < 4 {
+        if rec.len() < 6 {
             return Err(format!("cell {c}: record cut short"));
         }
-        let base = u16::from_le_bytes([rec[0], rec[1]]) as i32;
-        let nruns = u16::from_le_bytes([rec[2], rec[3]]) as usize;
-        if nruns == 0 || rec.len() < 4 + 3 * nruns {
-            return Err(format!("cell {c}: run headers cut short"));
+        let u16_at = |p: usize| u16::from_le_bytes([rec[p], rec[p + 1]]);
+        let (base, nwin, nwide) = (u16_at(0) as i32, u16_at(2) as usize, u16_at(4) as usize);
+        let heads = 6 + 6 * nwin + 4 * nwide;
+        if nwin + nwide == 0 || rec.len() < heads {
+            return Err(format!("cell {c}: headers cut short"));
         }
-        let mut at = 4 + 3 * nruns;
-        for h in rec[4..4 + 3 * nruns].chunks_exact(3) {
+        let check = |k: usize, s: i32| -> Result<(), String> {
+            if k >= np || s < 0 || s >= steps[k] as i32 {
+                return Err(format!("cell {c}: path {k} step {s} out of range"));
+            }
+            Ok(())
+        };
+        let mut at = heads;
+        for h in rec[6..6 + 6 * nwin].chunks_exact(6) {
             let first = u16::from_le_bytes([h[0], h[1]]) as usize;
-            let (wide, n) = (h[2] & WIDE != 0, (h[2] & !WIDE) as usize);
-            let len = if wide { 2 * n } else { n };
-            if n == 0 || n > RUN_MAX || first + n > np || rec.len() - at < len {
-                return Err(format!("cell {c}: run out of range"));
+            let mask = u32::from_le_bytes([h[2], h[3], h[4], h[5]]);
+            let n = mask.count_ones() as usize;
+            // The kernel reads and writes the window's whole block of 32 paths.
+            if mask == 0 || rec.len() - at < n || first % WINDOW != 0 || first >= np {
+                return Err(format!("cell {c}: window out of range"));
             }
+            let mut bits = mask;
             for m in 0..n {
-                let s = if wide {
-                    i16::from_le_bytes([rec[at + 2 * m], rec[at + 2 * m + 1]]) as i32
-                } else {
-                    base + rec[at + m] as i32
-                };
-                if s < 0 || s >= steps[first + m] as i32 {
-                    return Err(format!("cell {c}: step {s} beyond path {}'s {}", first + m, steps[first + m]));
-                }
+                let k = first + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                check(k, base + rec[at + m] as i32)?;
             }
-            at += len;
+            at += n;
+        }
+        for w in rec[6 + 6 * nwin..heads].chunks_exact(4) {
+            check(u16::from_le_bytes([w[0], w[1]]) as usize, i16::from_le_bytes([w[2], w[3]]) as i32)?;
         }
         if at != rec.len() {
             return Err(format!("cell {c}: {} stray bytes", rec.len() - at));
@@ -354,5 +365,5 @@ fn validate_layer(
     for &c in &zero_cells {
         zero_mask[(c >> 6) as usize] |= 1 << (c & 63);
     }
-    Ok(Layer { zero_mask, zero_cells, offsets, data, dwell })
+    Ok(Layer { zero_mask, zero_cells, offsets, data, dwell, prune_interior: false })
 }

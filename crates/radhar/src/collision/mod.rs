@@ -51,12 +51,13 @@ pub struct CollisionTable {
 
 /// The part of a table for one footprint.
 ///
-/// Cell c's record is `data[offsets[c]..offsets[c+1]]`: empty, or a base step
-/// `u16`, a run count `u16`, the run headers, then the runs' steps. A run header is
-/// `[first internal path: u16][flags|count: u8]`; its `count` (1..=32) steps, of
-/// consecutive paths, take one byte each above the base or, with flag `WIDE`, two
-/// bytes each (`i16`, absolute). Headers come first so that the query reads them
-/// independently instead of chasing each run's length. Little-endian throughout.
+/// Cell c's record is `data[offsets[c]..offsets[c+1]]`: empty, or
+/// `[base: u16][windows: u16][wide: u16]`, the window headers, the wide entries, then
+/// the windows' steps. A window header `[first internal path: u16][mask: u32]` covers
+/// paths `first..first+32`; bit m of `mask` says path `first + m` crosses the cell,
+/// and each such path has one step byte above the base, in order. A wide entry
+/// `[path: u16][step: i16]` holds a step too far above the base for a byte. Headers
+/// come first so that the query reads them without chasing lengths. Little-endian.
 #[derive(Debug, Clone, PartialEq, Default)]
 struct Layer {
     /// Cells that meet the footprint at the start pose: every path collides at t = 0.
@@ -67,12 +68,15 @@ struct Layer {
     data: Vec<u8>,
     /// How long the footprint stays on a cell, for timed cells.
     dwell: Dwell,
+    /// Whether occupied cells inside an occupied region may be skipped: true when
+    /// every polygon of the footprint is wider than a cell's diagonal.
+    prune_interior: bool,
 }
 
-/// Flag of a run whose steps are stored as absolute `i16`.
-const WIDE: u8 = 0x80;
-/// Most paths in one run (one 32-lane vector operation).
-const RUN_MAX: usize = 32;
+/// Paths one window spans (one 32-lane vector operation).
+const WINDOW: usize = 32;
+/// Zero bytes after a layer's data, so that a window's bytes load as one vector.
+const PAD: usize = 32;
 /// Bins of [`Dwell`] per path.
 const DWELL_BINS: usize = 64;
 /// Dwell meaning "until the horizon".
@@ -109,25 +113,44 @@ impl Layer {
             + (self.dwell.moving.len() + self.dwell.zero.len()) * 2
     }
 
-    /// Calls `f(first path, count, wide, steps bytes)` for each run of cell `c`, and
-    /// returns the cell's base step.
+    /// Calls `win(base, first path, mask, step bytes)` for each window of cell `c` and
+    /// `wide(path, step)` for each wide entry.
     #[inline]
-    fn runs(&self, c: u32, mut f: impl FnMut(usize, usize, bool, &[u8])) -> u16 {
+    fn visit(&self, c: u32, mut win: impl FnMut(u16, usize, u32, &[u8]), mut wide: impl FnMut(usize, i16)) {
         let rec = &self.data[self.offsets[c as usize] as usize..self.offsets[c as usize + 1] as usize];
         if rec.is_empty() {
-            return 0;
+            return;
         }
-        let base = u16::from_le_bytes([rec[0], rec[1]]);
-        let nruns = u16::from_le_bytes([rec[2], rec[3]]) as usize;
-        let mut at = 4 + 3 * nruns;
-        for h in rec[4..4 + 3 * nruns].chunks_exact(3) {
+        let u16_at = |p: usize| u16::from_le_bytes([rec[p], rec[p + 1]]);
+        let (base, nwin, nwide) = (u16_at(0), u16_at(2) as usize, u16_at(4) as usize);
+        let mut at = 6 + 6 * nwin + 4 * nwide;
+        for h in rec[6..6 + 6 * nwin].chunks_exact(6) {
             let first = u16::from_le_bytes([h[0], h[1]]) as usize;
-            let (wide, n) = (h[2] & WIDE != 0, (h[2] & !WIDE) as usize);
-            let len = if wide { 2 * n } else { n };
-            f(first, n, wide, &rec[at..at + len]);
-            at += len;
+            let mask = u32::from_le_bytes([h[2], h[3], h[4], h[5]]);
+            let n = mask.count_ones() as usize;
+            win(base, first, mask, &rec[at..at + n]);
+            at += n;
         }
-        base
+        for w in rec[6 + 6 * nwin..6 + 6 * nwin + 4 * nwide].chunks_exact(4) {
+            wide(u16::from_le_bytes([w[0], w[1]]) as usize, i16::from_le_bytes([w[2], w[3]]));
+        }
+    }
+
+    /// Calls `f(internal path, step)` for every entry of cell `c`.
+    fn entries(&self, c: u32, mut f: impl FnMut(usize, i16)) {
+        let narrow = |base: u16, first: usize, mask: u32, bytes: &[u8], f: &mut dyn FnMut(usize, i16)| {
+            let mut bits = mask;
+            for &b in bytes {
+                f(first + bits.trailing_zeros() as usize, (base + b as u16) as i16);
+                bits &= bits - 1;
+            }
+        };
+        let f = std::cell::RefCell::new(&mut f);
+        self.visit(
+            c,
+            |base, first, mask, bytes| narrow(base, first, mask, bytes, &mut *f.borrow_mut()),
+            |k, s| (f.borrow_mut())(k, s),
+        );
     }
 }
 
@@ -147,8 +170,8 @@ fn dwell_coordinate(v: f64, omega: f64, x: f64, y: f64) -> f64 {
 pub struct TableStats {
     /// (cell, path) entries outside the start footprint, all footprints.
     pub entries: usize,
-    /// Runs of consecutive paths in those entries.
-    pub runs: usize,
+    /// 32-path windows holding those entries.
+    pub windows: usize,
     /// Cells covered by a footprint at the start pose, all footprints.
     pub zero_cells: usize,
     /// Memory of the table's arrays [bytes].
@@ -188,35 +211,44 @@ impl CollisionTable {
 
     /// Size figures.
     pub fn stats(&self) -> TableStats {
-        let (mut entries, mut runs) = (0, 0);
+        let (mut narrow, mut windows, mut wide) = (0, 0, 0);
         for l in &self.layers {
             for c in 0..l.offsets.len() as u32 - 1 {
-                l.runs(c, |_, n, _, _| {
-                    runs += 1;
-                    entries += n;
-                });
+                l.visit(
+                    c,
+                    |_, _, m, _| {
+                        windows += 1;
+                        narrow += m.count_ones() as usize;
+                    },
+                    |_, _| wide += 1,
+                );
             }
         }
+        let entries = narrow + wide;
         TableStats {
             entries,
-            runs,
+            windows,
             zero_cells: self.layers.iter().map(|l| l.zero_cells.len()).sum(),
             bytes: self.layers.iter().map(Layer::bytes).sum::<usize>() + self.order.len() * 8,
         }
     }
 
-    /// Runs and entries the static query visits for these cells (for benchmarks).
+    /// Windows and entries the static query visits for these cells (for benchmarks).
     pub fn visit_counts(&self, cells: &[u32], footprint: usize) -> (usize, usize) {
-        let (mut runs, mut entries) = (0, 0);
+        let (mut windows, mut narrow, mut wide) = (0, 0, 0);
         if let Some(l) = self.layers.get(footprint) {
             for &c in cells.iter().filter(|&&c| (c as usize) < self.spec.cells()) {
-                l.runs(c, |_, n, _, _| {
-                    runs += 1;
-                    entries += n;
-                });
+                l.visit(
+                    c,
+                    |_, _, m, _| {
+                        windows += 1;
+                        narrow += m.count_ones() as usize;
+                    },
+                    |_, _| wide += 1,
+                );
             }
         }
-        (runs, entries)
+        (windows, narrow + wide)
     }
 
     /// Step length [s] of each path, user order.

@@ -1,7 +1,7 @@
 //! Online query: every path's collision-free time from the occupied cells.
 
 use super::build::dwell_bin;
-use super::{dwell_coordinate, CollisionTable, Layer, DWELL_ALL, DWELL_BINS, WIDE};
+use super::{dwell_coordinate, CollisionTable, Layer, DWELL_ALL, DWELL_BINS, WINDOW};
 use crate::grid::{GridSpec, Occupancy};
 
 /// Errors of a query; the control loop gets them as values, never as panics.
@@ -44,8 +44,21 @@ pub(super) fn check_len(got: usize, want: usize) -> Result<(), QueryError> {
 /// Reusable working memory of queries, so that a query allocates nothing once warm.
 #[derive(Debug, Clone, Default)]
 pub struct QueryScratch {
-    steps: Vec<i16>,
+    blocks: Vec<Block>,
     times: Vec<f32>,
+    bits: Vec<u64>,
+    boundary: Vec<u32>,
+}
+
+/// The first-contact steps of 32 consecutive internal paths, one cache line.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Block([i16; WINDOW]);
+
+fn as_steps(blocks: &mut [Block]) -> &mut [i16] {
+    // SAFETY: `Block` is `repr(C)` over `[i16; 32]`: the blocks are a contiguous
+    // array of i16, and the borrow is carried over.
+    unsafe { std::slice::from_raw_parts_mut(blocks.as_mut_ptr() as *mut i16, blocks.len() * WINDOW) }
 }
 
 impl CollisionTable {
@@ -68,15 +81,24 @@ impl CollisionTable {
             return Err(QueryError::GridMismatch { got: *occ.spec(), want: self.spec });
         }
         check_len(out.len(), self.len())?;
-        scratch.steps.clear();
-        scratch.steps.extend_from_slice(&self.steps);
-        let blocked_now = static_kernel(layer, occ.cells(), &mut scratch.steps);
+        let np = self.len();
+        scratch.blocks.resize(np.div_ceil(WINDOW), Block([i16::MAX; WINDOW]));
+        let steps = as_steps(&mut scratch.blocks);
+        steps[..np].copy_from_slice(&self.steps);
+        let cells = if layer.prune_interior && occ.cells().len() >= PRUNE_MIN {
+            boundary_cells(&self.spec, occ.cells(), &mut scratch.bits, &mut scratch.boundary);
+            &scratch.boundary[..]
+        } else {
+            occ.cells()
+        };
+        let blocked_now = static_kernel(layer, cells, &mut scratch.blocks);
+        let steps = &as_steps(&mut scratch.blocks)[..np];
         scratch.times.clear();
         if blocked_now {
             scratch.times.resize(self.len(), 0.0);
         } else {
             let horizons = self.paths.paths();
-            scratch.times.extend(scratch.steps.iter().zip(&self.steps).zip(&self.dt).zip(&self.order).map(
+            scratch.times.extend(steps.iter().zip(&self.steps).zip(&self.dt).zip(&self.order).map(
                 |(((&s, &n), &dt), &u)| {
                     if s == n {
                         horizons[u as usize].horizon as f32
@@ -138,47 +160,62 @@ impl CollisionTable {
                 }
                 continue;
             }
-            let base = layer.runs(tc.cell, |_, _, _, _| {});
-            layer.runs(tc.cell, |first, n, wide, bytes| {
-                for m in 0..n {
-                    let k = first + m;
-                    let step = step_of(base, wide, bytes, m);
-                    let (horizon, b) = bin(k);
-                    let stay = dw.moving[b];
-                    let enter = step as f32 * self.dt[k];
-                    let leave = if stay == DWELL_ALL {
-                        horizon
-                    } else {
-                        ((step as f32 + stay as f32 + 1.0) * self.dt[k]).min(horizon)
-                    };
-                    if enter <= t1 && leave >= t0 {
-                        times[k] = times[k].min(enter.max(t0));
-                    }
+            layer.entries(tc.cell, |k, step| {
+                let (horizon, b) = bin(k);
+                let stay = dw.moving[b];
+                let enter = step as f32 * self.dt[k];
+                let leave = if stay == DWELL_ALL {
+                    horizon
+                } else {
+                    ((step as f32 + stay as f32 + 1.0) * self.dt[k]).min(horizon)
+                };
+                if enter <= t1 && leave >= t0 {
+                    times[k] = times[k].min(enter.max(t0));
                 }
             });
         }
     }
 }
 
-/// Step `m` of a run.
-#[inline]
-fn step_of(base: u16, wide: bool, bytes: &[u8], m: usize) -> i16 {
-    if wide {
-        i16::from_le_bytes([bytes[2 * m], bytes[2 * m + 1]])
-    } else {
-        (base + bytes[m] as u16) as i16
+/// Fewest occupied cells for which dropping interior cells pays (measured: below
+/// this the pass costs more than it saves on thin walls).
+const PRUNE_MIN: usize = 4096;
+
+/// The occupied cells that have a free (or off-grid) edge neighbour, into `out`.
+///
+/// A cell whose four edge neighbours are occupied is never met first: its boundary
+/// lies in theirs, and a footprint larger than a cell that reaches the cell reaches
+/// that boundary at the same pose. Dropping such cells changes no result and makes
+/// thick walls and solid obstacles cheap.
+fn boundary_cells(spec: &GridSpec, cells: &[u32], bits: &mut Vec<u64>, out: &mut Vec<u32>) {
+    let n = spec.cells();
+    bits.resize(n.div_ceil(64), 0);
+    for &c in cells {
+        bits[(c >> 6) as usize] |= 1 << (c & 63);
+    }
+    let (nx, ny) = (spec.nx, spec.ny);
+    let occupied = |c: u32| bits[(c >> 6) as usize] >> (c & 63) & 1 != 0;
+    out.clear();
+    out.extend(cells.iter().copied().filter(|&c| {
+        let (i, j) = (c % nx, c / nx);
+        i == 0 || i + 1 == nx || j == 0 || j + 1 == ny || {
+            !(occupied(c - 1) && occupied(c + 1) && occupied(c - nx) && occupied(c + nx))
+        }
+    }));
+    for &c in cells {
+        bits[(c >> 6) as usize] = 0;
     }
 }
 
 /// Algorithm 1 over the static cells: `steps[k]` becomes the first step at which
 /// internal path k meets an occupied cell. Returns true, leaving `steps` as it is,
 /// when an occupied cell lies under the footprint now (every path is blocked at 0).
-fn static_kernel(layer: &Layer, cells: &[u32], steps: &mut [i16]) -> bool {
+fn static_kernel(layer: &Layer, cells: &[u32], steps: &mut [Block]) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512bw")
             && std::arch::is_x86_feature_detected!("avx512vl")
-            && std::arch::is_x86_feature_detected!("bmi2")
+            && std::arch::is_x86_feature_detected!("avx512vbmi2")
         {
             // SAFETY: the CPU has the features, checked just above.
             return unsafe { avx512::static_kernel(layer, cells, steps) };
@@ -193,53 +230,61 @@ fn static_kernel(layer: &Layer, cells: &[u32], steps: &mut [i16]) -> bool {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn static_kernel_avx2(layer: &Layer, cells: &[u32], steps: &mut [i16]) -> bool {
+unsafe fn static_kernel_avx2(layer: &Layer, cells: &[u32], steps: &mut [Block]) -> bool {
     static_kernel_generic(layer, cells, steps)
 }
 
 #[inline(always)]
-fn static_kernel_generic(layer: &Layer, cells: &[u32], steps: &mut [i16]) -> bool {
+fn static_kernel_generic(layer: &Layer, cells: &[u32], blocks: &mut [Block]) -> bool {
+    let steps = as_steps(blocks);
     for &c in cells {
         if layer.is_zero(c) {
             return true;
         }
-        let base = layer.runs(c, |_, _, _, _| {});
-        layer.runs(c, |first, n, wide, bytes| {
-            let dst = &mut steps[first..first + n];
-            if wide {
-                for (d, b) in dst.iter_mut().zip(bytes.chunks_exact(2)) {
-                    *d = (*d).min(i16::from_le_bytes([b[0], b[1]]));
+        let steps = std::cell::RefCell::new(&mut *steps);
+        layer.visit(
+            c,
+            |base, first, mask, bytes| {
+                let mut t = steps.borrow_mut();
+                let mut bits = mask;
+                for &b in bytes {
+                    let k = first + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    t[k] = t[k].min((base + b as u16) as i16);
                 }
-            } else {
-                for (d, &b) in dst.iter_mut().zip(bytes) {
-                    *d = (*d).min((base + b as u16) as i16);
-                }
-            }
-        });
+            },
+            |k, s| {
+                let mut t = steps.borrow_mut();
+                t[k] = t[k].min(s);
+            },
+        );
     }
     false
 }
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{Layer, WIDE};
+    use super::{Block, Layer};
     use std::arch::x86_64::*;
 
-    /// The static kernel with one masked 32-lane operation per run.
+    /// The static kernel with one 32-lane operation per window: the window's step
+    /// bytes are expanded into the lanes of its mask (VBMI2), widened, offset by the
+    /// cell's base and folded into its block of path steps by a masked min.
     ///
     /// # Safety
-    /// The CPU must support AVX-512BW, AVX-512VL and BMI2. The layer must be sound
-    /// (built, or loaded and validated): every run lies inside its record and names
-    /// paths below `steps.len()`.
-    #[target_feature(enable = "avx512bw,avx512vl,avx512f,bmi2")]
-    pub(super) unsafe fn static_kernel(layer: &Layer, cells: &[u32], steps: &mut [i16]) -> bool {
-        let t = steps.as_mut_ptr();
+    /// The CPU must support AVX-512F/BW/VL/VBMI2. The layer must be sound (built, or
+    /// loaded and validated): every window lies inside its record and on a block
+    /// inside `blocks`.
+    #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi2,popcnt")]
+    pub(super) unsafe fn static_kernel(layer: &Layer, cells: &[u32], blocks: &mut [Block]) -> bool {
+        let t = blocks.as_mut_ptr() as *mut i16;
         let data = layer.data.as_ptr();
-        // Neighbouring cells update the same paths; visiting cells a quarter of the
-        // list apart keeps a run's masked store from stalling the next run's load.
+        // Neighbouring cells update the same blocks: visiting cells a quarter of the
+        // list apart lets consecutive updates overlap instead of waiting on each other.
         let q = cells.len().div_ceil(4);
-        let interleaved = (0..q).flat_map(|i| [i, i + q, i + 2 * q, i + 3 * q]).filter(|&i| i < cells.len());
-        for c in interleaved.map(|i| cells[i]) {
+        for i in 0..q * 4 {
+            let j = (i & 3) * q + (i >> 2);
+            let Some(&c) = cells.get(j) else { continue };
             if layer.is_zero(c) {
                 return true;
             }
@@ -247,34 +292,39 @@ mod avx512 {
             if a == b {
                 continue;
             }
-            debug_assert!(b - a >= 4);
-            // SAFETY (whole block): offsets and runs stay inside `data` and the
-            // paths inside `steps` (the layer's soundness, checked at build or load);
-            // masked loads and stores touch only the run's lanes.
+            debug_assert!(b - a >= 6);
+            // SAFETY (whole block): the record, its headers and bytes lie inside
+            // `data`, and every lane of a window's mask names a path inside `steps`
+            // (the layer's soundness, checked at build or load). Masked loads and
+            // stores touch only those lanes.
             unsafe {
                 let rec = data.add(a);
-                let base = _mm512_set1_epi16(u16::from_le_bytes([*rec, *rec.add(1)]) as i16);
-                let nruns = u16::from_le_bytes([*rec.add(2), *rec.add(3)]) as usize;
-                let hdr = rec.add(4);
-                let mut p = hdr.add(3 * nruns);
-                for r in 0..nruns {
-                    let h = hdr.add(3 * r);
-                    let first = u16::from_le_bytes([*h, *h.add(1)]) as usize;
-                    let flags = *h.add(2);
-                    let n = (flags & !WIDE) as u32;
-                    let k: __mmask32 = _bzhi_u32(u32::MAX, n);
-                    let dst = t.add(first);
-                    let cur = _mm512_maskz_loadu_epi16(k, dst);
-                    let val = if flags & WIDE == 0 {
-                        let d8 = _mm256_maskz_loadu_epi8(k, p as *const i8);
-                        p = p.add(n as usize);
-                        _mm512_add_epi16(_mm512_cvtepu8_epi16(d8), base)
-                    } else {
-                        let v = _mm512_maskz_loadu_epi16(k, p as *const i16);
-                        p = p.add(2 * n as usize);
-                        v
-                    };
-                    _mm512_mask_storeu_epi16(dst, k, _mm512_min_epi16(cur, val));
+                let rd16 = |p: *const u8| u16::from_le_bytes([*p, *p.add(1)]);
+                let base = _mm512_set1_epi16(rd16(rec) as i16);
+                let nwin = rd16(rec.add(2)) as usize;
+                let nwide = rd16(rec.add(4)) as usize;
+                let hdr = rec.add(6);
+                let wide = hdr.add(6 * nwin);
+                let mut p = wide.add(4 * nwide);
+                for w in 0..nwin {
+                    let h = hdr.add(6 * w);
+                    let first = rd16(h) as usize;
+                    let k: __mmask32 = u32::from_le_bytes([*h.add(2), *h.add(3), *h.add(4), *h.add(5)]);
+                    // A whole aligned block: its store forwards to the next load.
+                    let dst = t.add(first) as *mut __m512i;
+                    let cur = _mm512_load_si512(dst);
+                    // Unmasked load (the data is padded past its end), register expand.
+                    let d8 = _mm256_maskz_expand_epi8(k, _mm256_loadu_si256(p as *const __m256i));
+                    p = p.add(k.count_ones() as usize);
+                    let val = _mm512_add_epi16(_mm512_cvtepu8_epi16(d8), base);
+                    _mm512_store_si512(dst, _mm512_mask_min_epi16(cur, k, cur, val));
+                }
+                for e in 0..nwide {
+                    let q = wide.add(4 * e);
+                    let k = rd16(q) as usize;
+                    let s = rd16(q.add(2)) as i16;
+                    let d = t.add(k);
+                    *d = (*d).min(s);
                 }
             }
         }
