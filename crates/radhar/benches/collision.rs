@@ -1,2 +1,66 @@
-//! Criterion benchmarks of the collision table (placeholder, filled below).
-fn main() {}
+//! Criterion benchmarks of the collision table on the paper's configuration
+//! (1000 paths, 2 cm, 9.8 m × 7 m). The scene-level benchmark with real maps and the
+//! MRPT peer is `radhar bench collision`; this one tracks the kernel itself.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use radhar::collision::{CollisionTable, QueryScratch};
+use radhar::geometry::{Footprint, Point};
+use radhar::grid::{GridSpec, Occupancy};
+use radhar::paths::PathSet;
+
+/// Walls 0.9 m either side of the chair and a 0.4 m box 2 m ahead.
+fn corridor(spec: &GridSpec) -> Occupancy {
+    let mut pts: Vec<Point> = Vec::new();
+    for k in 0..490 {
+        let x = -4.9 + 0.02 * k as f64 + 0.01;
+        pts.push([x, 0.91]);
+        pts.push([x, -0.91]);
+    }
+    for a in 0..20 {
+        for b in 0..20 {
+            pts.push([2.01 + 0.02 * a as f64, -0.19 + 0.02 * b as f64]);
+        }
+    }
+    Occupancy::from_points(spec, &pts).unwrap()
+}
+
+/// `n` cells scattered uniformly (a fixed LCG), none under the chair.
+fn scattered(spec: &GridSpec, fp: &Footprint, n: usize) -> Occupancy {
+    let mut cells = Vec::with_capacity(n);
+    let mut x: u64 = 12345;
+    while cells.len() < n {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let c = ((x >> 33) % spec.cells() as u64) as u32;
+        let b = spec.cell_box(c);
+        if !fp.contains([(b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0]) {
+            cells.push(c);
+        }
+    }
+    Occupancy::from_cells(spec, &cells).unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let spec = GridSpec::paper();
+    let fp = Footprint::wheelchair();
+    let paths = PathSet::paper_1000();
+    let table = CollisionTable::build(&paths, std::slice::from_ref(&fp), &spec).unwrap();
+    let mut scratch = QueryScratch::default();
+    let mut out = vec![0f32; paths.len()];
+    let scenes = [("corridor", corridor(&spec)), ("scattered_20000", scattered(&spec, &fp, 20_000))];
+    for (name, occ) in &scenes {
+        c.bench_function(&format!("query_1000_{name}"), |b| {
+            b.iter(|| table.query(black_box(occ), 0, &mut scratch, &mut out).unwrap())
+        });
+    }
+    let mut g = c.benchmark_group("build");
+    g.sample_size(10);
+    g.bench_function("build_1000", |b| {
+        b.iter(|| CollisionTable::build(&paths, std::slice::from_ref(&fp), &spec).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -88,6 +88,7 @@ struct Sweep {
     first: Vec<u16>,
     last: Vec<u16>,
     cells: Vec<u32>,
+    coords: Vec<f32>,
     verts: Vec<Point>,
 }
 
@@ -101,13 +102,14 @@ impl Sweep {
             first: vec![0; spec.cells()],
             last: vec![0; spec.cells()],
             cells: Vec::new(),
+            coords: Vec::new(),
             verts: Vec::new(),
         }
     }
 }
 
 /// Entries of one path: (cell, first step) outside the zero cells, and its dwell bins.
-#[derive(Default)]
+#[derive(Default, Clone)]
 struct PathEntries {
     cells: Vec<(u32, i16)>,
     lo: f32,
@@ -174,23 +176,24 @@ fn sweep_path(
         let (i, j) = spec.ij(c);
         dwell_coordinate(path.v, path.omega, (i as f64 + 0.5) * r, (j as f64 + 0.5) * r)
     };
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &c in &w.cells {
-        let d = coord(c);
+    w.coords.clear();
+    w.coords.extend(w.cells.iter().map(|&c| coord(c) as f32));
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for &d in &w.coords {
         lo = lo.min(d);
         hi = hi.max(d);
     }
-    let scale = DWELL_BINS as f64 / (hi - lo).max(1e-6) * (1.0 - 1e-6);
+    let scale = DWELL_BINS as f32 / (hi - lo).max(1e-6) * (1.0 - 1e-6);
     let mut out = PathEntries {
         cells: Vec::with_capacity(w.cells.len()),
-        lo: lo as f32,
-        scale: scale as f32,
+        lo,
+        scale,
         moving: vec![0; DWELL_BINS],
         zero: vec![0; DWELL_BINS],
     };
-    for &c in &w.cells {
+    for (&c, &d) in w.cells.iter().zip(&w.coords) {
         let (f, l) = (w.first[c as usize], w.last[c as usize]);
-        let bin = dwell_bin(coord(c) as f32, out.lo, out.scale);
+        let bin = dwell_bin(d, out.lo, out.scale);
         // Covered through the last pose: blocked until the horizon.
         let to_horizon = l as usize + 1 >= s.steps;
         if zero_mask[(c >> 6) as usize] >> (c & 63) & 1 != 0 {
@@ -210,6 +213,98 @@ fn sweep_path(
 #[inline]
 pub(super) fn dwell_bin(d: f32, lo: f32, scale: f32) -> usize {
     (((d - lo) * scale).max(0.0) as usize).min(DWELL_BINS - 1)
+}
+
+/// For each internal path, the internal index of its mirror image (v, −ω) when the
+/// sweep may be reflected instead of swept: the footprint is symmetric about the x
+/// axis and the grid's rows are symmetric about y = 0 (row j ↔ row −1−j).
+fn mirror_partners(spec: &GridSpec, paths: &PathSet, order: &[u16], footprint: &Footprint) -> Vec<Option<usize>> {
+    let mut none = vec![None; order.len()];
+    let grid_symmetric = spec.ny % 2 == 0 && spec.j_min == -(spec.ny as i32 / 2);
+    let mirrored = |p: &crate::geometry::Polygon| -> Vec<Point> { p.vertices().iter().map(|v| [v[0], -v[1]]).collect() };
+    let fp_symmetric = footprint.polygons().iter().all(|p| {
+        let m = mirrored(p);
+        footprint.polygons().iter().any(|q| same_vertex_set(q.vertices(), &m))
+    });
+    if !grid_symmetric || !fp_symmetric {
+        return none;
+    }
+    let key = |k: usize| {
+        let p = &paths.paths()[order[k] as usize];
+        (p.v.to_bits(), p.omega.to_bits(), p.horizon.to_bits())
+    };
+    let index: std::collections::HashMap<_, usize> = (0..order.len()).map(|k| (key(k), k)).collect();
+    for (k, slot) in none.iter_mut().enumerate() {
+        let p = &paths.paths()[order[k] as usize];
+        if p.omega != 0.0 {
+            let want = (p.v.to_bits(), (-p.omega).to_bits(), p.horizon.to_bits());
+            *slot = index.get(&want).copied().filter(|&m| m != k);
+        }
+    }
+    none
+}
+
+fn same_vertex_set(a: &[Point], b: &[Point]) -> bool {
+    a.len() == b.len() && a.iter().all(|v| b.contains(v))
+}
+
+/// The entries of the mirror image of a swept path: cell (i, j) becomes (i, −1−j);
+/// distances from the centre of rotation, hence the dwell bins, are unchanged.
+fn reflect(spec: &GridSpec, e: &PathEntries) -> PathEntries {
+    let nx = spec.nx;
+    let ny = spec.ny;
+    PathEntries {
+        cells: e.cells.iter().map(|&(c, f)| ((ny - 1 - c / nx) * nx + c % nx, f)).collect(),
+        ..e.clone()
+    }
+}
+
+/// Appends one cell's record (see [`Layer`]) for its entries, sorted by path.
+fn encode_cell(ent_path: &[u16], ent_step: &[i16], data: &mut Vec<u8>) -> Result<(), BuildError> {
+    if ent_path.is_empty() {
+        return Ok(());
+    }
+    let (a, b) = (0, ent_path.len());
+    let base = *ent_step.iter().min().expect("non-empty") as u16;
+    let narrow = |i: usize| (ent_step[i] as u16 - base) < 255;
+    let mut wins: Vec<(u16, u32, usize, usize)> = Vec::new();
+    let mut i = a;
+    while i < b {
+        if !narrow(i) {
+            i += 1;
+            continue;
+        }
+        // Windows sit on 32-path blocks, so that the query's vector loads and stores
+        // of the paths' steps are whole, aligned blocks.
+        let first = ent_path[i] / WINDOW as u16 * WINDOW as u16;
+        let (mut mask, start) = (0u32, i);
+        while i < b && (ent_path[i] as usize) < first as usize + WINDOW {
+            if narrow(i) {
+                mask |= 1 << (ent_path[i] - first);
+            }
+            i += 1;
+        }
+        wins.push((first, mask, start, i));
+    }
+    let wide: Vec<usize> = (a..b).filter(|&i| !narrow(i)).collect();
+    if wins.len() > u16::MAX as usize || wide.len() > u16::MAX as usize {
+        return Err(BuildError::TooLarge(b - a));
+    }
+    data.extend_from_slice(&base.to_le_bytes());
+    data.extend_from_slice(&(wins.len() as u16).to_le_bytes());
+    data.extend_from_slice(&(wide.len() as u16).to_le_bytes());
+    for &(first, mask, _, _) in &wins {
+        data.extend_from_slice(&first.to_le_bytes());
+        data.extend_from_slice(&mask.to_le_bytes());
+    }
+    for &i in &wide {
+        data.extend_from_slice(&ent_path[i].to_le_bytes());
+        data.extend_from_slice(&ent_step[i].to_le_bytes());
+    }
+    for &(_, _, s0, s1) in &wins {
+        data.extend((s0..s1).filter(|&i| narrow(i)).map(|i| (ent_step[i] as u16 - base) as u8));
+    }
+    Ok(())
 }
 
 /// Whether every polygon is too wide to fit inside one cell, at any rotation (its
@@ -292,13 +387,32 @@ fn build_layer(
     for &c in &zero_cells {
         zero_mask[(c >> 6) as usize] |= 1 << (c & 63);
     }
-    let per_path: Vec<PathEntries> = order
+    // Mirror pairs: with a footprint and grid symmetric about the x axis, the sweep
+    // of (v, −ω) is the mirror image of that of (v, ω); sweep one, reflect the other.
+    let mirror = mirror_partners(spec, paths, order, footprint);
+    let swept: Vec<Option<PathEntries>> = order
         .par_iter()
         .zip(samplings.par_iter())
+        .enumerate()
         .map_init(
             || Sweep::new(spec),
-            |w, (&u, &s)| sweep_path(spec, &pieces, &paths.paths()[u as usize], s, &zero_mask, w),
+            |w, (k, (&u, &s))| {
+                (mirror[k].is_none_or(|m| m > k))
+                    .then(|| sweep_path(spec, &pieces, &paths.paths()[u as usize], s, &zero_mask, w))
+            },
         )
+        .collect();
+    let reflected: Vec<Option<PathEntries>> = (0..order.len())
+        .into_par_iter()
+        .map(|k| match (&swept[k], mirror[k]) {
+            (None, Some(m)) => swept[m].as_ref().map(|e| reflect(spec, e)),
+            _ => None,
+        })
+        .collect();
+    let per_path: Vec<PathEntries> = swept
+        .into_iter()
+        .zip(reflected)
+        .map(|(a, b)| a.or(b).expect("each path is swept or reflected"))
         .collect();
     let mut dwell = Dwell::default();
     for e in &per_path {
@@ -334,53 +448,31 @@ fn build_layer(
         }
     }
     drop(per_path);
+    // Encode the cells' records in parallel chunks, then join them.
+    let chunk = ncells.div_ceil(rayon::current_num_threads() * 8).max(1);
+    let parts: Vec<(Vec<u32>, Vec<u8>)> = (0..ncells)
+        .step_by(chunk)
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|c0| {
+            let (mut offs, mut data) = (Vec::with_capacity(chunk), Vec::new());
+            for c in c0..(c0 + chunk).min(ncells) {
+                offs.push(data.len() as u32);
+                encode_cell(&ent_path[count[c] as usize..count[c + 1] as usize], &ent_step[count[c] as usize..count[c + 1] as usize], &mut data)?;
+            }
+            Ok((offs, data))
+        })
+        .collect::<Result<_, BuildError>>()?;
+    let total_bytes: usize = parts.iter().map(|p| p.1.len()).sum();
+    if total_bytes > u32::MAX as usize {
+        return Err(BuildError::TooLarge(total_bytes));
+    }
     let mut offsets = Vec::with_capacity(ncells + 1);
-    let mut data: Vec<u8> = Vec::with_capacity(total + total / 2);
-    for c in 0..ncells {
-        offsets.push(data.len() as u32);
-        let (a, b) = (count[c] as usize, count[c + 1] as usize);
-        if a == b {
-            continue;
-        }
-        let base = *ent_step[a..b].iter().min().expect("non-empty") as u16;
-        let narrow = |i: usize| (ent_step[i] as u16 - base) < 255;
-        let mut wins: Vec<(u16, u32, usize, usize)> = Vec::new();
-        let mut i = a;
-        while i < b {
-            if !narrow(i) {
-                i += 1;
-                continue;
-            }
-            // Windows sit on 32-path blocks, so that the query's vector loads and
-            // stores of the paths' steps are whole, aligned blocks.
-            let first = ent_path[i] / WINDOW as u16 * WINDOW as u16;
-            let (mut mask, start) = (0u32, i);
-            while i < b && (ent_path[i] as usize) < first as usize + WINDOW {
-                if narrow(i) {
-                    mask |= 1 << (ent_path[i] - first);
-                }
-                i += 1;
-            }
-            wins.push((first, mask, start, i));
-        }
-        let wide: Vec<usize> = (a..b).filter(|&i| !narrow(i)).collect();
-        if wins.len() > u16::MAX as usize || wide.len() > u16::MAX as usize {
-            return Err(BuildError::TooLarge(b - a));
-        }
-        data.extend_from_slice(&base.to_le_bytes());
-        data.extend_from_slice(&(wins.len() as u16).to_le_bytes());
-        data.extend_from_slice(&(wide.len() as u16).to_le_bytes());
-        for &(first, mask, _, _) in &wins {
-            data.extend_from_slice(&first.to_le_bytes());
-            data.extend_from_slice(&mask.to_le_bytes());
-        }
-        for &i in &wide {
-            data.extend_from_slice(&ent_path[i].to_le_bytes());
-            data.extend_from_slice(&ent_step[i].to_le_bytes());
-        }
-        for &(_, _, s0, s1) in &wins {
-            data.extend((s0..s1).filter(|&i| narrow(i)).map(|i| (ent_step[i] as u16 - base) as u8));
-        }
+    let mut data: Vec<u8> = Vec::with_capacity(total_bytes + PAD);
+    for (offs, d) in parts {
+        let at = data.len() as u32;
+        offsets.extend(offs.iter().map(|o| o + at));
+        data.extend_from_slice(&d);
     }
     if data.len() > u32::MAX as usize {
         return Err(BuildError::TooLarge(data.len()));

@@ -161,7 +161,8 @@ fn dwell_coordinate(v: f64, omega: f64, x: f64, y: f64) -> f64 {
     if omega.abs() < 1e-12 {
         y
     } else {
-        x.hypot(y - v / omega)
+        let dy = y - v / omega;
+        (x * x + dy * dy).sqrt()
     }
 }
 

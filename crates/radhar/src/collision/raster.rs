@@ -6,6 +6,28 @@ use crate::grid::GridSpec;
 /// Relative slack [cells] that makes boundary cases fall on the cautious side.
 const EPS: f64 = 1e-7;
 
+/// ⌊x⌋ without a libm call (the baseline x86-64 target has no rounding instruction).
+#[inline(always)]
+fn floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
+/// ⌈x⌉ without a libm call.
+#[inline(always)]
+fn ceil(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t < x {
+        t + 1.0
+    } else {
+        t
+    }
+}
+
 /// One row span: cells i in `[a, b]` of grid row `row` (0-based row of the grid).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Span {
@@ -28,16 +50,21 @@ pub(crate) struct RowRanges {
 /// range of the piece in the strip widened by `dil` on each side, widened by `dil`.
 pub(crate) fn spans_of_piece(spec: &GridSpec, verts: &[Point], dil: f64, rr: &mut RowRanges, out: &mut Vec<Span>) {
     let r = spec.resolution;
+    let inv = 1.0 / r;
     let (mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in verts {
-        ymin = ymin.min(v[1]);
-        ymax = ymax.max(v[1]);
+        if v[1] < ymin {
+            ymin = v[1];
+        }
+        if v[1] > ymax {
+            ymax = v[1];
+        }
     }
     let row_lo = spec.j_min as f64;
     let row_hi = (spec.j_min + spec.ny as i32 - 1) as f64;
     // Rows j whose dilated strip [j·r − dil, (j+1)·r + dil] meets [ymin, ymax].
-    let jlo = (((ymin - dil) / r - 1.0 - EPS).ceil()).max(row_lo);
-    let jhi = (((ymax + dil) / r + EPS).floor()).min(row_hi);
+    let jlo = ceil((ymin - dil) * inv - 1.0 - EPS).max(row_lo);
+    let jhi = floor((ymax + dil) * inv + EPS).min(row_hi);
     if jlo > jhi {
         return;
     }
@@ -47,41 +74,63 @@ pub(crate) fn spans_of_piece(spec: &GridSpec, verts: &[Point], dil: f64, rr: &mu
     rr.lo.resize(nrows, f64::INFINITY);
     rr.hi.clear();
     rr.hi.resize(nrows, f64::NEG_INFINITY);
+    let (lo, hi) = (&mut rr.lo[..], &mut rr.hi[..]);
     let n = verts.len();
     for e in 0..n {
-        let (p, q) = (verts[e], verts[(e + 1) % n]);
+        let (p, q) = (verts[e], verts[if e + 1 == n { 0 } else { e + 1 }]);
         let (ey0, ey1) = (p[1].min(q[1]), p[1].max(q[1]));
-        let ja = ((((ey0 - dil) / r) - 1.0 - EPS).ceil() as i32).max(jlo);
-        let jb = ((((ey1 + dil) / r) + EPS).floor() as i32).min(jhi);
+        let ja = (ceil((ey0 - dil) * inv - 1.0 - EPS) as i32).max(jlo);
+        let jb = (floor((ey1 + dil) * inv + EPS) as i32).min(jhi);
         let dy = q[1] - p[1];
-        let slope = if dy != 0.0 { (q[0] - p[0]) / dy } else { 0.0 };
-        for j in ja..=jb {
-            let s0 = ey0.max(j as f64 * r - dil);
-            let s1 = ey1.min((j + 1) as f64 * r + dil);
-            if s0 > s1 + EPS * r {
-                continue;
+        // Coordinates are finite (validated), so plain comparisons replace the
+        // NaN-aware f64::min/max in this hot loop.
+        if dy == 0.0 {
+            let (xa, xb) = if p[0] < q[0] { (p[0], q[0]) } else { (q[0], p[0]) };
+            for j in ja..=jb {
+                let k = (j - jlo) as usize;
+                if xa < lo[k] {
+                    lo[k] = xa;
+                }
+                if xb > hi[k] {
+                    hi[k] = xb;
+                }
             }
-            let (xa, xb) = if dy == 0.0 {
-                (p[0].min(q[0]), p[0].max(q[0]))
-            } else {
-                let x0 = p[0] + (s0.min(s1) - p[1]) * slope;
-                let x1 = p[0] + (s1.max(s0) - p[1]) * slope;
-                (x0.min(x1), x0.max(x1))
-            };
+            continue;
+        }
+        let slope = (q[0] - p[0]) / dy;
+        for j in ja..=jb {
+            let mut s0 = j as f64 * r - dil;
+            if s0 < ey0 {
+                s0 = ey0;
+            }
+            let mut s1 = (j + 1) as f64 * r + dil;
+            if s1 > ey1 {
+                s1 = ey1;
+            }
+            if s1 < s0 {
+                s1 = s0;
+            }
+            let x0 = p[0] + (s0 - p[1]) * slope;
+            let x1 = p[0] + (s1 - p[1]) * slope;
+            let (xa, xb) = if x0 < x1 { (x0, x1) } else { (x1, x0) };
             let k = (j - jlo) as usize;
-            rr.lo[k] = rr.lo[k].min(xa);
-            rr.hi[k] = rr.hi[k].max(xb);
+            if xa < lo[k] {
+                lo[k] = xa;
+            }
+            if xb > hi[k] {
+                hi[k] = xb;
+            }
         }
     }
     let col_lo = spec.i_min as f64;
     let col_hi = (spec.i_min + spec.nx as i32 - 1) as f64;
     for k in 0..nrows {
-        let (xa, xb) = (rr.lo[k], rr.hi[k]);
+        let (xa, xb) = (lo[k], hi[k]);
         if xa > xb {
             continue;
         }
-        let ia = (((xa - dil) / r - 1.0 - EPS).ceil()).max(col_lo);
-        let ib = (((xb + dil) / r + EPS).floor()).min(col_hi);
+        let ia = ceil((xa - dil) * inv - 1.0 - EPS).max(col_lo);
+        let ib = floor((xb + dil) * inv + EPS).min(col_hi);
         if ia <= ib {
             out.push(Span { row: (jlo + k as i32 - spec.j_min) as u32, a: ia as i32, b: ib as i32 });
         }
@@ -120,6 +169,22 @@ impl Coverage {
             return;
         }
         let (a, b) = (s.a, s.b);
+        // Fast paths: a sweep mostly re-covers, or grows one interval at an end.
+        if let [(lo, hi)] = list[..] {
+            if a >= lo && b <= hi {
+                return;
+            }
+            if a <= hi + 1 && b >= lo - 1 {
+                if a < lo {
+                    emit(a, lo - 1);
+                }
+                if b > hi {
+                    emit(hi + 1, b);
+                }
+                list[0] = (lo.min(a), hi.max(b));
+                return;
+            }
+        }
         let mut i = 0;
         while i < list.len() && list[i].1 < a - 1 {
             i += 1;

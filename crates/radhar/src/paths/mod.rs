@@ -120,7 +120,16 @@ impl PathSet {
                 return Err(PathError::BadGenerator(format!("{name} = {x} must be finite and ≥ 0")));
             }
         }
-        let lin = |n: usize, m: f64, k: usize| if n == 1 { 0.0 } else { -m + 2.0 * m * k as f64 / (n - 1) as f64 };
+        // Exactly symmetric about 0 (mirror pairs (v, ω), (v, −ω) share one sweep).
+        let lin = |n: usize, m: f64, k: usize| -> f64 {
+            let half = |k: usize| -m + 2.0 * m * k as f64 / (n - 1) as f64;
+            match n {
+                1 => 0.0,
+                _ if 2 * k + 1 == n => 0.0,
+                _ if 2 * k + 1 > n => -half(n - 1 - k),
+                _ => half(k),
+            }
+        };
         let mut paths = Vec::with_capacity(nv * nw);
         for a in 0..nv {
             for b in 0..nw {
@@ -177,6 +186,8 @@ mod tests {
         assert!(p.paths().iter().any(|q| q.v == 0.0 && q.omega != 0.0));
         assert!(p.paths().iter().all(|q| q.v.abs() <= 1.0 && q.omega.abs() <= 1.0 && q.horizon == 4.0));
         assert_eq!(PathSet::paper_200().len(), 200);
+        // Values are exactly symmetric, so mirror pairs exist exactly.
+        assert!(p.paths().iter().all(|q| p.paths().contains(&CircularPath { omega: -q.omega, ..*q })));
         // An odd ω count puts (0, 0) on the grid; it is left out.
         assert_eq!(PathSet::grid(3, 3, 1.0, 1.0, 1.0).unwrap().len(), 8);
     }
