@@ -82,11 +82,28 @@ fn table_is_never_late_and_at_most_one_cell_early() {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (mut checked, mut contacts) = (0usize, 0usize);
     for case in 0..cases {
-        let fp = random_footprint(&mut rng);
-        let paths = PathSet::new((0..3).map(|_| random_path(&mut rng)).collect()).unwrap();
+        // One scene in three is mirror-symmetric (a footprint symmetric about the x
+        // axis, paths (v, ±ω), a centred grid): the table reflects one sweep of each
+        // pair there, and that must hold to the same promise.
+        let symmetric = rng.random_range(0..3) == 0;
+        let (fp, paths) = if symmetric {
+            let (a, b) = (rng.random_range(0.1..0.6), rng.random_range(0.05..0.4));
+            let x0 = rng.random_range(-0.4..0.0);
+            let fp = Footprint::from_vertices(vec![[x0, -b], [a, -b * 0.6], [a, b * 0.6], [x0, b]]).unwrap();
+            let p = random_path(&mut rng);
+            let q = random_path(&mut rng);
+            let mirror = |c: CircularPath| CircularPath { omega: -c.omega, ..c };
+            (fp, PathSet::new(vec![p, mirror(p), q]).unwrap())
+        } else {
+            (random_footprint(&mut rng), PathSet::new((0..3).map(|_| random_path(&mut rng)).collect()).unwrap())
+        };
         let r = [0.02, 0.03, 0.05][rng.random_range(0..3)];
         let reach = fp.radius() + paths.paths().iter().map(|p| p.v.abs() * p.horizon).fold(0.0, f64::max) + 0.2;
-        let spec = GridSpec::covering(r, -reach, -reach, reach, reach).unwrap();
+        let spec = if symmetric {
+            GridSpec::centred(r, 2.0 * reach, 2.0 * reach).unwrap()
+        } else {
+            GridSpec::covering(r, -reach, -reach, reach, reach).unwrap()
+        };
         let table = CollisionTable::build(&paths, std::slice::from_ref(&fp), &spec).unwrap();
         // Occupied cells near where the footprint goes, and a few anywhere.
         let mut pts: Vec<Point> = Vec::new();

@@ -172,8 +172,12 @@ impl Motion {
         let a0 = (p0[1] - centre[1]).atan2(p0[0] - centre[0]);
         let a1 = (q[1] - centre[1]).atan2(q[0] - centre[0]);
         let tau = std::f64::consts::TAU;
-        let mut d = (a1 - a0) * rate.signum();
-        d = d.rem_euclid(tau);
+        let mut d = ((a1 - a0) * rate.signum()).rem_euclid(tau);
+        // A point that starts on the target shows an angle a rounding error short of
+        // a full turn: that is the start, not a turn later.
+        if d > tau - 1e-9 {
+            d = 0.0;
+        }
         let period = tau / rate.abs();
         let mut t = d / rate.abs();
         // The first passage at or after t_start.
@@ -255,7 +259,8 @@ pub fn first_contact(
         let world0: Vec<Point> = verts.iter().map(|&v| pose0.transform(v)).collect();
         let start_world: Vec<Point> = verts.iter().map(|&v| path.pose_at(0.0).transform(v)).collect();
         for &b in boxes {
-            if polygon_box_distance(&world0, b) <= grow {
+            // A touch at the start within rounding (1e-12 m) is a touch.
+            if polygon_box_distance(&world0, b) <= grow + 1e-12 {
                 return Some(t_start);
             }
             // Footprint vertices (world frame) against the box's edges (offset).
@@ -335,6 +340,15 @@ mod tests {
             }
         }
         assert!((t - ts.unwrap()).abs() < 2e-5, "{t} vs {ts:?}");
+    }
+
+    #[test]
+    fn touching_at_the_start_within_rounding_is_a_touch() {
+        // The box sits exactly `grow` below the footprint's bottom edge (0.3 − 0.25
+        // is 0.05 plus a rounding error): grown by 0.05 m it touches at once.
+        let fp = Footprint::from_vertices(vec![[-0.5, -0.25], [0.2, -0.25], [0.2, 0.25], [-0.5, 0.25]]).unwrap();
+        let p = CircularPath { v: -0.81, omega: 0.48, horizon: 1.7 };
+        assert_eq!(first_contact(&p, &fp, &[[-0.30, -0.35, -0.25, -0.30]], 0.05, 0.0), Some(0.0));
     }
 
     #[test]
