@@ -16,7 +16,12 @@ fn main() {
     let table = CollisionTable::build(&paths, &[Footprint::wheelchair()], &spec).expect("builds");
     let build_s = t0.elapsed().as_secs_f64();
     let stats = table.stats();
-    println!("built in {build_s:.3} s: {stats:?}");
+    println!(
+        "built in {build_s:.3} s: {} entries in {} windows, {:.2} MB",
+        stats.entries,
+        stats.windows,
+        stats.bytes as f64 / 1e6
+    );
 
     // Walls at y = ±0.9 m, a 0.4 m box 2 m ahead.
     let mut pts = Vec::new();
@@ -41,7 +46,8 @@ fn main() {
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let free_paths = free.iter().filter(|&&t| t >= 4.0).count();
-    println!("visits (windows, entries): {:?}", table.visit_counts(occ.cells(), 0));
+    let (windows, entries) = table.visit_counts(occ.cells(), 0);
+    println!("the query visits {windows} windows holding {entries} (cell, path) entries");
     println!(
         "corridor: {} occupied cells, query median {:.2} µs (min {:.2}), {} of {} paths free for 4 s",
         occ.cells().len(),
@@ -51,5 +57,3 @@ fn main() {
         paths.len()
     );
 }
-#[allow(dead_code)]
-fn unused() {}

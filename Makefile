@@ -1,0 +1,73 @@
+# radhar's front door. `make help` lists the targets.
+SHELL := bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+VENV   := .venv
+PY     := $(VENV)/bin/python
+BIN    := $(VENV)/bin
+# Real maps and logs made by others, read in place (never copied into the repo).
+export RADHAR_DATA ?= $(abspath ../shared/data)
+# Randomized tests: count and seed (`make test-random CASES=20000 SEED=7`).
+CASES ?= 20000
+SEED  ?= 2012
+BENCH_OUT ?= bench-results
+
+RUST_SOURCES := $(shell find crates bindings/python/src -name '*.rs') Cargo.toml Cargo.lock \
+                crates/radhar/Cargo.toml bindings/python/Cargo.toml bindings/python/pyproject.toml
+
+.PHONY: help setup develop test lint test-rust test-python test-random bench bench-rust peers clean
+
+help: ## Show this help
+	@echo "radhar: semi-autonomous wheelchair navigation"
+	@echo
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
+
+$(VENV)/.tools: requirements-dev.txt
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -r requirements-dev.txt
+	touch $@
+
+$(VENV)/.built: $(VENV)/.tools $(RUST_SOURCES)
+	cd bindings/python && VIRTUAL_ENV=$(abspath $(VENV)) ../../$(BIN)/maturin develop --release --quiet
+	touch $@
+
+setup: $(VENV)/.tools ## Create the Python venv with the build and test tools
+
+develop: $(VENV)/.built ## Build the Rust core and install the Python package into .venv
+
+test: develop lint test-rust test-python ## Set everything up, then run every check (CI runs this)
+
+lint: $(VENV)/.tools ## cargo fmt --check, clippy -D warnings, ruff, stub check
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets --quiet -- -D warnings
+	$(BIN)/ruff check bindings/python
+	$(BIN)/ruff format --check bindings/python
+
+test-rust: ## cargo test of the core (unit, randomized, doc tests)
+	cargo test -p radhar --quiet
+
+test-python: develop ## pytest of the Python package
+	$(BIN)/pytest -q bindings/python/tests
+
+test-random: ## The randomized table-vs-reference tests with CASES and SEED
+	RADHAR_TEST_CASES=$(CASES) RADHAR_TEST_SEED=$(SEED) cargo test -p radhar --release --test collision_reference -- --nocapture
+
+peers: ## Install the benchmark's peer (MRPT, Debian's libmrpt-nav-dev) if possible
+	@if ! dpkg -s libmrpt-nav-dev >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    (apt-get update -qq && apt-get install -y -qq libmrpt-nav-dev cmake g++ >/dev/null) \
+	      || echo "radhar: could not install libmrpt-nav-dev; the benchmark runs without its peer"; \
+	  else echo "radhar: libmrpt-nav-dev is not installed; the benchmark runs without its peer"; fi; \
+	fi
+
+bench: develop peers ## Set everything up, then run the main job: radhar bench collision
+	$(BIN)/radhar bench collision --out $(BENCH_OUT)
+
+bench-rust: ## Criterion benchmarks of the core's kernels
+	cargo bench -p radhar --bench collision
+
+clean: ## Remove build outputs and the venv
+	cargo clean
+	rm -rf $(VENV) $(BENCH_OUT) .cache
