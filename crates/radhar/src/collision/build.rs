@@ -217,8 +217,15 @@ pub(super) fn dwell_bin(d: f32, lo: f32, scale: f32) -> usize {
 
 /// For each internal path, the internal index of its mirror image (v, −ω) when the
 /// sweep may be reflected instead of swept: the footprint is symmetric about the x
-/// axis and the grid's rows are symmetric about y = 0 (row j ↔ row −1−j).
-fn mirror_partners(spec: &GridSpec, paths: &PathSet, order: &[u16], footprint: &Footprint) -> Vec<Option<usize>> {
+/// axis, the grid's rows are symmetric about y = 0 (row j ↔ row −1−j), and the two
+/// paths are sampled alike.
+fn mirror_partners(
+    spec: &GridSpec,
+    paths: &PathSet,
+    order: &[u16],
+    samplings: &[Sampling],
+    footprint: &Footprint,
+) -> Vec<Option<usize>> {
     let mut none = vec![None; order.len()];
     let grid_symmetric = spec.ny % 2 == 0 && spec.j_min == -(spec.ny as i32 / 2);
     let mirrored = |p: &crate::geometry::Polygon| -> Vec<Point> { p.vertices().iter().map(|v| [v[0], -v[1]]).collect() };
@@ -238,7 +245,10 @@ fn mirror_partners(spec: &GridSpec, paths: &PathSet, order: &[u16], footprint: &
         let p = &paths.paths()[order[k] as usize];
         if p.omega != 0.0 {
             let want = (p.v.to_bits(), (-p.omega).to_bits(), p.horizon.to_bits());
-            *slot = index.get(&want).copied().filter(|&m| m != k);
+            // The pair must also share its pose steps: another, asymmetric footprint
+            // in the table may make one path's fastest point faster than its mirror's.
+            let same_steps = |m: usize| samplings[m].steps == samplings[k].steps && samplings[m].dt == samplings[k].dt;
+            *slot = index.get(&want).copied().filter(|&m| m != k && same_steps(m));
         }
     }
     none
@@ -389,7 +399,7 @@ fn build_layer(
     }
     // Mirror pairs: with a footprint and grid symmetric about the x axis, the sweep
     // of (v, −ω) is the mirror image of that of (v, ω); sweep one, reflect the other.
-    let mirror = mirror_partners(spec, paths, order, footprint);
+    let mirror = mirror_partners(spec, paths, order, samplings, footprint);
     let swept: Vec<Option<PathEntries>> = order
         .par_iter()
         .zip(samplings.par_iter())

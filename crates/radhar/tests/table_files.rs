@@ -1,0 +1,122 @@
+//! Table files and the cache: round trips, refusals, rebuilds; and the clearance.
+
+use radhar::collision::{CacheStatus, ClearanceScratch, CollisionTable, QueryScratch, TableIoError};
+use radhar::geometry::Footprint;
+use radhar::grid::{GridSpec, Occupancy, TimedCell};
+use radhar::paths::PathSet;
+
+fn small() -> (PathSet, Vec<Footprint>, GridSpec) {
+    (
+        PathSet::grid(5, 8, 1.0, 1.0, 2.0).unwrap(),
+        vec![Footprint::wheelchair(), Footprint::wheelchair_arm_out_left()],
+        GridSpec::centred(0.05, 6.0, 5.0).unwrap(),
+    )
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("radhar-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn answers(t: &CollisionTable, spec: &GridSpec) -> Vec<f32> {
+    let mut occ = Occupancy::from_points(spec, &[[1.0, 0.3], [-1.2, -0.5], [0.2, 0.9]]).unwrap();
+    occ.set_timed(&[TimedCell { cell: spec.cell_of([0.9, -0.2]).unwrap(), t0: 0.5, t1: 1.0 }]).unwrap();
+    let mut out = vec![0f32; t.len() * 2];
+    let (a, b) = out.split_at_mut(t.len());
+    t.query(&occ, 0, &mut QueryScratch::default(), a).unwrap();
+    t.query(&occ, 1, &mut QueryScratch::default(), b).unwrap();
+    out
+}
+
+#[test]
+fn save_load_round_trip() {
+    let (p, f, s) = small();
+    let t = CollisionTable::build(&p, &f, &s).unwrap();
+    let d = tmp("rt");
+    let file = d.join("t.rct");
+    t.save(&file).unwrap();
+    let u = CollisionTable::load(&file).unwrap();
+    assert_eq!(t, u);
+    assert_eq!(answers(&t, &s), answers(&u, &s));
+    assert!(CollisionTable::load_matching(&file, &p, &f, &s).is_ok());
+}
+
+#[test]
+fn spoiled_files_are_refused() {
+    let (p, f, s) = small();
+    let t = CollisionTable::build(&p, &f, &s).unwrap();
+    let d = tmp("spoiled");
+    let file = d.join("t.rct");
+    t.save(&file).unwrap();
+    let bytes = std::fs::read(&file).unwrap();
+    let check = |b: &[u8], want: &str| {
+        std::fs::write(&file, b).unwrap();
+        match CollisionTable::load(&file) {
+            Err(TableIoError::Corrupt { path, why }) => {
+                assert_eq!(path, file);
+                assert!(why.contains(want), "{why:?} lacks {want:?}");
+            }
+            other => panic!("expected a refusal, got {other:?}"),
+        }
+    };
+    check(&bytes[..bytes.len() / 2], "checksum");
+    let mut flipped = bytes.clone();
+    flipped[bytes.len() / 3] ^= 0x40;
+    check(&flipped, "checksum");
+    check(b"not a table at all, just text", "magic");
+    let mut version = bytes.clone();
+    version[8] = 99;
+    check(&version, "version");
+    let e = CollisionTable::load(&d.join("missing.rct")).unwrap_err();
+    assert!(matches!(e, TableIoError::Io { .. }) && e.to_string().contains("missing.rct"));
+    // A sound file for other parameters.
+    std::fs::write(&file, &bytes).unwrap();
+    let other = PathSet::grid(3, 8, 1.0, 1.0, 2.0).unwrap();
+    let e = CollisionTable::load_matching(&file, &other, &f, &s).unwrap_err();
+    assert!(matches!(e, TableIoError::Mismatch { what: "paths", .. }), "{e}");
+}
+
+#[test]
+fn the_cache_builds_loads_and_rebuilds() {
+    let (p, f, s) = small();
+    let d = tmp("cache");
+    let (t1, st) = CollisionTable::cached(&d, &p, &f, &s).unwrap();
+    assert_eq!(st, CacheStatus::Built);
+    let (t2, st) = CollisionTable::cached(&d, &p, &f, &s).unwrap();
+    assert_eq!(st, CacheStatus::Loaded);
+    assert_eq!(t1, t2);
+    let file = d.join(CollisionTable::cache_name(&p, &f, &s));
+    let mut b = std::fs::read(&file).unwrap();
+    b.truncate(b.len() - 10);
+    std::fs::write(&file, b).unwrap();
+    let (t3, st) = CollisionTable::cached(&d, &p, &f, &s).unwrap();
+    assert!(matches!(st, CacheStatus::Rebuilt(ref why) if why.contains("checksum")), "{st:?}");
+    assert_eq!(t1, t3);
+    assert_eq!(CollisionTable::cached(&d, &p, &f, &s).unwrap().1, CacheStatus::Loaded);
+}
+
+#[test]
+fn clearance_measures_the_gap_beside_a_straight_path() {
+    // A wall 0.50 m to the left of the chair's side (y = 0.33 m), along x in [0, 3] m.
+    let spec = GridSpec::centred(0.02, 8.0, 4.0).unwrap();
+    let paths = PathSet::from_triples(&[[1.0, 0.0, 2.0], [0.0, 1.0, 1.0]]).unwrap();
+    let t = CollisionTable::build(&paths, &[Footprint::wheelchair()], &spec).unwrap();
+    let wall: Vec<[f64; 2]> = (0..150).map(|k| [0.01 + 0.02 * k as f64, 0.83 + 0.01]).collect();
+    let occ = Occupancy::from_points(&spec, &wall).unwrap();
+    let mut free = vec![0f32; 2];
+    t.query(&occ, 0, &mut QueryScratch::default(), &mut free).unwrap();
+    assert_eq!(free[0], 2.0, "the straight path passes the wall");
+    let mut clear = vec![0f32; 2];
+    t.clearance(&occ, 0, &free, &mut ClearanceScratch::default(), &mut clear).unwrap();
+    // The wall's cell row starts at y = 0.84 m: a gap of 0.51 m, to within a cell.
+    assert!((clear[0] - 0.51).abs() <= 0.03, "clearance {}", clear[0]);
+    // Turning on the spot by 1 rad to the left lifts the front-left corner (0.18, 0.33),
+    // 0.376 m from the axle, to y = 0.376 m as it passes 90°: a gap of 0.464 m.
+    let corner = 0.18f32.hypot(0.33);
+    assert!((clear[1] - (0.84 - corner)).abs() <= 0.03, "clearance {}", clear[1]);
+    // No obstacle: infinite clearance.
+    t.clearance(&Occupancy::empty(&spec), 0, &free, &mut ClearanceScratch::default(), &mut clear).unwrap();
+    assert!(clear.iter().all(|c| c.is_infinite()));
+}
