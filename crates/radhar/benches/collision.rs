@@ -31,7 +31,9 @@ fn scattered(spec: &GridSpec, fp: &Footprint, n: usize) -> Occupancy {
     let mut cells = Vec::with_capacity(n);
     let mut x: u64 = 12345;
     while cells.len() < n {
-        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         let c = ((x >> 33) % spec.cells() as u64) as u32;
         let b = spec.cell_box(c);
         if !fp.contains([(b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0]) {
@@ -48,10 +50,17 @@ fn bench(c: &mut Criterion) {
     let table = CollisionTable::build(&paths, std::slice::from_ref(&fp), &spec).unwrap();
     let mut scratch = QueryScratch::default();
     let mut out = vec![0f32; paths.len()];
-    let scenes = [("corridor", corridor(&spec)), ("scattered_20000", scattered(&spec, &fp, 20_000))];
+    let scenes = [
+        ("corridor", corridor(&spec)),
+        ("scattered_20000", scattered(&spec, &fp, 20_000)),
+    ];
     for (name, occ) in &scenes {
         c.bench_function(&format!("query_1000_{name}"), |b| {
-            b.iter(|| table.query(black_box(occ), 0, &mut scratch, &mut out).unwrap())
+            b.iter(|| {
+                table
+                    .query(black_box(occ), 0, &mut scratch, &mut out)
+                    .unwrap()
+            })
         });
     }
     let mut g = c.benchmark_group("build");

@@ -41,7 +41,9 @@ fn main() {
     let mut times = Vec::new();
     for _ in 0..2000 {
         let t = Instant::now();
-        table.query(&occ, 0, &mut scratch, &mut free).expect("query");
+        table
+            .query(&occ, 0, &mut scratch, &mut free)
+            .expect("query");
         times.push(t.elapsed().as_secs_f64() * 1e6);
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());

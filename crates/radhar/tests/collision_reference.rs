@@ -12,15 +12,18 @@
 //! Count and seed come from the command line:
 //! `RADHAR_TEST_CASES=20000 RADHAR_TEST_SEED=7 cargo test --test collision_reference`.
 
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use radhar::collision::{reference::first_contact, CollisionTable, QueryScratch};
 use radhar::geometry::{Footprint, Point, Polygon};
 use radhar::grid::{GridSpec, Occupancy, TimedCell};
 use radhar::paths::{CircularPath, PathSet};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 fn env(name: &str, default: u64) -> u64 {
-    std::env::var(name).ok().and_then(|s| s.parse().ok()).unwrap_or(default)
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
 }
 
 /// Slack for f32 times [s].
@@ -33,9 +36,14 @@ fn random_footprint(rng: &mut ChaCha8Rng) -> Footprint {
             // Convex: points on an ellipse at sorted angles.
             let (a, b) = (rng.random_range(0.1..0.6), rng.random_range(0.1..0.5));
             let n = rng.random_range(3..9);
-            let mut th: Vec<f64> = (0..n).map(|_| rng.random_range(0.0..std::f64::consts::TAU)).collect();
+            let mut th: Vec<f64> = (0..n)
+                .map(|_| rng.random_range(0.0..std::f64::consts::TAU))
+                .collect();
             th.sort_by(f64::total_cmp);
-            let v: Vec<Point> = th.iter().map(|t| [cx + a * t.cos(), cy + b * t.sin()]).collect();
+            let v: Vec<Point> = th
+                .iter()
+                .map(|t| [cx + a * t.cos(), cy + b * t.sin()])
+                .collect();
             Footprint::from_vertices(v).unwrap_or_else(|_| Footprint::wheelchair())
         }
         1 => {
@@ -44,7 +52,8 @@ fn random_footprint(rng: &mut ChaCha8Rng) -> Footprint {
             let r = rng.random_range(0.2..0.6);
             let v: Vec<Point> = (0..n)
                 .map(|k| {
-                    let t = std::f64::consts::TAU * (k as f64 + rng.random_range(0.0..0.6)) / n as f64;
+                    let t =
+                        std::f64::consts::TAU * (k as f64 + rng.random_range(0.0..0.6)) / n as f64;
                     let rr = r * rng.random_range(0.35..1.0);
                     [cx + rr * t.cos(), cy + rr * t.sin()]
                 })
@@ -55,7 +64,13 @@ fn random_footprint(rng: &mut ChaCha8Rng) -> Footprint {
             // Two overlapping rectangles: a chair with an arm out.
             let body = Polygon::rectangle(-0.5, -0.25, 0.2, 0.25).unwrap();
             let y = rng.random_range(0.2..0.3);
-            let arm = Polygon::rectangle(-0.2, y, rng.random_range(-0.1..0.1), y + rng.random_range(0.05..0.2)).unwrap();
+            let arm = Polygon::rectangle(
+                -0.2,
+                y,
+                rng.random_range(-0.1..0.1),
+                y + rng.random_range(0.05..0.2),
+            )
+            .unwrap();
             Footprint::new(vec![body, arm]).unwrap()
         }
     }
@@ -72,7 +87,11 @@ fn random_path(rng: &mut ChaCha8Rng) -> CircularPath {
     if v == 0.0 && omega == 0.0 {
         omega = 0.5;
     }
-    CircularPath { v, omega, horizon: rng.random_range(0.3..2.5) }
+    CircularPath {
+        v,
+        omega,
+        horizon: rng.random_range(0.3..2.5),
+    }
 }
 
 #[test]
@@ -89,16 +108,29 @@ fn table_is_never_late_and_at_most_one_cell_early() {
         let (fp, paths) = if symmetric {
             let (a, b) = (rng.random_range(0.1..0.6), rng.random_range(0.05..0.4));
             let x0 = rng.random_range(-0.4..0.0);
-            let fp = Footprint::from_vertices(vec![[x0, -b], [a, -b * 0.6], [a, b * 0.6], [x0, b]]).unwrap();
+            let fp = Footprint::from_vertices(vec![[x0, -b], [a, -b * 0.6], [a, b * 0.6], [x0, b]])
+                .unwrap();
             let p = random_path(&mut rng);
             let q = random_path(&mut rng);
-            let mirror = |c: CircularPath| CircularPath { omega: -c.omega, ..c };
+            let mirror = |c: CircularPath| CircularPath {
+                omega: -c.omega,
+                ..c
+            };
             (fp, PathSet::new(vec![p, mirror(p), q]).unwrap())
         } else {
-            (random_footprint(&mut rng), PathSet::new((0..3).map(|_| random_path(&mut rng)).collect()).unwrap())
+            (
+                random_footprint(&mut rng),
+                PathSet::new((0..3).map(|_| random_path(&mut rng)).collect()).unwrap(),
+            )
         };
         let r = [0.02, 0.03, 0.05][rng.random_range(0..3)];
-        let reach = fp.radius() + paths.paths().iter().map(|p| p.v.abs() * p.horizon).fold(0.0, f64::max) + 0.2;
+        let reach = fp.radius()
+            + paths
+                .paths()
+                .iter()
+                .map(|p| p.v.abs() * p.horizon)
+                .fold(0.0, f64::max)
+            + 0.2;
         let spec = if symmetric {
             GridSpec::centred(r, 2.0 * reach, 2.0 * reach).unwrap()
         } else {
@@ -113,20 +145,33 @@ fn table_is_never_late_and_at_most_one_cell_early() {
             let verts: Vec<Point> = fp.vertices().collect();
             let v = verts[rng.random_range(0..verts.len())];
             let w = pose.transform(v);
-            pts.push([w[0] + rng.random_range(-0.1..0.1), w[1] + rng.random_range(-0.1..0.1)]);
+            pts.push([
+                w[0] + rng.random_range(-0.1..0.1),
+                w[1] + rng.random_range(-0.1..0.1),
+            ]);
         }
         if rng.random_range(0..3) == 0 {
-            pts.push([rng.random_range(-reach..reach), rng.random_range(-reach..reach)]);
+            pts.push([
+                rng.random_range(-reach..reach),
+                rng.random_range(-reach..reach),
+            ]);
         }
         let occ = Occupancy::from_points(&spec, &pts).unwrap();
         let boxes: Vec<[f64; 4]> = occ.cells().iter().map(|&c| spec.cell_box(c)).collect();
         let mut out = vec![0f32; 3];
-        table.query(&occ, 0, &mut QueryScratch::default(), &mut out).unwrap();
+        table
+            .query(&occ, 0, &mut QueryScratch::default(), &mut out)
+            .unwrap();
         for (k, p) in paths.paths().iter().enumerate() {
             let t = out[k] as f64;
             let exact = first_contact(p, &fp, &boxes, 0.0, 0.0);
             let grown = first_contact(p, &fp, &boxes, r, 0.0);
-            let ctx = || format!("seed {seed} case {case} path {k} {p:?} r {r} fp {fp:?} cells {:?}", occ.cells());
+            let ctx = || {
+                format!(
+                    "seed {seed} case {case} path {k} {p:?} r {r} fp {fp:?} cells {:?}",
+                    occ.cells()
+                )
+            };
             if let Some(te) = exact {
                 contacts += 1;
                 assert!(t <= te + TOL, "late: table {t} > exact {te}; {}", ctx());
@@ -135,13 +180,22 @@ fn table_is_never_late_and_at_most_one_cell_early() {
             }
             match grown {
                 Some(tg) => assert!(t >= tg - TOL, "early: table {t} < grown {tg}; {}", ctx()),
-                None => assert!((t - p.horizon).abs() <= TOL, "blocked though the grown footprint is free: {t}; {}", ctx()),
+                None => assert!(
+                    (t - p.horizon).abs() <= TOL,
+                    "blocked though the grown footprint is free: {t}; {}",
+                    ctx()
+                ),
             }
             checked += 1;
         }
     }
-    println!("checked {checked} paths ({contacts} with a contact) over {cases} scenes, seed {seed}");
-    assert!(contacts * 4 > checked, "too few contacts ({contacts} of {checked}) for the test to mean much");
+    println!(
+        "checked {checked} paths ({contacts} with a contact) over {cases} scenes, seed {seed}"
+    );
+    assert!(
+        contacts * 4 > checked,
+        "too few contacts ({contacts} of {checked}) for the test to mean much"
+    );
 }
 
 #[test]
@@ -158,20 +212,29 @@ fn timed_cells_block_only_inside_their_window() {
         let spec = GridSpec::covering(r, -reach, -reach, reach, reach).unwrap();
         let table = CollisionTable::build(&paths, std::slice::from_ref(&fp), &spec).unwrap();
         let p0 = &paths.paths()[rng.random_range(0..3)];
-        let w = p0.pose_at(rng.random_range(0.0..p0.horizon)).transform([rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3)]);
-        let Some(cell) = spec.cell_of(w) else { continue };
+        let w = p0
+            .pose_at(rng.random_range(0.0..p0.horizon))
+            .transform([rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3)]);
+        let Some(cell) = spec.cell_of(w) else {
+            continue;
+        };
         let t0 = rng.random_range(0.0..2.0f32);
         let t1 = t0 + rng.random_range(0.0..1.0f32);
         let mut occ = Occupancy::empty(&spec);
         occ.set_timed(&[TimedCell { cell, t0, t1 }]).unwrap();
         let mut out = vec![0f32; 3];
-        table.query(&occ, 0, &mut QueryScratch::default(), &mut out).unwrap();
+        table
+            .query(&occ, 0, &mut QueryScratch::default(), &mut out)
+            .unwrap();
         let boxes = [spec.cell_box(cell)];
         for (k, p) in paths.paths().iter().enumerate() {
             let t = out[k] as f64;
             // The exact contact inside the window: first touch at or after t0, if by t1.
-            let exact = first_contact(p, &fp, &boxes, 0.0, t0 as f64).filter(|&te| te <= t1 as f64 + 1e-9);
-            let ctx = || format!("seed {seed} case {case} path {k} {p:?} window [{t0}, {t1}] cell {cell}");
+            let exact =
+                first_contact(p, &fp, &boxes, 0.0, t0 as f64).filter(|&te| te <= t1 as f64 + 1e-9);
+            let ctx = || {
+                format!("seed {seed} case {case} path {k} {p:?} window [{t0}, {t1}] cell {cell}")
+            };
             if let Some(te) = exact {
                 assert!(t <= te + TOL, "late: table {t} > exact {te}; {}", ctx());
                 blocked += 1;
@@ -179,11 +242,19 @@ fn timed_cells_block_only_inside_their_window() {
             // A cell the grown footprint never reaches never blocks; and a blocked
             // path is blocked no earlier than the window opens.
             if first_contact(p, &fp, &boxes, r, 0.0).is_none() {
-                assert!((t - p.horizon).abs() <= TOL, "blocked by an unreachable cell; {}", ctx());
+                assert!(
+                    (t - p.horizon).abs() <= TOL,
+                    "blocked by an unreachable cell; {}",
+                    ctx()
+                );
                 passed += 1;
             }
             if t < p.horizon - TOL {
-                assert!(t >= t0 as f64 - TOL, "blocked before the window: {t} < {t0}; {}", ctx());
+                assert!(
+                    t >= t0 as f64 - TOL,
+                    "blocked before the window: {t} < {t0}; {}",
+                    ctx()
+                );
             }
         }
     }

@@ -1,6 +1,8 @@
 //! Table files and the cache: round trips, refusals, rebuilds; and the clearance.
 
-use radhar::collision::{CacheStatus, ClearanceScratch, CollisionTable, QueryScratch, TableIoError};
+use radhar::collision::{
+    CacheStatus, ClearanceScratch, CollisionTable, QueryScratch, TableIoError,
+};
 use radhar::geometry::Footprint;
 use radhar::grid::{GridSpec, Occupancy, TimedCell};
 use radhar::paths::PathSet;
@@ -8,7 +10,10 @@ use radhar::paths::PathSet;
 fn small() -> (PathSet, Vec<Footprint>, GridSpec) {
     (
         PathSet::grid(5, 8, 1.0, 1.0, 2.0).unwrap(),
-        vec![Footprint::wheelchair(), Footprint::wheelchair_arm_out_left()],
+        vec![
+            Footprint::wheelchair(),
+            Footprint::wheelchair_arm_out_left(),
+        ],
         GridSpec::centred(0.05, 6.0, 5.0).unwrap(),
     )
 }
@@ -22,7 +27,12 @@ fn tmp(name: &str) -> std::path::PathBuf {
 
 fn answers(t: &CollisionTable, spec: &GridSpec) -> Vec<f32> {
     let mut occ = Occupancy::from_points(spec, &[[1.0, 0.3], [-1.2, -0.5], [0.2, 0.9]]).unwrap();
-    occ.set_timed(&[TimedCell { cell: spec.cell_of([0.9, -0.2]).unwrap(), t0: 0.5, t1: 1.0 }]).unwrap();
+    occ.set_timed(&[TimedCell {
+        cell: spec.cell_of([0.9, -0.2]).unwrap(),
+        t0: 0.5,
+        t1: 1.0,
+    }])
+    .unwrap();
     let mut out = vec![0f32; t.len() * 2];
     let (a, b) = out.split_at_mut(t.len());
     t.query(&occ, 0, &mut QueryScratch::default(), a).unwrap();
@@ -75,7 +85,10 @@ fn spoiled_files_are_refused() {
     std::fs::write(&file, &bytes).unwrap();
     let other = PathSet::grid(3, 8, 1.0, 1.0, 2.0).unwrap();
     let e = CollisionTable::load_matching(&file, &other, &f, &s).unwrap_err();
-    assert!(matches!(e, TableIoError::Mismatch { what: "paths", .. }), "{e}");
+    assert!(
+        matches!(e, TableIoError::Mismatch { what: "paths", .. }),
+        "{e}"
+    );
 }
 
 #[test]
@@ -92,9 +105,15 @@ fn the_cache_builds_loads_and_rebuilds() {
     b.truncate(b.len() - 10);
     std::fs::write(&file, b).unwrap();
     let (t3, st) = CollisionTable::cached(&d, &p, &f, &s).unwrap();
-    assert!(matches!(st, CacheStatus::Rebuilt(ref why) if why.contains("checksum")), "{st:?}");
+    assert!(
+        matches!(st, CacheStatus::Rebuilt(ref why) if why.contains("checksum")),
+        "{st:?}"
+    );
     assert_eq!(t1, t3);
-    assert_eq!(CollisionTable::cached(&d, &p, &f, &s).unwrap().1, CacheStatus::Loaded);
+    assert_eq!(
+        CollisionTable::cached(&d, &p, &f, &s).unwrap().1,
+        CacheStatus::Loaded
+    );
 }
 
 #[test]
@@ -103,20 +122,35 @@ fn clearance_measures_the_gap_beside_a_straight_path() {
     let spec = GridSpec::centred(0.02, 8.0, 4.0).unwrap();
     let paths = PathSet::from_triples(&[[1.0, 0.0, 2.0], [0.0, 1.0, 1.0]]).unwrap();
     let t = CollisionTable::build(&paths, &[Footprint::wheelchair()], &spec).unwrap();
-    let wall: Vec<[f64; 2]> = (0..150).map(|k| [0.01 + 0.02 * k as f64, 0.83 + 0.01]).collect();
+    let wall: Vec<[f64; 2]> = (0..150)
+        .map(|k| [0.01 + 0.02 * k as f64, 0.83 + 0.01])
+        .collect();
     let occ = Occupancy::from_points(&spec, &wall).unwrap();
     let mut free = vec![0f32; 2];
-    t.query(&occ, 0, &mut QueryScratch::default(), &mut free).unwrap();
+    t.query(&occ, 0, &mut QueryScratch::default(), &mut free)
+        .unwrap();
     assert_eq!(free[0], 2.0, "the straight path passes the wall");
     let mut clear = vec![0f32; 2];
-    t.clearance(&occ, 0, &free, &mut ClearanceScratch::default(), &mut clear).unwrap();
+    t.clearance(&occ, 0, &free, &mut ClearanceScratch::default(), &mut clear)
+        .unwrap();
     // The wall's cell row starts at y = 0.84 m: a gap of 0.51 m, to within a cell.
     assert!((clear[0] - 0.51).abs() <= 0.03, "clearance {}", clear[0]);
     // Turning on the spot by 1 rad to the left lifts the front-left corner (0.18, 0.33),
     // 0.376 m from the axle, to y = 0.376 m as it passes 90°: a gap of 0.464 m.
     let corner = 0.18f32.hypot(0.33);
-    assert!((clear[1] - (0.84 - corner)).abs() <= 0.03, "clearance {}", clear[1]);
+    assert!(
+        (clear[1] - (0.84 - corner)).abs() <= 0.03,
+        "clearance {}",
+        clear[1]
+    );
     // No obstacle: infinite clearance.
-    t.clearance(&Occupancy::empty(&spec), 0, &free, &mut ClearanceScratch::default(), &mut clear).unwrap();
+    t.clearance(
+        &Occupancy::empty(&spec),
+        0,
+        &free,
+        &mut ClearanceScratch::default(),
+        &mut clear,
+    )
+    .unwrap();
     assert!(clear.iter().all(|c| c.is_infinite()));
 }

@@ -3,7 +3,9 @@
 use rayon::prelude::*;
 
 use super::raster::{spans_of_piece, Coverage, RowRanges, Span};
-use super::{dwell_coordinate, CollisionTable, Dwell, Layer, DWELL_ALL, DWELL_BINS, MAX_STEPS, PAD, WINDOW};
+use super::{
+    dwell_coordinate, CollisionTable, Dwell, Layer, DWELL_ALL, DWELL_BINS, MAX_STEPS, PAD, WINDOW,
+};
 use crate::geometry::{Footprint, Point};
 use crate::grid::GridSpec;
 use crate::paths::{CircularPath, PathSet};
@@ -28,7 +30,9 @@ pub enum BuildError {
         travel: f64,
     },
     /// The table would not fit the 32-bit offsets of its layout.
-    #[error("the table would hold {0} entries, more than 2³² − 1; use fewer paths or a coarser grid")]
+    #[error(
+        "the table would hold {0} entries, more than 2³² − 1; use fewer paths or a coarser grid"
+    )]
     TooLarge(usize),
 }
 
@@ -41,17 +45,34 @@ struct Sampling {
     dil: f64,
 }
 
-fn sampling(p: &CircularPath, fps: &[Footprint], r: f64, index: usize) -> Result<Sampling, BuildError> {
+fn sampling(
+    p: &CircularPath,
+    fps: &[Footprint],
+    r: f64,
+    index: usize,
+) -> Result<Sampling, BuildError> {
     // A rigid motion with constant twist moves each point at a constant speed, the
     // largest at a vertex (the farthest point from the centre of rotation).
-    let speed = fps.iter().flat_map(|f| f.vertices()).map(|v| p.point_speed(v)).fold(0.0, f64::max);
+    let speed = fps
+        .iter()
+        .flat_map(|f| f.vertices())
+        .map(|v| p.point_speed(v))
+        .fold(0.0, f64::max);
     let travel = speed * p.horizon;
     let steps = ((travel / (0.5 * r)).ceil() as usize).max(1);
     if steps > MAX_STEPS {
-        return Err(BuildError::PathTooLong { index, steps, travel });
+        return Err(BuildError::PathTooLong {
+            index,
+            steps,
+            travel,
+        });
     }
     let dt = p.horizon / steps as f64;
-    Ok(Sampling { steps, dt, dil: speed * dt })
+    Ok(Sampling {
+        steps,
+        dt,
+        dil: speed * dt,
+    })
 }
 
 /// Internal order: by turn rate, then speed, so that the paths crossing a cell form
@@ -67,7 +88,9 @@ fn internal_order(paths: &PathSet) -> Vec<u16> {
         let mut u = vals.clone();
         u.sort_by(f64::total_cmp);
         u.dedup();
-        vals.iter().map(|x| u.partition_point(|y| y < x)).collect::<Vec<_>>()
+        vals.iter()
+            .map(|x| u.partition_point(|y| y < x))
+            .collect::<Vec<_>>()
     };
     let vr = rank(p.iter().map(|q| q.v).collect());
     let wr = rank(p.iter().map(|q| q.omega).collect());
@@ -174,7 +197,12 @@ fn sweep_path(
     let r = spec.resolution;
     let coord = |c: u32| {
         let (i, j) = spec.ij(c);
-        dwell_coordinate(path.v, path.omega, (i as f64 + 0.5) * r, (j as f64 + 0.5) * r)
+        dwell_coordinate(
+            path.v,
+            path.omega,
+            (i as f64 + 0.5) * r,
+            (j as f64 + 0.5) * r,
+        )
     };
     w.coords.clear();
     w.coords.extend(w.cells.iter().map(|&c| coord(c) as f32));
@@ -201,7 +229,11 @@ fn sweep_path(
             *z = if to_horizon { DWELL_ALL } else { (*z).max(l) };
         } else {
             let m = &mut out.moving[bin];
-            *m = if to_horizon { DWELL_ALL } else { (*m).max(l - f) };
+            *m = if to_horizon {
+                DWELL_ALL
+            } else {
+                (*m).max(l - f)
+            };
             out.cells.push((c, f as i16));
         }
     }
@@ -227,11 +259,16 @@ fn mirror_partners(
     footprint: &Footprint,
 ) -> Vec<Option<usize>> {
     let mut none = vec![None; order.len()];
-    let grid_symmetric = spec.ny % 2 == 0 && spec.j_min == -(spec.ny as i32 / 2);
-    let mirrored = |p: &crate::geometry::Polygon| -> Vec<Point> { p.vertices().iter().map(|v| [v[0], -v[1]]).collect() };
+    let grid_symmetric = spec.ny.is_multiple_of(2) && spec.j_min == -(spec.ny as i32 / 2);
+    let mirrored = |p: &crate::geometry::Polygon| -> Vec<Point> {
+        p.vertices().iter().map(|v| [v[0], -v[1]]).collect()
+    };
     let fp_symmetric = footprint.polygons().iter().all(|p| {
         let m = mirrored(p);
-        footprint.polygons().iter().any(|q| same_vertex_set(q.vertices(), &m))
+        footprint
+            .polygons()
+            .iter()
+            .any(|q| same_vertex_set(q.vertices(), &m))
     });
     if !grid_symmetric || !fp_symmetric {
         return none;
@@ -240,15 +277,21 @@ fn mirror_partners(
         let p = &paths.paths()[order[k] as usize];
         (p.v.to_bits(), p.omega.to_bits(), p.horizon.to_bits())
     };
-    let index: std::collections::HashMap<_, usize> = (0..order.len()).map(|k| (key(k), k)).collect();
+    let index: std::collections::HashMap<_, usize> =
+        (0..order.len()).map(|k| (key(k), k)).collect();
     for (k, slot) in none.iter_mut().enumerate() {
         let p = &paths.paths()[order[k] as usize];
         if p.omega != 0.0 {
             let want = (p.v.to_bits(), (-p.omega).to_bits(), p.horizon.to_bits());
             // The pair must also share its pose steps: another, asymmetric footprint
             // in the table may make one path's fastest point faster than its mirror's.
-            let same_steps = |m: usize| samplings[m].steps == samplings[k].steps && samplings[m].dt == samplings[k].dt;
-            *slot = index.get(&want).copied().filter(|&m| m != k && same_steps(m));
+            let same_steps = |m: usize| {
+                samplings[m].steps == samplings[k].steps && samplings[m].dt == samplings[k].dt
+            };
+            *slot = index
+                .get(&want)
+                .copied()
+                .filter(|&m| m != k && same_steps(m));
         }
     }
     none
@@ -264,7 +307,11 @@ fn reflect(spec: &GridSpec, e: &PathEntries) -> PathEntries {
     let nx = spec.nx;
     let ny = spec.ny;
     PathEntries {
-        cells: e.cells.iter().map(|&(c, f)| ((ny - 1 - c / nx) * nx + c % nx, f)).collect(),
+        cells: e
+            .cells
+            .iter()
+            .map(|&(c, f)| ((ny - 1 - c / nx) * nx + c % nx, f))
+            .collect(),
         ..e.clone()
     }
 }
@@ -312,7 +359,11 @@ fn encode_cell(ent_path: &[u16], ent_step: &[i16], data: &mut Vec<u8>) -> Result
         data.extend_from_slice(&ent_step[i].to_le_bytes());
     }
     for &(_, _, s0, s1) in &wins {
-        data.extend((s0..s1).filter(|&i| narrow(i)).map(|i| (ent_step[i] as u16 - base) as u8));
+        data.extend(
+            (s0..s1)
+                .filter(|&i| narrow(i))
+                .map(|i| (ent_step[i] as u16 - base) as u8),
+        );
     }
     Ok(())
 }
@@ -354,7 +405,11 @@ impl CollisionTable {
     /// the fastest footprint point moves along the path; each pose's footprint grown
     /// by that step's displacement covers every cell swept until the next pose, so no
     /// collision is missed.
-    pub fn build(paths: &PathSet, footprints: &[Footprint], spec: &GridSpec) -> Result<Self, BuildError> {
+    pub fn build(
+        paths: &PathSet,
+        footprints: &[Footprint],
+        spec: &GridSpec,
+    ) -> Result<Self, BuildError> {
         if footprints.is_empty() {
             return Err(BuildError::NoFootprint);
         }
@@ -407,8 +462,9 @@ fn build_layer(
         .map_init(
             || Sweep::new(spec),
             |w, (k, (&u, &s))| {
-                (mirror[k].is_none_or(|m| m > k))
-                    .then(|| sweep_path(spec, &pieces, &paths.paths()[u as usize], s, &zero_mask, w))
+                (mirror[k].is_none_or(|m| m > k)).then(|| {
+                    sweep_path(spec, &pieces, &paths.paths()[u as usize], s, &zero_mask, w)
+                })
             },
         )
         .collect();
@@ -468,7 +524,11 @@ fn build_layer(
             let (mut offs, mut data) = (Vec::with_capacity(chunk), Vec::new());
             for c in c0..(c0 + chunk).min(ncells) {
                 offs.push(data.len() as u32);
-                encode_cell(&ent_path[count[c] as usize..count[c + 1] as usize], &ent_step[count[c] as usize..count[c + 1] as usize], &mut data)?;
+                encode_cell(
+                    &ent_path[count[c] as usize..count[c + 1] as usize],
+                    &ent_step[count[c] as usize..count[c + 1] as usize],
+                    &mut data,
+                )?;
             }
             Ok((offs, data))
         })
@@ -491,5 +551,12 @@ fn build_layer(
     data.extend_from_slice(&[0; PAD]);
     data.shrink_to_fit();
     let prune_interior = prunable(footprint, spec.resolution);
-    Ok(Layer { zero_mask, zero_cells, offsets, data, dwell, prune_interior })
+    Ok(Layer {
+        zero_mask,
+        zero_cells,
+        offsets,
+        data,
+        dwell,
+        prune_interior,
+    })
 }

@@ -34,7 +34,10 @@ impl CollisionTable {
     ) -> Result<(), QueryError> {
         self.layer(footprint)?;
         if occ.spec() != &self.spec {
-            return Err(QueryError::GridMismatch { got: *occ.spec(), want: self.spec });
+            return Err(QueryError::GridMismatch {
+                got: *occ.spec(),
+                want: self.spec,
+            });
         }
         check_len(free_time.len(), self.len())?;
         check_len(out.len(), self.len())?;
@@ -64,7 +67,10 @@ impl CollisionTable {
                         let n = ((pa[0] - pb[0]).hypot(pa[1] - pb[1]) / r).ceil().max(1.0) as usize;
                         for s in 0..=n {
                             let u = s as f64 / n as f64;
-                            best = best.min(at([pa[0] + u * (pb[0] - pa[0]), pa[1] + u * (pb[1] - pa[1])]));
+                            best = best.min(at([
+                                pa[0] + u * (pb[0] - pa[0]),
+                                pa[1] + u * (pb[1] - pa[1]),
+                            ]));
                         }
                     }
                 }

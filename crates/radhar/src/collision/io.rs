@@ -74,15 +74,25 @@ struct Header {
 
 fn params_of(paths: &PathSet, footprints: &[Footprint]) -> (Vec<[f64; 3]>, Vec<Vec<Vec<Point>>>) {
     (
-        paths.paths().iter().map(|p| [p.v, p.omega, p.horizon]).collect(),
-        footprints.iter().map(|f| f.polygons().iter().map(|p| p.vertices().to_vec()).collect()).collect(),
+        paths
+            .paths()
+            .iter()
+            .map(|p| [p.v, p.omega, p.horizon])
+            .collect(),
+        footprints
+            .iter()
+            .map(|f| f.polygons().iter().map(|p| p.vertices().to_vec()).collect())
+            .collect(),
     )
 }
 
 impl CollisionTable {
     /// Writes the table to `path`, atomically (a temporary file renamed into place).
     pub fn save(&self, path: &Path) -> Result<(), TableIoError> {
-        let io = |source| TableIoError::Io { path: path.to_path_buf(), source };
+        let io = |source| TableIoError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         let (paths, footprints) = params_of(&self.paths, &self.footprints);
         let header = Header {
             crate_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -104,8 +114,18 @@ impl CollisionTable {
             put_u32(&mut buf, &l.offsets);
             let data = &l.data[..l.data.len() - PAD];
             put(&mut buf, data, data.len());
-            put_u32(&mut buf, &l.dwell.lo.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
-            put_u32(&mut buf, &l.dwell.scale.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+            put_u32(
+                &mut buf,
+                &l.dwell.lo.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            );
+            put_u32(
+                &mut buf,
+                &l.dwell
+                    .scale
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>(),
+            );
             put_u16(&mut buf, &l.dwell.moving);
             put_u16(&mut buf, &l.dwell.zero);
         }
@@ -125,8 +145,14 @@ impl CollisionTable {
     /// Reads a table file, checking its version, checksum and every invariant that
     /// queries rely on; a file that fails any check is refused, never half-used.
     pub fn load(path: &Path) -> Result<Self, TableIoError> {
-        let bytes = std::fs::read(path).map_err(|source| TableIoError::Io { path: path.to_path_buf(), source })?;
-        parse(&bytes).map_err(|why| TableIoError::Corrupt { path: path.to_path_buf(), why })
+        let bytes = std::fs::read(path).map_err(|source| TableIoError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        parse(&bytes).map_err(|why| TableIoError::Corrupt {
+            path: path.to_path_buf(),
+            why,
+        })
     }
 
     /// Reads a table file and checks that it was built for exactly these parameters.
@@ -137,7 +163,10 @@ impl CollisionTable {
         spec: &GridSpec,
     ) -> Result<Self, TableIoError> {
         let t = Self::load(path)?;
-        let mismatch = |what| TableIoError::Mismatch { path: path.to_path_buf(), what };
+        let mismatch = |what| TableIoError::Mismatch {
+            path: path.to_path_buf(),
+            what,
+        };
         if &t.spec != spec {
             return Err(mismatch("grid"));
         }
@@ -154,9 +183,15 @@ impl CollisionTable {
     /// different parameters live side by side.
     pub fn cache_name(paths: &PathSet, footprints: &[Footprint], spec: &GridSpec) -> String {
         let (p, f) = params_of(paths, footprints);
-        let key = serde_json::to_vec(&(FORMAT_VERSION, env!("CARGO_PKG_VERSION"), spec, p, f)).expect("serialises");
+        let key = serde_json::to_vec(&(FORMAT_VERSION, env!("CARGO_PKG_VERSION"), spec, p, f))
+            .expect("serialises");
         let (a, b) = key.split_at(key.len() / 2);
-        format!("table-{:08x}{:08x}{:08x}.rct", crc32fast::hash(&key), crc32fast::hash(a), crc32fast::hash(b))
+        format!(
+            "table-{:08x}{:08x}{:08x}.rct",
+            crc32fast::hash(&key),
+            crc32fast::hash(a),
+            crc32fast::hash(b)
+        )
     }
 
     /// Loads the table for these parameters from `dir`, or builds it and saves it
@@ -170,7 +205,9 @@ impl CollisionTable {
         let file = dir.join(Self::cache_name(paths, footprints, spec));
         let status = match Self::load_matching(&file, paths, footprints, spec) {
             Ok(t) => return Ok((t, CacheStatus::Loaded)),
-            Err(TableIoError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
+            Err(TableIoError::Io { source, .. })
+                if source.kind() == std::io::ErrorKind::NotFound =>
+            {
                 CacheStatus::Built
             }
             Err(e) => CacheStatus::Rebuilt(e.to_string()),
@@ -204,18 +241,26 @@ struct Reader<'a> {
 impl<'a> Reader<'a> {
     fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], String> {
         if self.b.len() - self.at < n {
-            return Err(format!("truncated: {what} needs {n} bytes, {} left", self.b.len() - self.at));
+            return Err(format!(
+                "truncated: {what} needs {n} bytes, {} left",
+                self.b.len() - self.at
+            ));
         }
         let s = &self.b[self.at..self.at + n];
         self.at += n;
         Ok(s)
     }
     fn u32(&mut self, what: &str) -> Result<u32, String> {
-        Ok(u32::from_le_bytes(self.take(4, what)?.try_into().expect("4 bytes")))
+        Ok(u32::from_le_bytes(
+            self.take(4, what)?.try_into().expect("4 bytes"),
+        ))
     }
     fn array(&mut self, width: usize, what: &str) -> Result<&'a [u8], String> {
         let len = u64::from_le_bytes(self.take(8, what)?.try_into().expect("8 bytes"));
-        let n = usize::try_from(len).ok().and_then(|l| l.checked_mul(width)).ok_or(format!("{what}: bad length"))?;
+        let n = usize::try_from(len)
+            .ok()
+            .and_then(|l| l.checked_mul(width))
+            .ok_or(format!("{what}: bad length"))?;
         self.take(n, what)
     }
 }
@@ -229,19 +274,26 @@ fn parse(bytes: &[u8]) -> Result<CollisionTable, String> {
     let mut r = Reader { b: body, at: 8 };
     let version = r.u32("version")?;
     if version != FORMAT_VERSION {
-        return Err(format!("format version {version}, this build reads {FORMAT_VERSION}; rebuild the table"));
+        return Err(format!(
+            "format version {version}, this build reads {FORMAT_VERSION}; rebuild the table"
+        ));
     }
     if crc32fast::hash(body) != want {
         return Err("checksum mismatch: the file is truncated or corrupt".into());
     }
     let hlen = r.u32("header length")? as usize;
-    let header: Header = serde_json::from_slice(r.take(hlen, "header")?).map_err(|e| format!("header: {e}"))?;
+    let header: Header =
+        serde_json::from_slice(r.take(hlen, "header")?).map_err(|e| format!("header: {e}"))?;
     let paths = PathSet::from_triples(&header.paths).map_err(|e| format!("header: {e}"))?;
     let footprints = header
         .footprints
         .iter()
         .map(|f| {
-            Footprint::new(f.iter().map(|p| Polygon::new(p.clone())).collect::<Result<_, _>>()?)
+            Footprint::new(
+                f.iter()
+                    .map(|p| Polygon::new(p.clone()))
+                    .collect::<Result<_, _>>()?,
+            )
         })
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| format!("header footprint: {e}"))?;
@@ -257,7 +309,12 @@ fn parse(bytes: &[u8]) -> Result<CollisionTable, String> {
             return Err("header: path order is not a permutation".into());
         }
     }
-    if header.steps.iter().any(|&s| s < 1 || s as usize > MAX_STEPS) || header.dt.iter().any(|d| !(d.is_finite() && *d > 0.0)) {
+    if header
+        .steps
+        .iter()
+        .any(|&s| s < 1 || s as usize > MAX_STEPS)
+        || header.dt.iter().any(|d| !(d.is_finite() && *d > 0.0))
+    {
         return Err("header: bad step counts or durations".into());
     }
     let mut layers = Vec::with_capacity(footprints.len());
@@ -266,8 +323,14 @@ fn parse(bytes: &[u8]) -> Result<CollisionTable, String> {
         let offsets = le_u32(r.array(4, "offsets")?);
         let data = r.array(1, "data")?.to_vec();
         let dwell = Dwell {
-            lo: le_u32(r.array(4, "dwell lo")?).into_iter().map(f32::from_bits).collect(),
-            scale: le_u32(r.array(4, "dwell scale")?).into_iter().map(f32::from_bits).collect(),
+            lo: le_u32(r.array(4, "dwell lo")?)
+                .into_iter()
+                .map(f32::from_bits)
+                .collect(),
+            scale: le_u32(r.array(4, "dwell scale")?)
+                .into_iter()
+                .map(f32::from_bits)
+                .collect(),
             moving: le_u16(r.array(2, "dwell moving")?),
             zero: le_u16(r.array(2, "dwell zero")?),
         };
@@ -276,17 +339,32 @@ fn parse(bytes: &[u8]) -> Result<CollisionTable, String> {
         layers.push(layer);
     }
     if r.at != body.len() {
-        return Err(format!("{} stray bytes after the last array", body.len() - r.at));
+        return Err(format!(
+            "{} stray bytes after the last array",
+            body.len() - r.at
+        ));
     }
-    Ok(CollisionTable { spec, paths, footprints, order: header.order, dt: header.dt, steps: header.steps, layers })
+    Ok(CollisionTable {
+        spec,
+        paths,
+        footprints,
+        order: header.order,
+        dt: header.dt,
+        steps: header.steps,
+        layers,
+    })
 }
 
 fn le_u32(b: &[u8]) -> Vec<u32> {
-    b.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    b.chunks_exact(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect()
 }
 
 fn le_u16(b: &[u8]) -> Vec<u16> {
-    b.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect()
+    b.chunks_exact(2)
+        .map(|c| u16::from_le_bytes([c[0], c[1]]))
+        .collect()
 }
 
 fn validate_layer(
@@ -343,7 +421,7 @@ fn validate_layer(
             let mask = u32::from_le_bytes([h[2], h[3], h[4], h[5]]);
             let n = mask.count_ones() as usize;
             // The kernel reads and writes the window's whole block of 32 paths.
-            if mask == 0 || rec.len() - at < n || first % WINDOW != 0 || first >= np {
+            if mask == 0 || rec.len() - at < n || !first.is_multiple_of(WINDOW) || first >= np {
                 return Err(format!("cell {c}: window out of range"));
             }
             let mut bits = mask;
@@ -355,7 +433,10 @@ fn validate_layer(
             at += n;
         }
         for w in rec[6 + 6 * nwin..heads].chunks_exact(4) {
-            check(u16::from_le_bytes([w[0], w[1]]) as usize, i16::from_le_bytes([w[2], w[3]]) as i32)?;
+            check(
+                u16::from_le_bytes([w[0], w[1]]) as usize,
+                i16::from_le_bytes([w[2], w[3]]) as i32,
+            )?;
         }
         if at != rec.len() {
             return Err(format!("cell {c}: {} stray bytes", rec.len() - at));
@@ -365,5 +446,12 @@ fn validate_layer(
     for &c in &zero_cells {
         zero_mask[(c >> 6) as usize] |= 1 << (c & 63);
     }
-    Ok(Layer { zero_mask, zero_cells, offsets, data, dwell, prune_interior: false })
+    Ok(Layer {
+        zero_mask,
+        zero_cells,
+        offsets,
+        data,
+        dwell,
+        prune_interior: false,
+    })
 }

@@ -116,8 +116,14 @@ impl Layer {
     /// Calls `win(base, first path, mask, step bytes)` for each window of cell `c` and
     /// `wide(path, step)` for each wide entry.
     #[inline]
-    fn visit(&self, c: u32, mut win: impl FnMut(u16, usize, u32, &[u8]), mut wide: impl FnMut(usize, i16)) {
-        let rec = &self.data[self.offsets[c as usize] as usize..self.offsets[c as usize + 1] as usize];
+    fn visit(
+        &self,
+        c: u32,
+        mut win: impl FnMut(u16, usize, u32, &[u8]),
+        mut wide: impl FnMut(usize, i16),
+    ) {
+        let rec =
+            &self.data[self.offsets[c as usize] as usize..self.offsets[c as usize + 1] as usize];
         if rec.is_empty() {
             return;
         }
@@ -132,19 +138,26 @@ impl Layer {
             at += n;
         }
         for w in rec[6 + 6 * nwin..6 + 6 * nwin + 4 * nwide].chunks_exact(4) {
-            wide(u16::from_le_bytes([w[0], w[1]]) as usize, i16::from_le_bytes([w[2], w[3]]));
+            wide(
+                u16::from_le_bytes([w[0], w[1]]) as usize,
+                i16::from_le_bytes([w[2], w[3]]),
+            );
         }
     }
 
     /// Calls `f(internal path, step)` for every entry of cell `c`.
     fn entries(&self, c: u32, mut f: impl FnMut(usize, i16)) {
-        let narrow = |base: u16, first: usize, mask: u32, bytes: &[u8], f: &mut dyn FnMut(usize, i16)| {
-            let mut bits = mask;
-            for &b in bytes {
-                f(first + bits.trailing_zeros() as usize, (base + b as u16) as i16);
-                bits &= bits - 1;
-            }
-        };
+        let narrow =
+            |base: u16, first: usize, mask: u32, bytes: &[u8], f: &mut dyn FnMut(usize, i16)| {
+                let mut bits = mask;
+                for &b in bytes {
+                    f(
+                        first + bits.trailing_zeros() as usize,
+                        (base + b as u16) as i16,
+                    );
+                    bits &= bits - 1;
+                }
+            };
         let f = std::cell::RefCell::new(&mut f);
         self.visit(
             c,
@@ -272,4 +285,3 @@ impl CollisionTable {
         Ok(())
     }
 }
-

@@ -58,7 +58,9 @@ struct Block([i16; WINDOW]);
 fn as_steps(blocks: &mut [Block]) -> &mut [i16] {
     // SAFETY: `Block` is `repr(C)` over `[i16; 32]`: the blocks are a contiguous
     // array of i16, and the borrow is carried over.
-    unsafe { std::slice::from_raw_parts_mut(blocks.as_mut_ptr() as *mut i16, blocks.len() * WINDOW) }
+    unsafe {
+        std::slice::from_raw_parts_mut(blocks.as_mut_ptr() as *mut i16, blocks.len() * WINDOW)
+    }
 }
 
 impl CollisionTable {
@@ -78,35 +80,53 @@ impl CollisionTable {
     ) -> Result<(), QueryError> {
         let layer = self.layer(footprint)?;
         if occ.spec() != &self.spec {
-            return Err(QueryError::GridMismatch { got: *occ.spec(), want: self.spec });
+            return Err(QueryError::GridMismatch {
+                got: *occ.spec(),
+                want: self.spec,
+            });
         }
         check_len(out.len(), self.len())?;
         let np = self.len();
-        scratch.blocks.resize(np.div_ceil(WINDOW), Block([i16::MAX; WINDOW]));
+        scratch
+            .blocks
+            .resize(np.div_ceil(WINDOW), Block([i16::MAX; WINDOW]));
         let steps = as_steps(&mut scratch.blocks);
         steps[..np].copy_from_slice(&self.steps);
-        let cells = if layer.prune_interior && occ.cells().len() >= PRUNE_MIN {
-            boundary_cells(&self.spec, occ.cells(), &mut scratch.bits, &mut scratch.boundary);
-            &scratch.boundary[..]
-        } else {
-            occ.cells()
+        let blocked_now = blocked_at_start(layer, occ.cells()) || {
+            let cells = if layer.prune_interior && occ.cells().len() >= PRUNE_MIN {
+                boundary_cells(
+                    &self.spec,
+                    occ.cells(),
+                    &mut scratch.bits,
+                    &mut scratch.boundary,
+                );
+                &scratch.boundary[..]
+            } else {
+                occ.cells()
+            };
+            static_kernel(layer, cells, &mut scratch.blocks);
+            false
         };
-        let blocked_now = static_kernel(layer, cells, &mut scratch.blocks);
         let steps = &as_steps(&mut scratch.blocks)[..np];
         scratch.times.clear();
         if blocked_now {
             scratch.times.resize(self.len(), 0.0);
         } else {
             let horizons = self.paths.paths();
-            scratch.times.extend(steps.iter().zip(&self.steps).zip(&self.dt).zip(&self.order).map(
-                |(((&s, &n), &dt), &u)| {
-                    if s == n {
-                        horizons[u as usize].horizon as f32
-                    } else {
-                        s as f32 * dt
-                    }
-                },
-            ));
+            scratch.times.extend(
+                steps
+                    .iter()
+                    .zip(&self.steps)
+                    .zip(&self.dt)
+                    .zip(&self.order)
+                    .map(|(((&s, &n), &dt), &u)| {
+                        if s == n {
+                            horizons[u as usize].horizon as f32
+                        } else {
+                            s as f32 * dt
+                        }
+                    }),
+            );
         }
         if !occ.timed().is_empty() {
             self.timed_pass(layer, occ, &mut scratch.times);
@@ -134,7 +154,10 @@ impl CollisionTable {
     pub(super) fn layer(&self, footprint: usize) -> Result<&Layer, QueryError> {
         self.layers
             .get(footprint)
-            .ok_or(QueryError::NoSuchFootprint { index: footprint, count: self.layers.len() })
+            .ok_or(QueryError::NoSuchFootprint {
+                index: footprint,
+                count: self.layers.len(),
+            })
     }
 
     fn timed_pass(&self, layer: &Layer, occ: &Occupancy, times: &mut [f32]) {
@@ -147,13 +170,20 @@ impl CollisionTable {
             let bin = |k: usize| {
                 let p = &self.paths.paths()[self.order[k] as usize];
                 let d = dwell_coordinate(p.v, p.omega, x, y) as f32;
-                (p.horizon as f32, k * DWELL_BINS + dwell_bin(d, dw.lo[k], dw.scale[k]))
+                (
+                    p.horizon as f32,
+                    k * DWELL_BINS + dwell_bin(d, dw.lo[k], dw.scale[k]),
+                )
             };
             if layer.is_zero(tc.cell) {
                 for (k, t) in times.iter_mut().enumerate() {
                     let (horizon, b) = bin(k);
                     let last = dw.zero[b];
-                    let leave = if last == DWELL_ALL { horizon } else { (last as f32 + 1.0) * self.dt[k] };
+                    let leave = if last == DWELL_ALL {
+                        horizon
+                    } else {
+                        (last as f32 + 1.0) * self.dt[k]
+                    };
                     if t0 <= leave.min(horizon) {
                         *t = t.min(t0);
                     }
@@ -181,36 +211,89 @@ impl CollisionTable {
 /// this the pass costs more than it saves on thin walls).
 const PRUNE_MIN: usize = 4096;
 
-/// The occupied cells that have a free (or off-grid) edge neighbour, into `out`.
+/// The occupied cells (sorted) that have a free or off-grid edge neighbour, sorted,
+/// into `out`.
 ///
 /// A cell whose four edge neighbours are occupied is never met first: its boundary
 /// lies in theirs, and a footprint larger than a cell that reaches the cell reaches
 /// that boundary at the same pose. Dropping such cells changes no result and makes
-/// thick walls and solid obstacles cheap.
+/// thick walls and solid obstacles cheap. Works on 64-cell words of a bitmap.
 fn boundary_cells(spec: &GridSpec, cells: &[u32], bits: &mut Vec<u64>, out: &mut Vec<u32>) {
     let n = spec.cells();
-    bits.resize(n.div_ceil(64), 0);
+    let words = n.div_ceil(64);
+    bits.clear();
+    bits.resize(words, 0);
     for &c in cells {
         bits[(c >> 6) as usize] |= 1 << (c & 63);
     }
-    let (nx, ny) = (spec.nx, spec.ny);
-    let occupied = |c: u32| bits[(c >> 6) as usize] >> (c & 63) & 1 != 0;
-    out.clear();
-    out.extend(cells.iter().copied().filter(|&c| {
-        let (i, j) = (c % nx, c / nx);
-        i == 0 || i + 1 == nx || j == 0 || j + 1 == ny || {
-            !(occupied(c - 1) && occupied(c + 1) && occupied(c - nx) && occupied(c + nx))
+    // 64 occupancy bits starting at cell `start` (zeros off the grid).
+    let window = |start: isize| -> u64 {
+        if start <= -64 || start >= n as isize {
+            return 0;
         }
-    }));
-    for &c in cells {
-        bits[(c >> 6) as usize] = 0;
+        let (k, sh) = (start.div_euclid(64), start.rem_euclid(64) as u32);
+        let lo = if k >= 0 { bits[k as usize] } else { 0 };
+        let hi = if (k + 1) < words as isize && k + 1 >= 0 {
+            bits[(k + 1) as usize]
+        } else {
+            0
+        };
+        if sh == 0 {
+            lo
+        } else {
+            (lo >> sh) | (hi << (64 - sh))
+        }
+    };
+    let nx = spec.nx as usize;
+    out.clear();
+    for (k, &w) in bits.iter().enumerate() {
+        if w == 0 {
+            continue;
+        }
+        let base = (k * 64) as isize;
+        let mut interior = w
+            & window(base + 1)
+            & window(base - 1)
+            & window(base + nx as isize)
+            & window(base - nx as isize);
+        // Cells on the first or last column have a neighbour off the grid.
+        let mut col = (k * 64) % nx;
+        let mut b = 0;
+        while b < 64 {
+            if col == 0 || col == nx - 1 {
+                interior &= !(1 << b);
+            }
+            // Jump to the next cell on an edge column.
+            let step = if col == 0 { nx - 1 } else { nx - col - 1 }.max(1);
+            b += step;
+            col = (col + step) % nx;
+        }
+        let mut boundary = w & !interior;
+        while boundary != 0 {
+            out.push((k * 64) as u32 + boundary.trailing_zeros());
+            boundary &= boundary - 1;
+        }
     }
 }
 
-/// Algorithm 1 over the static cells: `steps[k]` becomes the first step at which
-/// internal path k meets an occupied cell. Returns true, leaving `steps` as it is,
-/// when an occupied cell lies under the footprint now (every path is blocked at 0).
-fn static_kernel(layer: &Layer, cells: &[u32], steps: &mut [Block]) -> bool {
+/// Whether an occupied cell (`cells` sorted) meets the footprint at the start pose.
+fn blocked_at_start(layer: &Layer, cells: &[u32]) -> bool {
+    // Only cells between the first and last zero cell can be one.
+    match (layer.zero_cells.first(), layer.zero_cells.last()) {
+        (Some(&z0), Some(&z1)) => {
+            let (a, b) = (
+                cells.partition_point(|&c| c < z0),
+                cells.partition_point(|&c| c <= z1),
+            );
+            cells[a..b].iter().any(|&c| layer.is_zero(c))
+        }
+        _ => false,
+    }
+}
+
+/// Algorithm 1 over the static cells, none of them under the footprint now:
+/// `steps[k]` becomes the first step at which internal path k meets one.
+fn static_kernel(layer: &Layer, cells: &[u32], steps: &mut [Block]) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512bw")
@@ -218,11 +301,13 @@ fn static_kernel(layer: &Layer, cells: &[u32], steps: &mut [Block]) -> bool {
             && std::arch::is_x86_feature_detected!("avx512vbmi2")
         {
             // SAFETY: the CPU has the features, checked just above.
-            return unsafe { avx512::static_kernel(layer, cells, steps) };
+            unsafe { avx512::static_kernel(layer, cells, steps) };
+            return;
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: as above.
-            return unsafe { static_kernel_avx2(layer, cells, steps) };
+            unsafe { static_kernel_avx2(layer, cells, steps) };
+            return;
         }
     }
     static_kernel_generic(layer, cells, steps)
@@ -230,17 +315,14 @@ fn static_kernel(layer: &Layer, cells: &[u32], steps: &mut [Block]) -> bool {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn static_kernel_avx2(layer: &Layer, cells: &[u32], steps: &mut [Block]) -> bool {
+unsafe fn static_kernel_avx2(layer: &Layer, cells: &[u32], steps: &mut [Block]) {
     static_kernel_generic(layer, cells, steps)
 }
 
 #[inline(always)]
-fn static_kernel_generic(layer: &Layer, cells: &[u32], blocks: &mut [Block]) -> bool {
+fn static_kernel_generic(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
     let steps = as_steps(blocks);
     for &c in cells {
-        if layer.is_zero(c) {
-            return true;
-        }
         let steps = std::cell::RefCell::new(&mut *steps);
         layer.visit(
             c,
@@ -259,13 +341,16 @@ fn static_kernel_generic(layer: &Layer, cells: &[u32], blocks: &mut [Block]) -> 
             },
         );
     }
-    false
 }
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::{Block, Layer};
     use std::arch::x86_64::*;
+
+    /// How many cells ahead the offsets, then the records, are prefetched.
+    const PREFETCH_OFFSETS: usize = 24;
+    const PREFETCH_RECORDS: usize = 8;
 
     /// The static kernel with one 32-lane operation per window: the window's step
     /// bytes are expanded into the lanes of its mask (VBMI2), widened, offset by the
@@ -276,19 +361,28 @@ mod avx512 {
     /// loaded and validated): every window lies inside its record and on a block
     /// inside `blocks`.
     #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi2,popcnt")]
-    pub(super) unsafe fn static_kernel(layer: &Layer, cells: &[u32], blocks: &mut [Block]) -> bool {
+    pub(super) unsafe fn static_kernel(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
         let t = blocks.as_mut_ptr() as *mut i16;
         let data = layer.data.as_ptr();
-        // Neighbouring cells update the same blocks: visiting cells a quarter of the
-        // list apart lets consecutive updates overlap instead of waiting on each other.
-        let q = cells.len().div_ceil(4);
-        for i in 0..q * 4 {
-            let j = (i & 3) * q + (i >> 2);
-            let Some(&c) = cells.get(j) else { continue };
-            if layer.is_zero(c) {
-                return true;
+        let n = cells.len();
+        for i in 0..n {
+            // The records of sparse cells are scattered over megabytes: fetch the
+            // offsets and records some cells ahead, so that the misses overlap.
+            if i + PREFETCH_OFFSETS < n {
+                let c = cells[i + PREFETCH_OFFSETS] as usize;
+                _mm_prefetch::<_MM_HINT_T0>(layer.offsets.as_ptr().wrapping_add(c) as *const i8);
             }
-            let (a, b) = (layer.offsets[c as usize] as usize, layer.offsets[c as usize + 1] as usize);
+            if i + PREFETCH_RECORDS < n {
+                let c = cells[i + PREFETCH_RECORDS] as usize;
+                let rec = data.wrapping_add(layer.offsets[c] as usize) as *const i8;
+                _mm_prefetch::<_MM_HINT_T0>(rec);
+                _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
+            }
+            let c = cells[i];
+            let (a, b) = (
+                layer.offsets[c as usize] as usize,
+                layer.offsets[c as usize + 1] as usize,
+            );
             if a == b {
                 continue;
             }
@@ -309,7 +403,8 @@ mod avx512 {
                 for w in 0..nwin {
                     let h = hdr.add(6 * w);
                     let first = rd16(h) as usize;
-                    let k: __mmask32 = u32::from_le_bytes([*h.add(2), *h.add(3), *h.add(4), *h.add(5)]);
+                    let k: __mmask32 =
+                        u32::from_le_bytes([*h.add(2), *h.add(3), *h.add(4), *h.add(5)]);
                     // A whole aligned block: its store forwards to the next load.
                     let dst = t.add(first) as *mut __m512i;
                     let cur = _mm512_load_si512(dst);
@@ -328,6 +423,76 @@ mod avx512 {
                 }
             }
         }
-        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Footprint;
+    use crate::paths::PathSet;
+
+    /// Dropping interior cells changes no result: solid blobs, the grid's edges and
+    /// word boundaries of the bitmap (nx not a multiple of 64).
+    #[test]
+    fn pruning_interior_cells_changes_nothing() {
+        let spec = GridSpec::centred(0.03, 7.3, 5.1).unwrap();
+        let paths = PathSet::grid(9, 12, 1.0, 1.0, 3.0).unwrap();
+        let t = CollisionTable::build(&paths, &[Footprint::wheelchair()], &spec).unwrap();
+        let layer = &t.layers[0];
+        assert!(layer.prune_interior);
+        let mut x: u64 = 7;
+        for scene in 0..20 {
+            // Solid discs and the grid's border, away from the chair.
+            let mut cells = Vec::new();
+            for c in 0..spec.cells() as u32 {
+                let b = spec.cell_box(c);
+                let (cx, cy) = ((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0);
+                let edge = b[0] < -3.5 || b[2] > 3.5 || b[1] < -2.4 || b[3] > 2.4;
+                // Walls two cells thick on all four sides, facing the chair: a rule
+                // that dropped a facing cell would change the answer.
+                let wall = ((cx.abs() - 2.0).abs() < 0.03 && cy.abs() < 1.8)
+                    || ((cy.abs() - 1.6).abs() < 0.03 && cx.abs() < 2.5);
+                let near = cx.abs() < 1.0 && cy.abs() < 0.6;
+                if !near
+                    && (edge
+                        || wall
+                        || ((cx - 1.5).powi(2) + (cy - 0.3 * scene as f64 / 10.0).powi(2)).sqrt()
+                            < 0.8)
+                {
+                    cells.push(c);
+                }
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                if !near && (x >> 56) == 0 {
+                    cells.push(c);
+                }
+            }
+            cells.sort_unstable();
+            cells.dedup();
+            assert!(cells.len() >= PRUNE_MIN, "{} cells", cells.len());
+            let occ = Occupancy::from_cells(&spec, &cells).unwrap();
+            let mut pruned = vec![0f32; t.len()];
+            t.query(&occ, 0, &mut QueryScratch::default(), &mut pruned)
+                .unwrap();
+            let mut blocks = vec![Block([i16::MAX; WINDOW]); t.len().div_ceil(WINDOW)];
+            as_steps(&mut blocks)[..t.len()].copy_from_slice(&t.steps);
+            assert!(!blocked_at_start(layer, &cells));
+            static_kernel_generic(layer, &cells, &mut blocks);
+            let all = as_steps(&mut blocks);
+            for k in 0..t.len() {
+                let want = if all[k] == t.steps[k] {
+                    paths.paths()[t.order[k] as usize].horizon as f32
+                } else {
+                    all[k] as f32 * t.dt[k]
+                };
+                assert_eq!(pruned[t.order[k] as usize], want, "scene {scene} path {k}");
+            }
+            let (mut bits, mut out) = (Vec::new(), Vec::new());
+            boundary_cells(&spec, &cells, &mut bits, &mut out);
+            assert!(
+                out.len() < cells.len(),
+                "nothing was pruned in scene {scene}"
+            );
+        }
     }
 }

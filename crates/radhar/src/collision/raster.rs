@@ -48,7 +48,13 @@ pub(crate) struct RowRanges {
 ///
 /// Exact for convex pieces: the x range of (piece ⊕ square) in a row strip is the x
 /// range of the piece in the strip widened by `dil` on each side, widened by `dil`.
-pub(crate) fn spans_of_piece(spec: &GridSpec, verts: &[Point], dil: f64, rr: &mut RowRanges, out: &mut Vec<Span>) {
+pub(crate) fn spans_of_piece(
+    spec: &GridSpec,
+    verts: &[Point],
+    dil: f64,
+    rr: &mut RowRanges,
+    out: &mut Vec<Span>,
+) {
     let r = spec.resolution;
     let inv = 1.0 / r;
     let (mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -85,7 +91,11 @@ pub(crate) fn spans_of_piece(spec: &GridSpec, verts: &[Point], dil: f64, rr: &mu
         // Coordinates are finite (validated), so plain comparisons replace the
         // NaN-aware f64::min/max in this hot loop.
         if dy == 0.0 {
-            let (xa, xb) = if p[0] < q[0] { (p[0], q[0]) } else { (q[0], p[0]) };
+            let (xa, xb) = if p[0] < q[0] {
+                (p[0], q[0])
+            } else {
+                (q[0], p[0])
+            };
             for j in ja..=jb {
                 let k = (j - jlo) as usize;
                 if xa < lo[k] {
@@ -132,7 +142,11 @@ pub(crate) fn spans_of_piece(spec: &GridSpec, verts: &[Point], dil: f64, rr: &mu
         let ia = ceil((xa - dil) * inv - 1.0 - EPS).max(col_lo);
         let ib = floor((xb + dil) * inv + EPS).min(col_hi);
         if ia <= ib {
-            out.push(Span { row: (jlo + k as i32 - spec.j_min) as u32, a: ia as i32, b: ib as i32 });
+            out.push(Span {
+                row: (jlo + k as i32 - spec.j_min) as u32,
+                a: ia as i32,
+                b: ib as i32,
+            });
         }
     }
 }
@@ -147,7 +161,10 @@ pub(crate) struct Coverage {
 impl Coverage {
     /// Empty coverage for a grid of `ny` rows.
     pub fn new(ny: u32) -> Self {
-        Self { rows: vec![Vec::new(); ny as usize], touched: Vec::new() }
+        Self {
+            rows: vec![Vec::new(); ny as usize],
+            touched: Vec::new(),
+        }
     }
 
     /// Forgets everything covered, touching only the rows used.
@@ -220,8 +237,10 @@ mod tests {
     fn cells(spec: &GridSpec, verts: &[Point], dil: f64) -> Vec<(i32, i32)> {
         let mut out = Vec::new();
         spans_of_piece(spec, verts, dil, &mut RowRanges::default(), &mut out);
-        let mut v: Vec<(i32, i32)> =
-            out.iter().flat_map(|s| (s.a..=s.b).map(move |i| (i, s.row as i32 + spec.j_min))).collect();
+        let mut v: Vec<(i32, i32)> = out
+            .iter()
+            .flat_map(|s| (s.a..=s.b).map(move |i| (i, s.row as i32 + spec.j_min)))
+            .collect();
         v.sort();
         v
     }
@@ -246,7 +265,12 @@ mod tests {
         let mut want = Vec::new();
         for j in -20..20 {
             for i in -20..20 {
-                let b = [i as f64 * 0.1, j as f64 * 0.1, (i + 1) as f64 * 0.1, (j + 1) as f64 * 0.1];
+                let b = [
+                    i as f64 * 0.1,
+                    j as f64 * 0.1,
+                    (i + 1) as f64 * 0.1,
+                    (j + 1) as f64 * 0.1,
+                ];
                 if crate::collision::reference::convex_meets_box(&tri, b) {
                     want.push((i, j));
                 }

@@ -17,7 +17,12 @@ use crate::paths::CircularPath;
 /// Whether the convex polygon `poly` [m] (counter-clockwise) meets the closed box
 /// `[xmin, ymin, xmax, ymax]` [m] (separating-axis test).
 pub fn convex_meets_box(poly: &[Point], b: [f64; 4]) -> bool {
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for v in poly {
         x0 = x0.min(v[0]);
         y0 = y0.min(v[1]);
@@ -32,7 +37,10 @@ pub fn convex_meets_box(poly: &[Point], b: [f64; 4]) -> bool {
     for i in 0..n {
         let (p, q) = (poly[i], poly[(i + 1) % n]);
         // Every box corner strictly outside this edge: separated.
-        if corners.iter().all(|&c| crate::geometry::cross(p, q, c) < 0.0) {
+        if corners
+            .iter()
+            .all(|&c| crate::geometry::cross(p, q, c) < 0.0)
+        {
             return false;
         }
     }
@@ -102,9 +110,14 @@ impl Motion {
     /// seen in the robot frame (sign −1).
     fn of(path: &CircularPath, sign: f64) -> Self {
         if path.omega.abs() < 1e-12 {
-            Motion::Slide { vel: [sign * path.v, 0.0] }
+            Motion::Slide {
+                vel: [sign * path.v, 0.0],
+            }
         } else {
-            Motion::Turn { centre: [0.0, path.v / path.omega], rate: sign * path.omega }
+            Motion::Turn {
+                centre: [0.0, path.v / path.omega],
+                rate: sign * path.omega,
+            }
         }
     }
 
@@ -168,7 +181,15 @@ impl Motion {
 
     /// Time in [t_start, t_end] when `p0`, turning about `centre` at `rate`, first
     /// reaches the point `q` of its circle.
-    fn time_to(&self, p0: Point, q: Point, rate: f64, centre: Point, t_start: f64, t_end: f64) -> Option<f64> {
+    fn time_to(
+        &self,
+        p0: Point,
+        q: Point,
+        rate: f64,
+        centre: Point,
+        t_start: f64,
+        t_end: f64,
+    ) -> Option<f64> {
         let a0 = (p0[1] - centre[1]).atan2(p0[0] - centre[0]);
         let a1 = (q[1] - centre[1]).atan2(q[0] - centre[0]);
         let tau = std::f64::consts::TAU;
@@ -225,7 +246,10 @@ fn circle_circle(c0: Point, r0: f64, c1: Point, r1: f64) -> Vec<Point> {
     let a = (r0 * r0 - r1 * r1 + d * d) / (2.0 * d);
     let h = (r0 * r0 - a * a).max(0.0).sqrt();
     let (mx, my) = (c0[0] + a * dx / d, c0[1] + a * dy / d);
-    vec![[mx - h * dy / d, my + h * dx / d], [mx + h * dy / d, my - h * dx / d]]
+    vec![
+        [mx - h * dy / d, my + h * dx / d],
+        [mx + h * dy / d, my - h * dx / d],
+    ]
 }
 
 /// Offsets segment ab by `g` [m] to both sides.
@@ -233,7 +257,10 @@ fn offsets(a: Point, b: Point, g: f64) -> [(Point, Point); 2] {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let l = dx.hypot(dy);
     let (nx, ny) = (-dy / l * g, dx / l * g);
-    [([a[0] + nx, a[1] + ny], [b[0] + nx, b[1] + ny]), ([a[0] - nx, a[1] - ny], [b[0] - nx, b[1] - ny])]
+    [
+        ([a[0] + nx, a[1] + ny], [b[0] + nx, b[1] + ny]),
+        ([a[0] - nx, a[1] - ny], [b[0] - nx, b[1] - ny]),
+    ]
 }
 
 /// First time in [t_start, horizon] [s] at which `footprint`, grown by `grow` [m] on
@@ -257,7 +284,10 @@ pub fn first_contact(
     for poly in footprint.polygons() {
         let verts = poly.vertices();
         let world0: Vec<Point> = verts.iter().map(|&v| pose0.transform(v)).collect();
-        let start_world: Vec<Point> = verts.iter().map(|&v| path.pose_at(0.0).transform(v)).collect();
+        let start_world: Vec<Point> = verts
+            .iter()
+            .map(|&v| path.pose_at(0.0).transform(v))
+            .collect();
         for &b in boxes {
             // A touch at the start within rounding (1e-12 m) is a touch.
             if polygon_box_distance(&world0, b) <= grow + 1e-12 {
@@ -309,7 +339,11 @@ mod tests {
 
     #[test]
     fn straight_into_a_box() {
-        let p = CircularPath { v: 1.0, omega: 0.0, horizon: 4.0 };
+        let p = CircularPath {
+            v: 1.0,
+            omega: 0.0,
+            horizon: 4.0,
+        };
         let t = first_contact(&p, &square_fp(), &[[2.0, -0.1, 2.1, 0.1]], 0.0, 0.0).unwrap();
         assert!((t - 1.5).abs() < 1e-12);
         let g = first_contact(&p, &square_fp(), &[[2.0, -0.1, 2.1, 0.1]], 0.25, 0.0).unwrap();
@@ -325,15 +359,25 @@ mod tests {
     fn turning_on_the_spot() {
         // A 1 × 0.2 bar turning about its centre meets a box at distance 0.45 from the
         // centre on the y axis after its corner sweeps there.
-        let bar = Footprint::from_vertices(vec![[-0.5, -0.1], [0.5, -0.1], [0.5, 0.1], [-0.5, 0.1]]).unwrap();
-        let p = CircularPath { v: 0.0, omega: 1.0, horizon: 4.0 };
+        let bar =
+            Footprint::from_vertices(vec![[-0.5, -0.1], [0.5, -0.1], [0.5, 0.1], [-0.5, 0.1]])
+                .unwrap();
+        let p = CircularPath {
+            v: 0.0,
+            omega: 1.0,
+            horizon: 4.0,
+        };
         let t = first_contact(&p, &bar, &[[-0.01, 0.45, 0.01, 0.47]], 0.0, 0.0).unwrap();
         // Corner (0.5, 0.1) at radius √0.26 reaches y = 0.45 first... check by sampling.
         let mut ts = None;
         for k in 0..400_000 {
             let tt = k as f64 * 1e-5;
             let pose = p.pose_at(tt);
-            let w: Vec<Point> = bar.polygons()[0].vertices().iter().map(|&v| pose.transform(v)).collect();
+            let w: Vec<Point> = bar.polygons()[0]
+                .vertices()
+                .iter()
+                .map(|&v| pose.transform(v))
+                .collect();
             if polygon_box_distance(&w, [-0.01, 0.45, 0.01, 0.47]) == 0.0 {
                 ts = Some(tt);
                 break;
@@ -346,14 +390,30 @@ mod tests {
     fn touching_at_the_start_within_rounding_is_a_touch() {
         // The box sits exactly `grow` below the footprint's bottom edge (0.3 − 0.25
         // is 0.05 plus a rounding error): grown by 0.05 m it touches at once.
-        let fp = Footprint::from_vertices(vec![[-0.5, -0.25], [0.2, -0.25], [0.2, 0.25], [-0.5, 0.25]]).unwrap();
-        let p = CircularPath { v: -0.81, omega: 0.48, horizon: 1.7 };
-        assert_eq!(first_contact(&p, &fp, &[[-0.30, -0.35, -0.25, -0.30]], 0.05, 0.0), Some(0.0));
+        let fp =
+            Footprint::from_vertices(vec![[-0.5, -0.25], [0.2, -0.25], [0.2, 0.25], [-0.5, 0.25]])
+                .unwrap();
+        let p = CircularPath {
+            v: -0.81,
+            omega: 0.48,
+            horizon: 1.7,
+        };
+        assert_eq!(
+            first_contact(&p, &fp, &[[-0.30, -0.35, -0.25, -0.30]], 0.05, 0.0),
+            Some(0.0)
+        );
     }
 
     #[test]
     fn start_overlap_is_time_zero() {
-        let p = CircularPath { v: 1.0, omega: 0.5, horizon: 4.0 };
-        assert_eq!(first_contact(&p, &square_fp(), &[[0.0, 0.0, 0.1, 0.1]], 0.0, 0.0), Some(0.0));
+        let p = CircularPath {
+            v: 1.0,
+            omega: 0.5,
+            horizon: 4.0,
+        };
+        assert_eq!(
+            first_contact(&p, &square_fp(), &[[0.0, 0.0, 0.1, 0.1]], 0.0, 0.0),
+            Some(0.0)
+        );
     }
 }

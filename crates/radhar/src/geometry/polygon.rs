@@ -24,11 +24,17 @@ impl Polygon {
     /// ```
     pub fn new(mut vertices: Vec<Point>) -> Result<Self, GeometryError> {
         if vertices.len() < 3 {
-            return Err(GeometryError::TooFewVertices { count: vertices.len() });
+            return Err(GeometryError::TooFewVertices {
+                count: vertices.len(),
+            });
         }
         for (index, v) in vertices.iter().enumerate() {
             if !v[0].is_finite() || !v[1].is_finite() {
-                return Err(GeometryError::NonFinite { index, x: v[0], y: v[1] });
+                return Err(GeometryError::NonFinite {
+                    index,
+                    x: v[0],
+                    y: v[1],
+                });
             }
         }
         let n = vertices.len();
@@ -60,11 +66,18 @@ impl Polygon {
         }
         // Neighbouring edges folding back onto each other also make a non-simple shape.
         for i in 0..n {
-            let (p, q, r) = (vertices[(i + n - 1) % n], vertices[i], vertices[(i + 1) % n]);
+            let (p, q, r) = (
+                vertices[(i + n - 1) % n],
+                vertices[i],
+                vertices[(i + 1) % n],
+            );
             let c = cross(p, q, r);
             let dot = (q[0] - p[0]) * (r[0] - q[0]) + (q[1] - p[1]) * (r[1] - q[1]);
             if c == 0.0 && dot < 0.0 {
-                return Err(GeometryError::SelfIntersecting { a: (i + n - 1) % n, b: i });
+                return Err(GeometryError::SelfIntersecting {
+                    a: (i + n - 1) % n,
+                    b: i,
+                });
             }
         }
         if area < 0.0 {
@@ -98,7 +111,11 @@ impl Polygon {
     pub fn is_convex(&self) -> bool {
         let n = self.vertices.len();
         (0..n).all(|i| {
-            cross(self.vertices[i], self.vertices[(i + 1) % n], self.vertices[(i + 2) % n]) >= 0.0
+            cross(
+                self.vertices[i],
+                self.vertices[(i + 1) % n],
+                self.vertices[(i + 2) % n],
+            ) >= 0.0
         })
     }
 
@@ -148,7 +165,10 @@ impl Polygon {
 
 fn signed_area(v: &[Point]) -> f64 {
     let n = v.len();
-    (0..n).map(|i| v[i][0] * v[(i + 1) % n][1] - v[(i + 1) % n][0] * v[i][1]).sum::<f64>() / 2.0
+    (0..n)
+        .map(|i| v[i][0] * v[(i + 1) % n][1] - v[(i + 1) % n][0] * v[i][1])
+        .sum::<f64>()
+        / 2.0
 }
 
 /// Ear clipping of a simple counter-clockwise polygon into triangles.
@@ -258,14 +278,17 @@ impl Footprint {
             [-0.70, -0.33],
             [0.18, -0.33],
         ];
-        Self { polygons: vec![Polygon::new(v).expect("the built-in footprint is valid")] }
+        Self {
+            polygons: vec![Polygon::new(v).expect("the built-in footprint is valid")],
+        }
     }
 
     /// The default wheelchair with the driver's left arm hanging outside the chair:
     /// a 0.40 m × 0.12 m region beside the left armrest [m].
     pub fn wheelchair_arm_out_left() -> Self {
         let mut f = Self::wheelchair();
-        f.polygons.push(Polygon::rectangle(-0.35, 0.30, 0.05, 0.45).expect("valid"));
+        f.polygons
+            .push(Polygon::rectangle(-0.35, 0.30, 0.05, 0.45).expect("valid"));
         f
     }
 
@@ -276,25 +299,44 @@ impl Footprint {
 
     /// All vertices of all polygons [m].
     pub fn vertices(&self) -> impl Iterator<Item = Point> + '_ {
-        self.polygons.iter().flat_map(|p| p.vertices().iter().copied())
+        self.polygons
+            .iter()
+            .flat_map(|p| p.vertices().iter().copied())
     }
 
     /// Largest distance of the footprint from the robot origin [m].
     pub fn radius(&self) -> f64 {
-        self.vertices().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max)
+        self.vertices()
+            .map(|v| v[0].hypot(v[1]))
+            .fold(0.0, f64::max)
     }
 
     /// Axis-aligned bounds `[xmin, ymin, xmax, ymax]` [m].
     pub fn bounds(&self) -> [f64; 4] {
         self.vertices().fold(
-            [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
-            |b, v| [b[0].min(v[0]), b[1].min(v[1]), b[2].max(v[0]), b[3].max(v[1])],
+            [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |b, v| {
+                [
+                    b[0].min(v[0]),
+                    b[1].min(v[1]),
+                    b[2].max(v[0]),
+                    b[3].max(v[1]),
+                ]
+            },
         )
     }
 
     /// Convex pieces of every polygon; their union is the footprint.
     pub fn convex_pieces(&self) -> Vec<Vec<Point>> {
-        self.polygons.iter().flat_map(|p| p.convex_pieces()).collect()
+        self.polygons
+            .iter()
+            .flat_map(|p| p.convex_pieces())
+            .collect()
     }
 
     /// Whether point `p` [m] lies inside or on the footprint.
@@ -315,7 +357,10 @@ mod tests {
 
     #[test]
     fn bad_polygons_are_refused() {
-        assert!(matches!(Polygon::new(vec![[0., 0.], [1., 0.]]), Err(GeometryError::TooFewVertices { .. })));
+        assert!(matches!(
+            Polygon::new(vec![[0., 0.], [1., 0.]]),
+            Err(GeometryError::TooFewVertices { .. })
+        ));
         assert!(matches!(
             Polygon::new(vec![[0., 0.], [f64::NAN, 0.], [0., 1.]]),
             Err(GeometryError::NonFinite { index: 1, .. })
@@ -333,7 +378,15 @@ mod tests {
 
     #[test]
     fn convex_pieces_cover_an_l_shape() {
-        let l = Polygon::new(vec![[0., 0.], [2., 0.], [2., 1.], [1., 1.], [1., 2.], [0., 2.]]).unwrap();
+        let l = Polygon::new(vec![
+            [0., 0.],
+            [2., 0.],
+            [2., 1.],
+            [1., 1.],
+            [1., 2.],
+            [0., 2.],
+        ])
+        .unwrap();
         assert!(!l.is_convex());
         let pieces = l.convex_pieces();
         let area: f64 = pieces.iter().map(|p| signed_area(p)).sum();

@@ -7,7 +7,12 @@ use super::GridSpec;
 ///
 /// Exact for cell centres, in O(cells): a 1-D transform along each row, then along
 /// each column. `out` and `work` are resized as needed and reused.
-pub fn distance_transform(spec: &GridSpec, occupied: &[u32], out: &mut Vec<f32>, work: &mut DistanceScratch) {
+pub fn distance_transform(
+    spec: &GridSpec,
+    occupied: &[u32],
+    out: &mut Vec<f32>,
+    work: &mut DistanceScratch,
+) {
     let (nx, ny) = (spec.nx as usize, spec.ny as usize);
     out.clear();
     if occupied.is_empty() {
@@ -41,7 +46,13 @@ pub fn distance_transform(spec: &GridSpec, occupied: &[u32], out: &mut Vec<f32>,
         }
     }
     let r = spec.resolution;
-    out.extend(g.iter().map(|&s| if s >= inf { f32::INFINITY } else { (s.sqrt() * r) as f32 }));
+    out.extend(g.iter().map(|&s| {
+        if s >= inf {
+            f32::INFINITY
+        } else {
+            (s.sqrt() * r) as f32
+        }
+    }));
 }
 
 /// Reusable working memory of [`distance_transform`].
@@ -73,7 +84,8 @@ fn dt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
                 break;
             }
             let p = v[k as usize];
-            let s = ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
+            let s =
+                ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
             if s <= z[k as usize] {
                 k -= 1;
                 continue;
@@ -90,13 +102,13 @@ fn dt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
         return;
     }
     let mut kk = 0usize;
-    for q in 0..n {
+    for (q, dq_out) in d.iter_mut().enumerate().take(n) {
         while z[kk + 1] < q as f64 {
             kk += 1;
         }
         let p = v[kk];
         let dq = q as f64 - p as f64;
-        d[q] = dq * dq + f[p];
+        *dq_out = dq * dq + f[p];
     }
 }
 

@@ -27,7 +27,9 @@ pub enum GridError {
     #[error("grid size {0} m is not positive and finite")]
     BadSize(f64),
     /// The grid would not fit in memory.
-    #[error("grid of {nx} × {ny} cells exceeds {max} cells; use a coarser resolution or a smaller area")]
+    #[error(
+        "grid of {nx} × {ny} cells exceeds {max} cells; use a coarser resolution or a smaller area"
+    )]
     TooLarge {
         /// Cells along x.
         nx: u64,
@@ -115,7 +117,13 @@ impl GridSpec {
 
     /// The smallest grid at `resolution` [m] that covers the box
     /// [x0, x1] × [y0, y1] [m] of the robot frame.
-    pub fn covering(resolution: f64, x0: f64, y0: f64, x1: f64, y1: f64) -> Result<Self, GridError> {
+    pub fn covering(
+        resolution: f64,
+        x0: f64,
+        y0: f64,
+        x1: f64,
+        y1: f64,
+    ) -> Result<Self, GridError> {
         check_resolution(resolution)?;
         for s in [x0, y0, x1, y1] {
             if !s.is_finite() {
@@ -134,16 +142,30 @@ impl GridSpec {
     fn from_bounds(resolution: f64, i0: f64, j0: f64, i1: f64, j1: f64) -> Result<Self, GridError> {
         let (nx, ny) = ((i1 - i0).max(1.0), (j1 - j0).max(1.0));
         if nx * ny > MAX_CELLS as f64 || i0 < i32::MIN as f64 / 2.0 || j0 < i32::MIN as f64 / 2.0 {
-            return Err(GridError::TooLarge { nx: nx as u64, ny: ny as u64, max: MAX_CELLS });
+            return Err(GridError::TooLarge {
+                nx: nx as u64,
+                ny: ny as u64,
+                max: MAX_CELLS,
+            });
         }
-        Ok(Self { resolution, i_min: i0 as i32, j_min: j0 as i32, nx: nx as u32, ny: ny as u32 })
+        Ok(Self {
+            resolution,
+            i_min: i0 as i32,
+            j_min: j0 as i32,
+            nx: nx as u32,
+            ny: ny as u32,
+        })
     }
 
     /// Checks a spec that did not come from a constructor (e.g. read from a file).
     pub fn validate(&self) -> Result<(), GridError> {
         check_resolution(self.resolution)?;
         if self.nx == 0 || self.ny == 0 || self.cells() > MAX_CELLS {
-            return Err(GridError::TooLarge { nx: self.nx as u64, ny: self.ny as u64, max: MAX_CELLS });
+            return Err(GridError::TooLarge {
+                nx: self.nx as u64,
+                ny: self.ny as u64,
+                max: MAX_CELLS,
+            });
         }
         Ok(())
     }
@@ -163,13 +185,19 @@ impl GridSpec {
     /// Cell coordinates (i, j) of an index.
     #[inline]
     pub fn ij(&self, index: u32) -> (i32, i32) {
-        ((index % self.nx) as i32 + self.i_min, (index / self.nx) as i32 + self.j_min)
+        (
+            (index % self.nx) as i32 + self.i_min,
+            (index / self.nx) as i32 + self.j_min,
+        )
     }
 
     /// Index of the cell that contains point `p` [m, robot frame], if inside the grid.
     #[inline]
     pub fn cell_of(&self, p: Point) -> Option<u32> {
-        let (fi, fj) = ((p[0] / self.resolution).floor(), (p[1] / self.resolution).floor());
+        let (fi, fj) = (
+            (p[0] / self.resolution).floor(),
+            (p[1] / self.resolution).floor(),
+        );
         if !(fi.is_finite() && fj.is_finite()) || fi.abs() > 1e9 || fj.abs() > 1e9 {
             return None;
         }
@@ -180,7 +208,12 @@ impl GridSpec {
     pub fn cell_box(&self, index: u32) -> [f64; 4] {
         let (i, j) = self.ij(index);
         let r = self.resolution;
-        [i as f64 * r, j as f64 * r, (i + 1) as f64 * r, (j + 1) as f64 * r]
+        [
+            i as f64 * r,
+            j as f64 * r,
+            (i + 1) as f64 * r,
+            (j + 1) as f64 * r,
+        ]
     }
 
     /// The robot-frame box the grid covers: `[xmin, ymin, xmax, ymax]` [m].
@@ -228,7 +261,11 @@ pub struct Occupancy {
 impl Occupancy {
     /// No occupied cell.
     pub fn empty(spec: &GridSpec) -> Self {
-        Self { spec: *spec, cells: Vec::new(), timed: Vec::new() }
+        Self {
+            spec: *spec,
+            cells: Vec::new(),
+            timed: Vec::new(),
+        }
     }
 
     /// From cell indices (any order, repeats allowed); refuses indices outside the grid.
@@ -242,7 +279,10 @@ impl Occupancy {
     pub fn set_cells(&mut self, cells: &[u32]) -> Result<(), GridError> {
         let n = self.spec.cells();
         if let Some(&bad) = cells.iter().find(|&&c| c as usize >= n) {
-            return Err(GridError::CellOutOfRange { index: bad as u64, cells: n });
+            return Err(GridError::CellOutOfRange {
+                index: bad as u64,
+                cells: n,
+            });
         }
         self.cells.clear();
         self.cells.extend_from_slice(cells);
@@ -263,11 +303,16 @@ impl Occupancy {
     pub fn set_points(&mut self, points: &[Point]) -> Result<(), GridError> {
         for (index, p) in points.iter().enumerate() {
             if !(p[0].is_finite() && p[1].is_finite()) {
-                return Err(GridError::NonFinitePoint { index, x: p[0], y: p[1] });
+                return Err(GridError::NonFinitePoint {
+                    index,
+                    x: p[0],
+                    y: p[1],
+                });
             }
         }
         self.cells.clear();
-        self.cells.extend(points.iter().filter_map(|&p| self.spec.cell_of(p)));
+        self.cells
+            .extend(points.iter().filter_map(|&p| self.spec.cell_of(p)));
         self.cells.sort_unstable();
         self.cells.dedup();
         Ok(())
@@ -292,7 +337,12 @@ impl Occupancy {
             });
         }
         self.cells.clear();
-        self.cells.extend(mask.iter().enumerate().filter(|(_, &m)| m).map(|(k, _)| k as u32));
+        self.cells.extend(
+            mask.iter()
+                .enumerate()
+                .filter(|(_, &m)| m)
+                .map(|(k, _)| k as u32),
+        );
         Ok(())
     }
 
@@ -301,10 +351,17 @@ impl Occupancy {
         let n = self.spec.cells();
         for (index, t) in timed.iter().enumerate() {
             if t.cell as usize >= n {
-                return Err(GridError::CellOutOfRange { index: t.cell as u64, cells: n });
+                return Err(GridError::CellOutOfRange {
+                    index: t.cell as u64,
+                    cells: n,
+                });
             }
             if !(t.t0.is_finite() && t.t1.is_finite() && t.t0 >= 0.0 && t.t1 >= t.t0) {
-                return Err(GridError::BadWindow { index, t0: t.t0, t1: t.t1 });
+                return Err(GridError::BadWindow {
+                    index,
+                    t0: t.t0,
+                    t1: t.t1,
+                });
             }
         }
         self.timed.clear();
@@ -362,15 +419,36 @@ mod tests {
 
     #[test]
     fn bad_input_is_refused() {
-        assert!(matches!(GridSpec::centred(0.0, 1.0, 1.0), Err(GridError::BadResolution(_))));
-        assert!(matches!(GridSpec::centred(-1.0, 1.0, 1.0), Err(GridError::BadResolution(_))));
-        assert!(matches!(GridSpec::centred(1e-6, 100.0, 100.0), Err(GridError::TooLarge { .. })));
+        assert!(matches!(
+            GridSpec::centred(0.0, 1.0, 1.0),
+            Err(GridError::BadResolution(_))
+        ));
+        assert!(matches!(
+            GridSpec::centred(-1.0, 1.0, 1.0),
+            Err(GridError::BadResolution(_))
+        ));
+        assert!(matches!(
+            GridSpec::centred(1e-6, 100.0, 100.0),
+            Err(GridError::TooLarge { .. })
+        ));
         let g = GridSpec::centred(0.1, 1.0, 1.0).unwrap();
-        assert!(matches!(Occupancy::from_cells(&g, &[1000]), Err(GridError::CellOutOfRange { .. })));
-        assert!(matches!(Occupancy::from_mask(&g, &[true; 3]), Err(GridError::ShapeMismatch { .. })));
+        assert!(matches!(
+            Occupancy::from_cells(&g, &[1000]),
+            Err(GridError::CellOutOfRange { .. })
+        ));
+        assert!(matches!(
+            Occupancy::from_mask(&g, &[true; 3]),
+            Err(GridError::ShapeMismatch { .. })
+        ));
         assert!(Occupancy::from_points(&g, &[[f64::INFINITY, 0.0]]).is_err());
         let mut o = Occupancy::empty(&g);
-        assert!(o.set_timed(&[TimedCell { cell: 0, t0: 2.0, t1: 1.0 }]).is_err());
+        assert!(o
+            .set_timed(&[TimedCell {
+                cell: 0,
+                t0: 2.0,
+                t1: 1.0
+            }])
+            .is_err());
     }
 
     #[test]

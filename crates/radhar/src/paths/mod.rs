@@ -92,11 +92,18 @@ impl PathSet {
         for (index, p) in paths.iter().enumerate() {
             for (field, value) in [("v", p.v), ("omega", p.omega), ("horizon", p.horizon)] {
                 if !value.is_finite() {
-                    return Err(PathError::NonFinite { index, field, value });
+                    return Err(PathError::NonFinite {
+                        index,
+                        field,
+                        value,
+                    });
                 }
             }
             if p.horizon <= 0.0 {
-                return Err(PathError::BadHorizon { index, value: p.horizon });
+                return Err(PathError::BadHorizon {
+                    index,
+                    value: p.horizon,
+                });
             }
         }
         Ok(Self { paths })
@@ -104,20 +111,39 @@ impl PathSet {
 
     /// From (v [m/s], ω [rad/s], Δt [s]) triples.
     pub fn from_triples(triples: &[[f64; 3]]) -> Result<Self, PathError> {
-        Self::new(triples.iter().map(|t| CircularPath { v: t[0], omega: t[1], horizon: t[2] }).collect())
+        Self::new(
+            triples
+                .iter()
+                .map(|t| CircularPath {
+                    v: t[0],
+                    omega: t[1],
+                    horizon: t[2],
+                })
+                .collect(),
+        )
     }
 
     /// The grid of `nv` × `nw` pairs, v evenly over [−v_max, v_max] [m/s] and ω over
     /// [−ω_max, ω_max] [rad/s], each driven for `horizon` [s]; v-major order. With odd
     /// `nv`, v = 0 is in the grid (turning on the spot); the pair (0, 0), standing
     /// still, is left out.
-    pub fn grid(nv: usize, nw: usize, v_max: f64, w_max: f64, horizon: f64) -> Result<Self, PathError> {
+    pub fn grid(
+        nv: usize,
+        nw: usize,
+        v_max: f64,
+        w_max: f64,
+        horizon: f64,
+    ) -> Result<Self, PathError> {
         if nv == 0 || nw == 0 {
-            return Err(PathError::BadGenerator(format!("nv = {nv} and nw = {nw} must be ≥ 1")));
+            return Err(PathError::BadGenerator(format!(
+                "nv = {nv} and nw = {nw} must be ≥ 1"
+            )));
         }
         for (name, x) in [("v_max", v_max), ("w_max", w_max)] {
             if !(x.is_finite() && x >= 0.0) {
-                return Err(PathError::BadGenerator(format!("{name} = {x} must be finite and ≥ 0")));
+                return Err(PathError::BadGenerator(format!(
+                    "{name} = {x} must be finite and ≥ 0"
+                )));
             }
         }
         // Exactly symmetric about 0 (mirror pairs (v, ω), (v, −ω) share one sweep).
@@ -184,10 +210,16 @@ mod tests {
         let p = PathSet::paper_1000();
         assert_eq!(p.len(), 1000);
         assert!(p.paths().iter().any(|q| q.v == 0.0 && q.omega != 0.0));
-        assert!(p.paths().iter().all(|q| q.v.abs() <= 1.0 && q.omega.abs() <= 1.0 && q.horizon == 4.0));
+        assert!(p
+            .paths()
+            .iter()
+            .all(|q| q.v.abs() <= 1.0 && q.omega.abs() <= 1.0 && q.horizon == 4.0));
         assert_eq!(PathSet::paper_200().len(), 200);
         // Values are exactly symmetric, so mirror pairs exist exactly.
-        assert!(p.paths().iter().all(|q| p.paths().contains(&CircularPath { omega: -q.omega, ..*q })));
+        assert!(p.paths().iter().all(|q| p.paths().contains(&CircularPath {
+            omega: -q.omega,
+            ..*q
+        })));
         // An odd ω count puts (0, 0) on the grid; it is left out.
         assert_eq!(PathSet::grid(3, 3, 1.0, 1.0, 1.0).unwrap().len(), 8);
     }
@@ -195,15 +227,29 @@ mod tests {
     #[test]
     fn bad_paths_are_named() {
         let e = PathSet::from_triples(&[[0.5, 0.0, 4.0], [f64::NAN, 0.0, 4.0]]).unwrap_err();
-        assert!(matches!(e, PathError::NonFinite { index: 1, field: "v", .. }));
+        assert!(matches!(
+            e,
+            PathError::NonFinite {
+                index: 1,
+                field: "v",
+                ..
+            }
+        ));
         assert!(e.to_string().contains("path 1: v = NaN"));
-        assert!(matches!(PathSet::from_triples(&[[0.5, 0.0, 0.0]]), Err(PathError::BadHorizon { index: 0, .. })));
+        assert!(matches!(
+            PathSet::from_triples(&[[0.5, 0.0, 0.0]]),
+            Err(PathError::BadHorizon { index: 0, .. })
+        ));
         assert!(matches!(PathSet::from_triples(&[]), Err(PathError::Empty)));
     }
 
     #[test]
     fn point_speed_is_rigid_motion() {
-        let p = CircularPath { v: 1.0, omega: 1.0, horizon: 1.0 };
+        let p = CircularPath {
+            v: 1.0,
+            omega: 1.0,
+            horizon: 1.0,
+        };
         // The ICR is at (0, 1): a point there does not move.
         assert!(p.point_speed([0.0, 1.0]).abs() < 1e-15);
         assert!((p.point_speed([0.0, 0.0]) - 1.0).abs() < 1e-15);
