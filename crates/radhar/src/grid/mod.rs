@@ -286,8 +286,11 @@ impl Occupancy {
         }
         self.cells.clear();
         self.cells.extend_from_slice(cells);
-        self.cells.sort_unstable();
-        self.cells.dedup();
+        // Grids cut by this crate come sorted: skip the sort then.
+        if !cells.windows(2).all(|w| w[0] < w[1]) {
+            self.cells.sort_unstable();
+            self.cells.dedup();
+        }
         Ok(())
     }
 
