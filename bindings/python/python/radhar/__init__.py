@@ -1,0 +1,75 @@
+"""radhar: semi-autonomous wheelchair navigation after the RADHAR framework (KU Leuven).
+
+The native core (Rust, module :mod:`radhar._core`) checks a large, fixed set of circular
+paths for collisions against a robot-centred occupancy grid through a precomputed
+lookup table, fast enough for a 1 kHz control loop. This package re-exports it:
+
+* :class:`Footprint` -- the robot outline, a union of polygons [m];
+* :class:`PathSet` -- candidate paths (v [m/s], omega [rad/s], horizon [s]);
+* :class:`GridSpec` -- the local grid (cell side [m], index ranges);
+* :class:`CollisionTable` -- the table: build, cache, save/load, query;
+* :class:`OccupancyMap` -- ROS map_server world maps, cut into local grids;
+* :func:`first_contact` -- the exact, table-free checker, for cross-checks.
+
+Units are SI everywhere (m, s, rad, m/s, rad/s). The robot frame has x forward, y left
+and its origin at the point that follows the path. Geometry goes in and out as numpy
+float64, per-path results as float32, cell indices as uint32.
+
+Errors are named exceptions: :class:`GeometryError`, :class:`PathError`,
+:class:`GridError`, :class:`BuildError`, :class:`QueryError` subclass ``ValueError``;
+:class:`MapError` and :class:`TableFileError` subclass ``OSError``.
+
+Example::
+
+    import numpy as np
+    import radhar
+
+    spec = radhar.GridSpec.centred(0.05, 9.8, 7.0)
+    table = radhar.CollisionTable.build(radhar.PathSet.grid(5, 8, 1.0, 1.0, 4.0),
+                                        radhar.Footprint.wheelchair(), spec)
+    wall = np.array([[1.3, -1.5 + 0.05 * k] for k in range(60)])
+    free_time = table.query(spec.cells_of_points(wall))   # [s], one per path
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from radhar._core import (
+    BuildError,
+    CollisionTable,
+    Footprint,
+    GeometryError,
+    GridError,
+    GridSpec,
+    MapError,
+    OccupancyMap,
+    PathError,
+    PathSet,
+    QueryError,
+    TableFileError,
+    __version__,
+    first_contact,
+)
+
+#: Structured dtype accepted as ``timed`` by the queries: a cell index and the window
+#: [t0, t1] [s] during which it is occupied (an (m, 3) float array works too).
+TIMED_DTYPE = np.dtype([("cell", "<u4"), ("t0", "<f4"), ("t1", "<f4")])
+
+__all__ = [
+    "TIMED_DTYPE",
+    "BuildError",
+    "CollisionTable",
+    "Footprint",
+    "GeometryError",
+    "GridError",
+    "GridSpec",
+    "MapError",
+    "OccupancyMap",
+    "PathError",
+    "PathSet",
+    "QueryError",
+    "TableFileError",
+    "__version__",
+    "first_contact",
+]

@@ -1,0 +1,434 @@
+"""Native core of radhar (Rust, PyO3): types, queries and timing helpers.
+
+Units are SI (m, s, rad, m/s, rad/s); the robot frame has x forward, y left, origin at
+the point that follows the path. Geometry is float64, per-path results float32, cell
+indices uint32.
+"""
+
+import os
+from collections.abc import Sequence
+from typing import Any, ClassVar, final
+
+import numpy as np
+import numpy.typing as npt
+from typing_extensions import Self, TypeAlias
+
+_Path: TypeAlias = str | os.PathLike[str]
+_F64: TypeAlias = npt.NDArray[np.float64]
+_F32: TypeAlias = npt.NDArray[np.float32]
+_U32: TypeAlias = npt.NDArray[np.uint32]
+
+__all__ = [
+    "BuildError",
+    "CollisionTable",
+    "Footprint",
+    "GeometryError",
+    "GridError",
+    "GridSpec",
+    "MapError",
+    "OccupancyMap",
+    "PathError",
+    "PathSet",
+    "QueryError",
+    "TableFileError",
+    "__version__",
+    "cache_eviction_bytes",
+    "first_contact",
+    "time_build",
+    "time_queries",
+]
+
+__version__: str
+
+class GeometryError(ValueError):
+    """Bad geometric input: a polygon, a footprint, a pose or a box (units: m, rad)."""
+
+class PathError(ValueError):
+    """Bad path input: the message names the path index and the field (v, omega or horizon)."""
+
+class GridError(ValueError):
+    """Bad grid input: a grid spec, cell indices, points, a mask or timed cells."""
+
+class BuildError(ValueError):
+    """A collision table cannot be built for these paths, footprints and grid."""
+
+class QueryError(ValueError):
+    """Bad query arguments: footprint index, output buffer, collision-free times."""
+
+class MapError(OSError):
+    """A world map (map_server YAML + image) cannot be read; the message names the file.
+
+    ``errno`` is set when an operating-system error caused it (e.g. ENOENT).
+    """
+
+class TableFileError(OSError):
+    """A collision-table file cannot be read or written, is corrupt, or was built for
+    other parameters; the message names the file.
+
+    ``errno`` is set when an operating-system error caused it (e.g. ENOENT).
+    """
+
+@final
+class Footprint:
+    """A robot footprint: the union of one or more simple polygons, vertices in metres
+    in the robot frame (x forward, y left, origin at the point that follows the path).
+
+    Supports ``==`` (so it is unhashable, like a list) and pickling.
+    """
+
+    def __new__(cls, polygons: Sequence[npt.ArrayLike]) -> Self:
+        """Footprint(polygons): the union of ``polygons``, each an array-like of shape
+        (k, 2) of vertices [m] (either orientation; stored counter-clockwise).
+
+        Raises GeometryError naming the polygon and vertex (too few vertices, NaN/inf,
+        self-intersection, no area, empty list).
+        """
+    @staticmethod
+    def from_vertices(vertices: npt.ArrayLike) -> Footprint:
+        """A footprint of one polygon from its (k, 2) vertices [m]."""
+    @staticmethod
+    def wheelchair() -> Footprint:
+        """The default front-wheel-drive powered wheelchair: 1.05 m long (0.30 m ahead of
+        the drive axle, 0.75 m behind it), 0.66 m wide, corners chamfered."""
+    @staticmethod
+    def wheelchair_arm_out_left() -> Footprint:
+        """The default wheelchair with the driver's left arm outside the chair: a
+        0.40 m × 0.15 m region beside the left armrest."""
+    @property
+    def polygons(self) -> list[_F64]:
+        """The polygons, each a new (k, 2) float64 array of vertices [m], counter-clockwise."""
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """Axis-aligned bounds (xmin, ymin, xmax, ymax) [m]."""
+    @property
+    def radius(self) -> float:
+        """Largest distance of the footprint from the robot origin [m]."""
+    def contains(self, x: float, y: float) -> bool:
+        """Whether the robot-frame point (x, y) [m] lies inside or on the footprint."""
+    def __eq__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]: ...
+
+@final
+class PathSet:
+    """A validated, non-empty set of circular paths: each drives constant linear
+    velocity v [m/s] and angular velocity omega [rad/s] for its horizon [s] from the
+    robot's current pose.
+
+    Supports ``len``, ``==`` (so it is unhashable, like a list) and pickling.
+    """
+
+    def __new__(cls, array: npt.ArrayLike) -> Self:
+        """PathSet(array): paths from an array-like of shape (n, 3) of rows
+        [v m/s, omega rad/s, horizon s]; v and omega finite, 0 < horizon < inf.
+
+        Raises PathError naming the path index and the field.
+        """
+    @staticmethod
+    def grid(nv: int, nw: int, v_max: float, w_max: float, horizon: float) -> PathSet:
+        """The grid of nv × nw pairs: v evenly over [-v_max, v_max] [m/s], omega over
+        [-w_max, w_max] [rad/s], each driven for ``horizon`` [s]; v-major order, the
+        pair (0, 0) left out."""
+    @staticmethod
+    def paper_1000() -> PathSet:
+        """The paper's 1000 paths: 25 speeds over |v| ≤ 1 m/s × 40 turn rates over
+        |omega| ≤ 1 rad/s, horizon 4 s."""
+    @staticmethod
+    def paper_200() -> PathSet:
+        """The paper's 200 paths (its Fig. 3): 5 speeds × 40 turn rates, horizon 4 s."""
+    @property
+    def array(self) -> _F64:
+        """The paths as a new (n, 3) float64 array of rows [v m/s, omega rad/s, horizon s]."""
+    @property
+    def max_horizon(self) -> float:
+        """Longest horizon [s]."""
+    def __len__(self) -> int: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]: ...
+
+@final
+class GridSpec:
+    """Geometry of a robot-centred local grid: cell (i, j) covers
+    [i·r, (i+1)·r) × [j·r, (j+1)·r) in the robot frame [m], r the resolution; the grid
+    holds columns i_min..i_min+nx and rows j_min..j_min+ny. Cells are numbered row by
+    row like a numpy array of shape (ny, nx): index = (j − j_min)·nx + (i − i_min).
+
+    Immutable; supports ``==``, ``hash`` and pickling.
+    """
+
+    def __new__(cls, resolution: float, i_min: int, j_min: int, nx: int, ny: int) -> Self:
+        """GridSpec(resolution, i_min, j_min, nx, ny): cell side ``resolution`` [m] > 0,
+        first column ``i_min`` and row ``j_min`` (cell indices), ``nx`` columns and
+        ``ny`` rows (≥ 1). Raises GridError."""
+    @staticmethod
+    def centred(resolution: float, length: float, width: float) -> GridSpec:
+        """A grid of ``length`` × ``width`` [m] centred on the robot origin, cells of
+        ``resolution`` [m]."""
+    @staticmethod
+    def paper() -> GridSpec:
+        """The paper's grid: 2 cm cells over 9.8 m × 7 m (490 × 350 = 171,500 cells)."""
+    @staticmethod
+    def covering(resolution: float, x0: float, y0: float, x1: float, y1: float) -> GridSpec:
+        """The smallest grid of cells of ``resolution`` [m] that covers the robot-frame
+        box [x0, x1] × [y0, y1] [m] (with a margin of a cell or two)."""
+    @property
+    def resolution(self) -> float:
+        """Cell side [m]."""
+    @property
+    def i_min(self) -> int:
+        """Index i of the first column."""
+    @property
+    def j_min(self) -> int:
+        """Index j of the first row."""
+    @property
+    def nx(self) -> int:
+        """Number of columns (along x)."""
+    @property
+    def ny(self) -> int:
+        """Number of rows (along y)."""
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(ny, nx): the shape of a row-major numpy array of the grid's cells."""
+    @property
+    def cells(self) -> int:
+        """Number of cells, nx·ny."""
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """The robot-frame box the grid covers: (xmin, ymin, xmax, ymax) [m]."""
+    def cells_of_points(self, points: npt.ArrayLike) -> _U32:
+        """Indices (uint32, sorted, unique) of the cells that contain the robot-frame
+        ``points``, an (n, 2) array [m]; points outside the grid are dropped, non-finite
+        points refused (GridError naming the point)."""
+    def cell_centres(self, cells: npt.ArrayLike) -> _F64:
+        """Centres of the given cells (uint32 indices) as an (n, 2) float64 array
+        [x m, y m], robot frame. Raises GridError for an index outside the grid."""
+    def __eq__(self, value: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]: ...
+
+@final
+class CollisionTable:
+    """The precomputed collision table of a path set × one or more footprints on one
+    local grid (paper section III). Queries give every path's collision-free time [s]:
+    never later than the exact first contact, at most about one cell of travel earlier.
+
+    The table keeps its query working memory, so a warm query allocates nothing on the
+    Rust side. Queries keep the GIL (about 10 µs on the paper's table; a thread that
+    gives the GIL away may wait up to the interpreter's switch interval to get it back
+    while another thread runs Python); build, cached, load, load_matching, save and
+    clearance release it.
+    """
+
+    @staticmethod
+    def build(paths: PathSet, footprints: Footprint | Sequence[Footprint], spec: GridSpec) -> CollisionTable:
+        """Builds the table of ``paths`` × ``footprints`` (one Footprint or a list;
+        queries pick one by index) over the local grid ``spec``, on all cores, without
+        the GIL. Raises BuildError."""
+    @staticmethod
+    def cached(
+        dir: _Path, paths: PathSet, footprints: Footprint | Sequence[Footprint], spec: GridSpec
+    ) -> tuple[CollisionTable, str]:
+        """Loads the table for these parameters from the folder ``dir``, or builds it and
+        saves it there when the file is missing, corrupt or for other parameters.
+        Returns (table, status), status "loaded", "built" or "rebuilt: <why>".
+        Raises TableFileError (an OSError) when the folder cannot be written."""
+    def save(self, path: _Path) -> None:
+        """Writes the table to the file ``path`` (atomically: a temporary file renamed
+        into place); raises TableFileError (an OSError)."""
+    @staticmethod
+    def load(path: _Path) -> CollisionTable:
+        """Reads a table file, checking its version, checksum and layout; raises
+        TableFileError (an OSError) naming the file when it is unreadable or corrupt."""
+    @staticmethod
+    def load_matching(
+        path: _Path, paths: PathSet, footprints: Footprint | Sequence[Footprint], spec: GridSpec
+    ) -> CollisionTable:
+        """As ``load``, and checks that the file was built for exactly these paths,
+        footprints and grid (TableFileError otherwise)."""
+    @property
+    def spec(self) -> GridSpec:
+        """The local grid the table was built for."""
+    @property
+    def paths(self) -> PathSet:
+        """The paths, in the user's order (the order of every per-path result)."""
+    @property
+    def footprints(self) -> list[Footprint]:
+        """The footprints; queries choose one by its index in this list."""
+    def __len__(self) -> int:
+        """Number of paths."""
+    @property
+    def nbytes(self) -> int:
+        """Memory of the table's arrays [bytes]."""
+    def stats(self) -> dict[str, int]:
+        """Size figures: {"entries": (cell, path) entries outside the start footprints,
+        "windows": 32-path windows holding them, "zero_cells": cells under a footprint
+        at the start pose, "bytes": memory of the arrays}, summed over footprints."""
+    def step_durations(self) -> _F32:
+        """Time step of each path's pose sampling [s], float32, user order."""
+    def query(
+        self,
+        cells: npt.ArrayLike,
+        footprint: int = 0,
+        timed: npt.ArrayLike | None = None,
+        out: _F32 | None = None,
+    ) -> _F32:
+        """Collision-free time of every path [s] (float32, len(table), user order)
+        against the occupied ``cells`` (uint32 indices into the grid, any order, repeats
+        allowed; a C-contiguous np.uint32 array is read without a copy, other integer
+        arrays are checked and converted).
+
+        ``footprint`` indexes ``footprints``. ``timed`` adds cells occupied only during a
+        window: a float array (m, 3) of rows [cell, t0 s, t1 s], or a structured array
+        with fields cell, t0, t1 (``radhar.TIMED_DTYPE``). ``out``, when given, must be a
+        writeable C-contiguous float32 array of len(table); it is filled in place and
+        returned.
+
+        Raises GridError (cells, timed), QueryError (footprint, out).
+        """
+    def query_mask(
+        self,
+        mask: npt.ArrayLike,
+        footprint: int = 0,
+        timed: npt.ArrayLike | None = None,
+        out: _F32 | None = None,
+    ) -> _F32:
+        """As ``query``, the occupied cells given by a bool ``mask`` of shape
+        spec.shape = (ny, nx), row-major (True = occupied; integer masks: non-zero).
+        Raises GridError for another shape."""
+    def query_points(
+        self,
+        points: npt.ArrayLike,
+        footprint: int = 0,
+        timed: npt.ArrayLike | None = None,
+        out: _F32 | None = None,
+    ) -> _F32:
+        """As ``query``, the occupied cells being those that contain the robot-frame
+        ``points``, an (n, 2) float64 array [m]; points off the grid are ignored,
+        non-finite points refused (GridError)."""
+    def free_length(self, free_time: npt.ArrayLike, out: _F32 | None = None) -> _F32:
+        """Collision-free length of every path [m] (float32): the distance the robot
+        origin travels, |v|·t, from the collision-free times ``free_time`` [s]."""
+    def clearance(
+        self,
+        cells: npt.ArrayLike,
+        free_time: npt.ArrayLike,
+        footprint: int = 0,
+        out: _F32 | None = None,
+    ) -> _F32:
+        """Clearance of every path [m] (float32): distance from the footprint swept up to
+        its collision-free time ``free_time[k]`` [s] to the nearest occupied cell of
+        ``cells`` (uint32 indices), accurate to about one cell; 0 for a path blocked at
+        once, inf when no cell is occupied. Runs without the GIL (a distance transform
+        of the whole grid: milliseconds), reusing its working memory between calls."""
+
+@final
+class OccupancyMap:
+    """A world occupancy map as ROS map_server loads it: cell (col, row) covers
+    [col·r, (col+1)·r) × [row·r, (row+1)·r) [m] in the map frame, whose pose in the
+    world is ``origin``; row 0 is the bottom row. Values: 0 free … 100 occupied,
+    −1 unknown.
+    """
+
+    @staticmethod
+    def load(yaml_path: _Path) -> OccupancyMap:
+        """Reads a map from its map_server YAML (``image``, ``resolution`` [m/pixel],
+        ``origin`` [x m, y m, yaw rad], ``negate``, ``occupied_thresh``, ``free_thresh``,
+        optional ``mode``) and the PGM/PPM image it names. Raises MapError (an OSError)
+        naming the file and what to fix."""
+    @staticmethod
+    def from_array(
+        data: npt.ArrayLike, resolution: float, origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ) -> OccupancyMap:
+        """A map from cell values: an integer array of shape (height, width), bottom row
+        first (0 free … 100 occupied, −1 unknown; int8 range), cells of ``resolution``
+        [m], the lower-left cell's corner at ``origin`` = (x m, y m, yaw rad) in the
+        world. Raises GridError / GeometryError."""
+    @property
+    def resolution(self) -> float:
+        """Side of a cell [m]."""
+    @property
+    def origin(self) -> tuple[float, float, float]:
+        """Pose of the map frame in the world (x m, y m, yaw rad): the lower-left corner
+        of cell (0, 0)."""
+    @property
+    def width(self) -> int:
+        """Number of columns (along the map's x)."""
+    @property
+    def height(self) -> int:
+        """Number of rows (along the map's y)."""
+    @property
+    def source(self) -> str:
+        """The YAML the map was read from (``<in-memory map>`` for ``from_array``)."""
+    @property
+    def mode(self) -> str:
+        """How pixels became values: "trinary", "scale" or "raw"."""
+    @property
+    def data(self) -> npt.NDArray[np.int8]:
+        """The cell values, a read-only int8 array of shape (height, width), bottom row
+        first: a view of the map's memory (no copy), kept alive by the array."""
+    @property
+    def occupied_fraction(self) -> float:
+        """Fraction of cells that are occupied (value ≥ 100)."""
+    @property
+    def free_fraction(self) -> float:
+        """Fraction of cells that are free (value 0)."""
+    @property
+    def unknown_fraction(self) -> float:
+        """Fraction of cells that are unknown (value < 0)."""
+    def local_cells(
+        self, x: float, y: float, theta: float, spec: GridSpec, unknown_is_occupied: bool = False
+    ) -> _U32:
+        """The occupied cells (uint32 indices, sorted, unique) of the local grid ``spec``
+        cut at the robot's world pose (x m, y m, theta rad). Conservative: every local
+        cell that overlaps an occupied map cell is occupied; with
+        ``unknown_is_occupied``, unknown cells and everything off the map are too.
+        A non-finite pose raises GeometryError. Keeps the GIL (a per-tick call, about
+        0.1 ms on the paper's grid)."""
+
+def first_contact(
+    v: float,
+    omega: float,
+    horizon: float,
+    footprint: Footprint,
+    boxes: npt.ArrayLike,
+    grow: float = 0.0,
+    t_start: float = 0.0,
+) -> float | None:
+    """First time t in [t_start, horizon] [s] at which ``footprint``, grown by ``grow``
+    [m] on every side, touches one of the closed ``boxes`` (an (m, 4) array of rows
+    [xmin, ymin, xmax, ymax] [m], robot frame at the path's start) while driving the
+    circular path (v [m/s], omega [rad/s]) for ``horizon`` [s]; None if it never does.
+
+    Exact (continuous geometry, no grid) and slow: every vertex against every box. The
+    table's query must never report a later time than this with grow = 0 for the
+    boxes of the occupied cells. Raises PathError / GeometryError. Runs without the GIL
+    from 1000 boxes on.
+    """
+
+def time_queries(
+    table: CollisionTable,
+    cells: npt.ArrayLike,
+    footprint: int = 0,
+    repeats: int = 1000,
+    cold: bool = False,
+    evict_bytes: int | None = None,
+) -> _F64:
+    """Wall time of each of ``repeats`` queries [µs], float64, measured with a monotonic
+    clock around the core query alone (no Python, no argument conversion), on the
+    occupied ``cells`` (uint32 indices) with footprint ``footprint``.
+
+    After one untimed warm-up query, with ``cold`` each timed query is preceded by a
+    read-and-write pass over a scratch buffer of ``evict_bytes`` bytes (default
+    ``cache_eviction_bytes()``: 2 × the last-level cache, 256 MiB … 1 GiB, allocated
+    once per call) so that the table is not in any cache. Runs without the GIL.
+    """
+
+def time_build(paths: PathSet, footprints: Footprint | Sequence[Footprint], spec: GridSpec) -> float:
+    """Wall time of building the table of ``paths`` × ``footprints`` on ``spec`` [s],
+    measured in Rust around the core build alone (all cores, without the GIL)."""
+
+def cache_eviction_bytes() -> int:
+    """The default size of the cache-evicting buffer of ``time_queries`` [bytes]: twice
+    the largest last-level cache that sysfs reports for CPU 0, clamped to
+    256 MiB … 1 GiB; 1 GiB when sysfs says nothing."""
