@@ -1,0 +1,378 @@
+"""The ``radhar`` command: collision checks of path sets, map checks and benchmarks.
+
+::
+
+    radhar collide --paths PATHS.csv --footprint FOOTPRINT.json --points POINTS.csv [--json]
+    radhar map check MAP.yaml [--json]
+    radhar bench collision [options]
+
+Every error the user can cause prints one line ``radhar: error: <message>`` on stderr
+and exits non-zero, never with a traceback:
+
+* 2 -- usage and input errors: a bad option or value, an input file that is missing or
+  malformed (:class:`radhar.io.InputError`), or input the core refuses (the
+  ``ValueError`` family: ``GeometryError``, ``PathError``, ``GridError``, ...);
+* 1 -- everything else that goes wrong outside the user's command line: a world map or
+  table file that cannot be read (``MapError``, ``TableFileError``), other ``OSError``;
+* 130 -- interrupted (Ctrl-C), quietly.
+
+The entry point :func:`main` returns the exit status instead of raising ``SystemExit``,
+so it can be called in-process: ``main(["map", "check", "map.yaml"])``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import os
+import sys
+from collections.abc import Sequence
+from typing import Any, Callable, NoReturn
+
+import numpy as np
+
+import radhar
+from radhar.io import InputError, load_footprint, read_points_csv
+from radhar.io.tables import read_paths_csv_lines
+
+__all__ = ["EXIT_FAILURE", "EXIT_INTERRUPTED", "EXIT_USAGE", "main"]
+
+#: Exit status of an error outside the command line (unreadable map, other OSError).
+EXIT_FAILURE = 1
+#: Exit status of a usage or input error.
+EXIT_USAGE = 2
+#: Exit status after Ctrl-C.
+EXIT_INTERRUPTED = 130
+
+#: Decimals of the floats in JSON output.
+JSON_DECIMALS = 6
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+class UsageError(Exception):
+    """A bad command line (exit status 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser that raises :class:`UsageError` instead of printing usage and exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _fail(message: str, status: int) -> int:
+    text = " ".join(message.split()) if "\n" in message else message
+    print(f"radhar: error: {text}", file=sys.stderr)
+    return status
+
+
+def _os_message(e: OSError) -> str:
+    if e.filename is not None and e.strerror:
+        return f"{os.fspath(e.filename)}: {e.strerror}"
+    return str(e) or type(e).__name__
+
+
+def _resolution(text: str) -> float:
+    """argparse type of ``--resolution``: a positive, finite cell side [m]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a number; give the cell side in metres, e.g. 0.02"
+        ) from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a positive, finite cell side in metres, e.g. 0.02")
+    return value
+
+
+def _rounded(values: Any) -> list[float]:
+    return [round(float(v), JSON_DECIMALS) for v in np.asarray(values).ravel()]
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """Right-aligned text columns."""
+    widths = [max(len(h), *(len(r[k]) for r in rows)) if rows else len(h) for k, h in enumerate(header)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(header, widths))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------- collide
+
+
+def grid_for(paths: np.ndarray, footprint: radhar.Footprint, resolution: float) -> radhar.GridSpec:
+    """The local grid on which ``footprint`` can reach every cell it may touch along ``paths``.
+
+    With R the footprint's largest vertex distance from the origin [m] and
+    L = max |v|·horizon [m], the robot-frame box [−(R+L), R+L]² plus one cell: no
+    point outside it can touch the footprint on any of the paths.
+    """
+    reach = max(float(np.hypot(p[:, 0], p[:, 1]).max()) for p in footprint.polygons)
+    travel = float(np.max(np.abs(paths[:, 0]) * paths[:, 2]))
+    half = reach + travel + resolution
+    return radhar.GridSpec.covering(resolution, -half, -half, half, half)
+
+
+def _with_path_line(e: radhar.PathError, file: str, lines: list[int]) -> radhar.PathError:
+    """The core's PathError ("path 3: ...") with the file and the path's line in front."""
+    message = str(e)
+    head, sep, rest = message.partition(": ")
+    if sep and head.startswith("path ") and head[5:].isdigit() and int(head[5:]) < len(lines):
+        return radhar.PathError(f"{file}: line {lines[int(head[5:])]}: {rest}")
+    return radhar.PathError(f"{file}: {message}")
+
+
+def _collide(args: argparse.Namespace) -> int:
+    path_rows, lines = read_paths_csv_lines(args.paths)
+    if args.footprint is None:
+        footprint, footprint_name = radhar.Footprint.wheelchair(), "the default wheelchair"
+    else:
+        footprint, footprint_name = load_footprint(args.footprint), args.footprint
+    points = read_points_csv(args.points)
+    try:
+        paths = radhar.PathSet(path_rows)
+    except radhar.PathError as e:
+        raise _with_path_line(e, args.paths, lines) from None
+
+    try:
+        spec = grid_for(path_rows, footprint, args.resolution)
+    except radhar.GridError as e:
+        raise radhar.GridError(f"--resolution {args.resolution:g} m: {e}") from None
+    table = radhar.CollisionTable.build(paths, footprint, spec)
+    cells = spec.cells_of_points(points)
+    free_time = table.query(cells)
+    free_length = table.free_length(free_time)
+
+    if args.json:
+        print(json.dumps({"free_time": _rounded(free_time), "free_length": _rounded(free_length)}))
+        return 0
+
+    xmin, ymin, xmax, ymax = spec.extent
+    on_grid = int(
+        np.count_nonzero(
+            (points[:, 0] >= xmin) & (points[:, 0] < xmax) & (points[:, 1] >= ymin) & (points[:, 1] < ymax)
+        )
+    )
+    ny, nx = spec.shape
+    n_polygons = len(footprint.polygons)
+    print(f"paths      {args.paths}: {len(paths)} path{'s' * (len(paths) != 1)}")
+    print(
+        f"footprint  {footprint_name}: {n_polygons} polygon{'s' * (n_polygons != 1)}, "
+        f"reach {footprint.radius:.3f} m"
+    )
+    print(
+        f"grid       {nx} x {ny} cells of {spec.resolution:g} m, "
+        f"x in [{xmin:.3f}, {xmax:.3f}] m, y in [{ymin:.3f}, {ymax:.3f}] m"
+    )
+    print(
+        f"obstacles  {args.points}: {len(points)} point{'s' * (len(points) != 1)}, "
+        f"{len(cells)} occupied cell{'s' * (len(cells) != 1)} ({len(points) - on_grid} off the grid)"
+    )
+    print()
+    header = ["path", "v [m/s]", "omega [rad/s]", "horizon [s]", "free_time [s]", "free_length [m]"]
+    rows = [
+        [str(k), f"{v:.3f}", f"{w:.3f}", f"{h:.3f}", f"{t:.3f}", f"{s:.3f}"]
+        for k, ((v, w, h), t, s) in enumerate(zip(path_rows, free_time, free_length))
+    ]
+    print(_table(header, rows))
+    return 0
+
+
+# -------------------------------------------------------------------------------------- map
+
+
+def _map_check(args: argparse.Namespace) -> int:
+    m = radhar.OccupancyMap.load(args.map)
+    x, y, yaw = m.origin
+    mode = getattr(m, "mode", None)
+    fractions = {
+        "occupied": float(m.occupied_fraction),
+        "free": float(m.free_fraction),
+        "unknown": float(m.unknown_fraction),
+    }
+    between = max(0.0, 1.0 - sum(fractions.values()))
+    size = (m.width * m.resolution, m.height * m.resolution)
+    if args.json:
+        doc: dict[str, Any] = {
+            "source": m.source,
+            "width": m.width,
+            "height": m.height,
+            "resolution": m.resolution,
+            "size_m": [round(size[0], JSON_DECIMALS), round(size[1], JSON_DECIMALS)],
+            "origin": {"x": x, "y": y, "yaw": yaw},
+        }
+        if mode is not None:
+            doc["mode"] = mode
+        doc.update({f"{k}_fraction": round(v, JSON_DECIMALS) for k, v in fractions.items()})
+        print(json.dumps(doc))
+        return 0
+    print(f"map         {m.source}")
+    print(f"size        {m.width} x {m.height} cells, {size[0]:.2f} m x {size[1]:.2f} m")
+    print(f"resolution  {m.resolution:g} m/cell")
+    print(f"origin      x {x:.3f} m, y {y:.3f} m, yaw {yaw:.3f} rad")
+    if mode is not None:
+        print(f"mode        {mode}")
+    for name, value in fractions.items():
+        print(f"{name:<12}{100 * value:6.2f} %")
+    if between > 1e-9:
+        print(f"{'in between':<12}{100 * between:6.2f} %")
+    return 0
+
+
+# ------------------------------------------------------------------------------------ bench
+
+#: Benchmarks of ``radhar bench``: name -> (module, what it is, one-line help).
+BENCHES = {
+    "collision": (
+        "radhar.bench.collision",
+        "the collision benchmark",
+        "time the collision table on the paper's scenes",
+    ),
+}
+
+
+def _bench(name: str) -> Handler:
+    module_name, what, help_text = BENCHES[name]
+
+    def run(args: argparse.Namespace) -> int:
+        # Imported here, so that the rest of the CLI works without the benchmark.
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as e:
+            if e.name is not None and (module_name == e.name or module_name.startswith(e.name + ".")):
+                raise UsageError(f"{what} is not installed") from None
+            raise UsageError(f"{what} cannot be loaded: {e}") from None
+        parser = _Parser(prog=f"radhar bench {name}", description=help_text)
+        module.add_arguments(parser)
+        status = module.main(parser.parse_args(args.rest))
+        return 0 if status is None else int(status)
+
+    return run
+
+
+# ----------------------------------------------------------------------------------- parser
+
+
+def _missing_command(parser: argparse.ArgumentParser, choices: Sequence[str]) -> Handler:
+    def run(args: argparse.Namespace) -> int:
+        raise UsageError(f"give a command: {', '.join(choices)} (see '{parser.prog} --help')")
+
+    return run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``radhar`` command."""
+    parser = _Parser(
+        prog="radhar",
+        description="Semi-autonomous wheelchair navigation after the RADHAR framework: "
+        "path-set collision checking, plan recognition, shared control.",
+        epilog="Units are SI (m, s, rad); the robot frame has x forward, y left.",
+    )
+    parser.add_argument("--version", action="version", version=f"radhar {radhar.__version__}")
+    commands = parser.add_subparsers(title="commands", metavar="COMMAND")
+    parser.set_defaults(handler=_missing_command(parser, ["collide", "map", "bench"]))
+
+    p = commands.add_parser(
+        "collide",
+        help="collision-free time and length of each path among obstacle points",
+        description="Build the collision table of the paths and the footprint on a local grid "
+        "that covers every cell they can reach, mark the cells holding the obstacle points, "
+        "and print each path's collision-free time [s] and length [m] (its horizon and "
+        "|v|·horizon when free). Conservative: at most about one cell of travel early, never late.",
+    )
+    p.add_argument(
+        "--paths", required=True, metavar="PATHS.csv", help="path set: CSV with the header v,omega,horizon"
+    )
+    p.add_argument(
+        "--footprint",
+        metavar="FOOTPRINT.json",
+        help='robot outline, robot frame [m]: {"polygon": [[x, y], ...]} or {"polygons": [...]} '
+        "(default: the default wheelchair)",
+    )
+    p.add_argument(
+        "--points", required=True, metavar="POINTS.csv", help="obstacle points, robot frame [m]: CSV x,y"
+    )
+    p.add_argument(
+        "--resolution",
+        type=_resolution,
+        default=0.02,
+        metavar="M",
+        help="cell side of the local grid [m] (default 0.02)",
+    )
+    p.add_argument(
+        "--json", action="store_true", help='print {"free_time": [...], "free_length": [...]} (JSON)'
+    )
+    p.set_defaults(handler=_collide, prog=p.prog)
+
+    p = commands.add_parser("map", help="world maps (ROS map_server YAML + PGM)")
+    maps = p.add_subparsers(title="map commands", metavar="COMMAND")
+    p.set_defaults(handler=_missing_command(p, ["check"]))
+    q = maps.add_parser(
+        "check",
+        help="load a map and print its size, resolution, origin and cell fractions",
+        description="Load a ROS map_server map (YAML and the image it names) and print its size "
+        "(cells and metres), resolution, origin, mode and occupied/free/unknown fractions. "
+        "Exits 1 with the loader's message when the map cannot be read.",
+    )
+    q.add_argument("map", metavar="MAP.yaml", help="the map's YAML file")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(handler=_map_check, prog=q.prog)
+
+    p = commands.add_parser("bench", help="benchmarks that print figures")
+    benches = p.add_subparsers(title="benchmarks", metavar="BENCHMARK")
+    p.set_defaults(handler=_missing_command(p, list(BENCHES)))
+    for name, (_, _, help_text) in BENCHES.items():
+        # The benchmark's own options are added when it runs (it is imported only then):
+        # everything after its name goes to it.
+        q = benches.add_parser(name, help=help_text, add_help=False)
+        q.set_defaults(handler=_bench(name), takes_rest=True)
+    return parser
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    parser = build_parser()
+    args, rest = parser.parse_known_args(sys.argv[1:] if argv is None else list(argv))
+    if rest and not getattr(args, "takes_rest", False):
+        prog = getattr(args, "prog", parser.prog)
+        raise UsageError(f"unrecognized arguments: {' '.join(rest)} (see '{prog} --help')")
+    args.rest = rest
+    handler: Handler = args.handler
+    return handler(args)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the ``radhar`` command with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    try:
+        return _run(argv)
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+    except SystemExit as e:  # --help and --version, or a benchmark that calls sys.exit
+        if e.code is None or isinstance(e.code, int):
+            return e.code or 0
+        return _fail(str(e.code), EXIT_FAILURE)
+    except UsageError as e:
+        return _fail(str(e), EXIT_USAGE)
+    except InputError as e:  # before OSError: InputFileError is both
+        return _fail(str(e), EXIT_USAGE)
+    except (radhar.MapError, radhar.TableFileError) as e:
+        return _fail(str(e), EXIT_FAILURE)
+    except BrokenPipeError:  # `radhar ... | head`: stop quietly
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_FAILURE
+    except OSError as e:
+        return _fail(_os_message(e), EXIT_FAILURE)
+    except ValueError as e:  # GeometryError, PathError, GridError, BuildError, QueryError, ...
+        return _fail(str(e), EXIT_USAGE)
+    except MemoryError:
+        return _fail("out of memory; use a coarser --resolution or fewer paths", EXIT_FAILURE)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
