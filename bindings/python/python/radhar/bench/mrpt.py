@@ -163,11 +163,7 @@ def mrpt_available() -> tuple[bool, str]:
         r'MRPT_version_str\[\]\s*=\s*"MRPT\s+([^"]+)"',
         header.read_text(errors="replace"),
     )
-    version = (
-        match.group(1).strip()
-        if match
-        else (_dpkg_version("libmrpt-nav-dev") or "unknown")
-    )
+    version = match.group(1).strip() if match else (_dpkg_version("libmrpt-nav-dev") or "unknown")
     if shutil.which("cmake") is None:
         return (
             False,
@@ -240,8 +236,7 @@ def _run_cmake(args: list[str], what: str, timeout_s: float) -> None:
         raise MrptPeerError(f"{what} could not start ({' '.join(args)}): {e}") from e
     if proc.returncode != 0:
         raise MrptPeerError(
-            f"{what} failed (exit {proc.returncode}): {' '.join(args)}\n"
-            f"{_tail(proc.stdout + proc.stderr)}"
+            f"{what} failed (exit {proc.returncode}): {' '.join(args)}\n{_tail(proc.stdout + proc.stderr)}"
         )
 
 
@@ -261,14 +256,8 @@ def build_peer(
     src = peer_source_dir(source_dir)
     build = Path(build_dir).resolve()
     binary = build / PEER_BINARY
-    newest_source = max(
-        (src / name).stat().st_mtime for name in _SOURCES if (src / name).exists()
-    )
-    if (
-        binary.is_file()
-        and os.access(binary, os.X_OK)
-        and binary.stat().st_mtime >= newest_source
-    ):
+    newest_source = max((src / name).stat().st_mtime for name in _SOURCES if (src / name).exists())
+    if binary.is_file() and os.access(binary, os.X_OK) and binary.stat().st_mtime >= newest_source:
         return binary
 
     ok, why = mrpt_available()
@@ -279,8 +268,7 @@ def build_peer(
     configured = _configured_source(cache_file) if cache_file.exists() else None
     if configured is not None and configured != src:
         raise MrptPeerError(
-            f"{build} was configured for {configured}, not {src}; "
-            "use another build_dir or delete it"
+            f"{build} was configured for {configured}, not {src}; use another build_dir or delete it"
         )
     build.mkdir(parents=True, exist_ok=True)
     if configured is None:
@@ -349,9 +337,7 @@ def run_mrpt(
         if not Path(csv).is_file():
             raise FileNotFoundError(f"scene {name}: {csv} does not exist")
     if direction not in ("both", "forward", "backward"):
-        raise ValueError(
-            f"direction must be 'both', 'forward' or 'backward', not {direction!r}"
-        )
+        raise ValueError(f"direction must be 'both', 'forward' or 'backward', not {direction!r}")
     if paths < (2 if direction == "both" else 1):
         raise ValueError(f"paths = {paths} is too few for direction={direction!r}")
     if not resolution > 0 or not ref_distance > 0 or not v_max > 0 or not w_max > 0:
@@ -386,9 +372,7 @@ def run_mrpt(
     if dump_dir is not None:
         args += ["--dump-tp", str(dump_dir)]
     try:
-        proc = subprocess.run(
-            args, capture_output=True, text=True, timeout=timeout_s, check=False
-        )
+        proc = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s, check=False)
     except subprocess.TimeoutExpired as e:
         raise MrptPeerError(
             f"{PEER_BINARY} ran past {timeout_s:.0f} s (a first build of MRPT's "
@@ -397,35 +381,25 @@ def run_mrpt(
     except OSError as e:
         raise MrptPeerError(f"{exe} could not start: {e}") from e
     if proc.returncode != 0:
-        raise MrptPeerError(
-            f"{PEER_BINARY} failed (exit {proc.returncode}):\n{_tail(proc.stderr)}"
-        )
+        raise MrptPeerError(f"{PEER_BINARY} failed (exit {proc.returncode}):\n{_tail(proc.stderr)}")
     try:
         result: dict[str, Any] = json.loads(proc.stdout)
     except json.JSONDecodeError as e:
-        raise MrptPeerError(
-            f"{PEER_BINARY} printed no valid JSON ({e}):\n{_tail(proc.stdout)}"
-        ) from e
+        raise MrptPeerError(f"{PEER_BINARY} printed no valid JSON ({e}):\n{_tail(proc.stdout)}") from e
     return result
 
 
 def _main(argv: list[str] | None = None) -> int:
     """``python -m radhar.bench.mrpt``: run the peer and print its JSON."""
-    parser = argparse.ArgumentParser(
-        prog="python -m radhar.bench.mrpt", description=__doc__.splitlines()[0]
-    )
-    parser.add_argument(
-        "--check", action="store_true", help="only say whether MRPT is available"
-    )
+    parser = argparse.ArgumentParser(prog="python -m radhar.bench.mrpt", description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="only say whether MRPT is available")
     parser.add_argument("--footprint", type=Path)
     parser.add_argument("--scene", action="append", default=[], metavar="NAME=CSV")
     parser.add_argument("--paths", type=int, default=1000)
     parser.add_argument("--resolution", type=float, default=0.02)
     parser.add_argument("--cache-dir", type=Path, default=Path(".cache/mrpt"))
     parser.add_argument("--repeats", type=int, default=30)
-    parser.add_argument(
-        "--direction", default="both", choices=("both", "forward", "backward")
-    )
+    parser.add_argument("--direction", default="both", choices=("both", "forward", "backward"))
     parser.add_argument("--build-dir", type=Path)
     ns = parser.parse_args(argv)
     ok, info = mrpt_available()
