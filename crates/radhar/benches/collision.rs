@@ -26,8 +26,13 @@ fn corridor(spec: &GridSpec) -> Occupancy {
     Occupancy::from_points(spec, &pts).unwrap()
 }
 
-/// `n` cells scattered uniformly (a fixed LCG), none under the chair.
+/// `n` distinct cells scattered uniformly (a fixed LCG), none within a cell of the
+/// chair's box: a cell under the chair would block every path at once and leave
+/// nothing to measure.
 fn scattered(spec: &GridSpec, fp: &Footprint, n: usize) -> Occupancy {
+    let [x0, y0, x1, y1] = fp.bounds();
+    let r = spec.resolution;
+    let mut taken = vec![false; spec.cells()];
     let mut cells = Vec::with_capacity(n);
     let mut x: u64 = 12345;
     while cells.len() < n {
@@ -36,7 +41,8 @@ fn scattered(spec: &GridSpec, fp: &Footprint, n: usize) -> Occupancy {
             .wrapping_add(1442695040888963407);
         let c = ((x >> 33) % spec.cells() as u64) as u32;
         let b = spec.cell_box(c);
-        if !fp.contains([(b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0]) {
+        let near = b[2] >= x0 - r && b[0] <= x1 + r && b[3] >= y0 - r && b[1] <= y1 + r;
+        if !near && !std::mem::replace(&mut taken[c as usize], true) {
             cells.push(c);
         }
     }
@@ -54,6 +60,13 @@ fn bench(c: &mut Criterion) {
         ("corridor", corridor(&spec)),
         ("scattered_20000", scattered(&spec, &fp, 20_000)),
     ];
+    for (name, occ) in &scenes {
+        table.query(occ, 0, &mut scratch, &mut out).unwrap();
+        assert!(
+            out.iter().all(|&t| t > 0.0),
+            "{name}: a cell under the chair blocks every path"
+        );
+    }
     for (name, occ) in &scenes {
         c.bench_function(&format!("query_1000_{name}"), |b| {
             b.iter(|| {

@@ -39,7 +39,11 @@ fn main() {
     let mut scratch = QueryScratch::default();
     let mut free = vec![0f32; paths.len()];
     let mut times = Vec::new();
-    for _ in 0..2000 {
+    let repeats: usize = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(2000);
+    for _ in 0..repeats {
         let t = Instant::now();
         table
             .query(&occ, 0, &mut scratch, &mut free)

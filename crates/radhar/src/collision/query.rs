@@ -362,17 +362,37 @@ mod avx512 {
     /// inside `blocks`.
     #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi2,popcnt")]
     pub(super) unsafe fn static_kernel(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
+        // The records of sparse cells are scattered over megabytes: then fetch the
+        // offsets and records some cells ahead, so that the misses overlap. Runs of
+        // neighbouring cells (walls) stream well without it.
+        let sparse = match (cells.first(), cells.last()) {
+            (Some(&a), Some(&b)) => (b - a) as usize > SPARSE_GAP * cells.len(),
+            _ => false,
+        };
+        // SAFETY: as this function's.
+        unsafe {
+            if sparse {
+                kernel::<true>(layer, cells, blocks)
+            } else {
+                kernel::<false>(layer, cells, blocks)
+            }
+        }
+    }
+
+    /// Mean index gap between occupied cells above which they count as sparse.
+    const SPARSE_GAP: usize = 4;
+
+    #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi2,popcnt")]
+    unsafe fn kernel<const PREFETCH: bool>(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
         let t = blocks.as_mut_ptr() as *mut i16;
         let data = layer.data.as_ptr();
         let n = cells.len();
         for i in 0..n {
-            // The records of sparse cells are scattered over megabytes: fetch the
-            // offsets and records some cells ahead, so that the misses overlap.
-            if i + PREFETCH_OFFSETS < n {
+            if PREFETCH && i + PREFETCH_OFFSETS < n {
                 let c = cells[i + PREFETCH_OFFSETS] as usize;
                 _mm_prefetch::<_MM_HINT_T0>(layer.offsets.as_ptr().wrapping_add(c) as *const i8);
             }
-            if i + PREFETCH_RECORDS < n {
+            if PREFETCH && i + PREFETCH_RECORDS < n {
                 let c = cells[i + PREFETCH_RECORDS] as usize;
                 let rec = data.wrapping_add(layer.offsets[c] as usize) as *const i8;
                 _mm_prefetch::<_MM_HINT_T0>(rec);
