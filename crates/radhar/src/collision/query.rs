@@ -226,52 +226,61 @@ fn boundary_cells(spec: &GridSpec, cells: &[u32], bits: &mut Vec<u64>, out: &mut
     for &c in cells {
         bits[(c >> 6) as usize] |= 1 << (c & 63);
     }
-    // 64 occupancy bits starting at cell `start` (zeros off the grid).
+    // 64 occupancy bits starting at cell `start` (zeros off the grid); shifts, not
+    // divisions: this runs for every word.
     let window = |start: isize| -> u64 {
-        if start <= -64 || start >= n as isize {
-            return 0;
-        }
-        let (k, sh) = (start.div_euclid(64), start.rem_euclid(64) as u32);
-        let lo = if k >= 0 { bits[k as usize] } else { 0 };
-        let hi = if (k + 1) < words as isize && k + 1 >= 0 {
-            bits[(k + 1) as usize]
-        } else {
-            0
+        let (k, sh) = (start >> 6, (start & 63) as u32);
+        let word = |k: isize| {
+            if k >= 0 && (k as usize) < words {
+                bits[k as usize]
+            } else {
+                0
+            }
         };
         if sh == 0 {
-            lo
+            word(k)
         } else {
-            (lo >> sh) | (hi << (64 - sh))
+            (word(k) >> sh) | (word(k + 1) << (64 - sh))
         }
     };
     let nx = spec.nx as usize;
-    out.clear();
-    for (k, &w) in bits.iter().enumerate() {
-        if w == 0 {
-            continue;
-        }
-        let base = (k * 64) as isize;
-        let mut interior = w
-            & window(base + 1)
-            & window(base - 1)
-            & window(base + nx as isize)
-            & window(base - nx as isize);
-        // Cells on the first or last column have a neighbour off the grid.
-        let mut col = (k * 64) % nx;
-        let mut b = 0;
-        while b < 64 {
-            if col == 0 || col == nx - 1 {
-                interior &= !(1 << b);
+    // Bits of the cells on the first or last column, for the word starting at a cell
+    // of column `col` (such cells have a neighbour off the grid).
+    let edges = |col: usize| -> u64 {
+        let mut m = 0u64;
+        // Offsets within the word of cells of column 0, and those just before them.
+        let mut b = (nx - col) % nx;
+        while b < 64 + 1 {
+            if b < 64 {
+                m |= 1 << b;
             }
-            // Jump to the next cell on an edge column.
-            let step = if col == 0 { nx - 1 } else { nx - col - 1 }.max(1);
-            b += step;
-            col = (col + step) % nx;
+            if b >= 1 {
+                m |= 1 << (b - 1);
+            }
+            b += nx;
         }
-        let mut boundary = w & !interior;
-        while boundary != 0 {
-            out.push((k * 64) as u32 + boundary.trailing_zeros());
-            boundary &= boundary - 1;
+        m
+    };
+    out.clear();
+    let mut col = 0usize;
+    for (k, &w) in bits.iter().enumerate() {
+        if w != 0 {
+            let base = (k * 64) as isize;
+            let interior = w
+                & window(base + 1)
+                & window(base - 1)
+                & window(base + nx as isize)
+                & window(base - nx as isize)
+                & !edges(col);
+            let mut boundary = w & !interior;
+            while boundary != 0 {
+                out.push((k * 64) as u32 + boundary.trailing_zeros());
+                boundary &= boundary - 1;
+            }
+        }
+        col += 64;
+        while col >= nx {
+            col -= nx;
         }
     }
 }
