@@ -445,10 +445,7 @@ fn build_layer(
     let pieces = footprint.convex_pieces();
     let ncells = spec.cells();
     let zero_cells = zero_cells(spec, &pieces);
-    let mut zero_mask = vec![0u64; ncells.div_ceil(64)];
-    for &c in &zero_cells {
-        zero_mask[(c >> 6) as usize] |= 1 << (c & 63);
-    }
+    let zero_mask = super::zero_mask_of(&zero_cells, ncells);
     // Mirror pairs: with a footprint and grid symmetric about the x axis, the sweep
     // of (v, −ω) is the mirror image of that of (v, ω); sweep one, reflect the other.
     let mirror = mirror_partners(spec, paths, order, samplings, footprint);

@@ -442,12 +442,8 @@ fn validate_layer(
             return Err(format!("cell {c}: {} stray bytes", rec.len() - at));
         }
     }
-    let mut zero_mask = vec![0u64; nc.div_ceil(64)];
-    for &c in &zero_cells {
-        zero_mask[(c >> 6) as usize] |= 1 << (c & 63);
-    }
     Ok(Layer {
-        zero_mask,
+        zero_mask: super::zero_mask_of(&zero_cells, nc),
         zero_cells,
         offsets,
         data,

@@ -167,6 +167,15 @@ impl Layer {
     }
 }
 
+/// The bitmap over `cells` grid cells of the sorted `zero` cells.
+fn zero_mask_of(zero: &[u32], cells: usize) -> Vec<u64> {
+    let mut mask = vec![0u64; cells.div_ceil(64)];
+    for &c in zero {
+        mask[(c >> 6) as usize] |= 1 << (c & 63);
+    }
+    mask
+}
+
 /// A cell's distance coordinate for path `(v, ω)`: from the centre of rotation, or
 /// the lateral offset y for a straight path [m].
 #[inline]

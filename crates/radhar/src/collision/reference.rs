@@ -11,7 +11,9 @@
 //! This is slow (every vertex against every box) and only meant for tests and
 //! cross-checks.
 
-use crate::geometry::{point_segment_distance, segments_intersect, Footprint, Point};
+use crate::geometry::{
+    point_in_polygon, point_segment_distance, segments_intersect, Footprint, Point,
+};
 use crate::paths::CircularPath;
 
 /// Whether the convex polygon `poly` [m] (counter-clockwise) meets the closed box
@@ -77,24 +79,6 @@ pub fn polygon_box_distance(poly: &[Point], b: [f64; 4]) -> f64 {
         }
     }
     d
-}
-
-fn point_in_polygon(poly: &[Point], p: Point) -> bool {
-    let n = poly.len();
-    let mut inside = false;
-    for i in 0..n {
-        let (a, b) = (poly[i], poly[(i + 1) % n]);
-        if point_segment_distance(p, a, b) == 0.0 {
-            return true;
-        }
-        if (a[1] > p[1]) != (b[1] > p[1]) {
-            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-            if p[0] < x {
-                inside = !inside;
-            }
-        }
-    }
-    inside
 }
 
 /// The motion of a point under the path: a circle about `centre` at angular rate

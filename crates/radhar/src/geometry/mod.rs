@@ -130,6 +130,26 @@ pub fn segments_intersect(a: Point, b: Point, c: Point, d: Point) -> bool {
     on(c, d, a, d1) || on(c, d, b, d2) || on(a, b, c, d3) || on(a, b, d, d4)
 }
 
+/// Whether point `p` lies inside or on the boundary of the simple polygon `poly`
+/// (vertices in either orientation) [m]: even-odd crossings, boundary included.
+pub fn point_in_polygon(poly: &[Point], p: Point) -> bool {
+    let n = poly.len();
+    let mut inside = false;
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if point_segment_distance(p, a, b) == 0.0 {
+            return true;
+        }
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+            if p[0] < x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
 /// Distance from point `p` to the closed segment ab [m].
 pub fn point_segment_distance(p: Point, a: Point, b: Point) -> f64 {
     let (ux, uy) = (b[0] - a[0], b[1] - a[1]);

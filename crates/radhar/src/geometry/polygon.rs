@@ -121,19 +121,7 @@ impl Polygon {
 
     /// Whether point `p` [m] lies inside or on the boundary.
     pub fn contains(&self, p: Point) -> bool {
-        let mut inside = false;
-        for (a, b) in self.edges() {
-            if super::point_segment_distance(p, a, b) == 0.0 {
-                return true;
-            }
-            if (a[1] > p[1]) != (b[1] > p[1]) {
-                let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-                if p[0] < x {
-                    inside = !inside;
-                }
-            }
-        }
-        inside
+        super::point_in_polygon(&self.vertices, p)
     }
 
     /// Splits the polygon into convex pieces whose union is the polygon: itself when
