@@ -155,17 +155,23 @@ def measure(
     return {"query_us": _stats(hot), "query_cold_us": _stats(cold)}
 
 
-def python_overhead(table: radhar.CollisionTable, cells: np.ndarray, calls: int = 5000) -> float:
-    """Median cost [µs] of ``table.query(cells, out=out)`` from Python, less the core query."""
+def python_overhead(table: radhar.CollisionTable, cells: np.ndarray, calls: int = 5000) -> dict[str, float]:
+    """Cost [µs] of ``table.query(cells, out=out)`` from Python against the core query
+    alone, measured in alternating rounds (medians of 7), so that the machine's drift
+    affects both alike."""
     out = np.empty(len(table), dtype=np.float32)
-    per_call = []
-    for _ in range(5):
+    py, core = [], []
+    for _ in range(7):
         t0 = time.perf_counter()
         for _ in range(calls):
             table.query(cells, out=out)
-        per_call.append((time.perf_counter() - t0) / calls * 1e6)
-    core = float(np.median(radhar._core.time_queries(table, cells, 0, calls, False)))
-    return statistics.median(per_call) - core
+        py.append((time.perf_counter() - t0) / calls * 1e6)
+        core.append(float(np.median(radhar._core.time_queries(table, cells, 0, calls, False))))
+    return {
+        "python_call_us": statistics.median(py),
+        "core_query_us": statistics.median(core),
+        "overhead_us": statistics.median(p - c for p, c in zip(py, core)),
+    }
 
 
 def build_timed(
@@ -301,7 +307,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         },
         "scenes": out_scenes,
         "scaling": scaling,
-        "python_overhead_us": overhead,
+        "python_call": overhead,
         "peers": peers,
         "peer_status": peer_note,
     }
@@ -382,7 +388,11 @@ def report(res: dict[str, Any]) -> str:
                 f"  table {s['table_bytes'] / 1e6:.2f} MB"
             )
     lines.append("")
-    lines.append(f"Python call overhead of table.query(cells, out=...): {res['python_overhead_us']:.2f} µs")
+    o = res["python_call"]
+    lines.append(
+        f"corridor from Python: table.query(cells, out=...) {o['python_call_us']:.2f} µs per call,"
+        f" the core query {o['core_query_us']:.2f} µs: overhead {o['overhead_us']:.2f} µs"
+    )
     lines.append("")
     lines.append(f"peer: {res['peer_status']}")
     ours = {(s["name"], s["paths"]): s for s in res["scenes"]}
