@@ -339,6 +339,14 @@ def run_peer(
         for n in (1000, 200):
             log(f"MRPT peer, {n} paths (its table build is cached in {cache}) ...")
             res = mrpt.run_mrpt(fp_json, files, n, spec.resolution, cache, repeats=repeats)
+            # MRPT's table takes minutes to build and is cached: keep the time its build
+            # took beside the cache, so that a run that loads it still reports it.
+            times_file = cache / "radhar-build-times.json"
+            times = json.loads(times_file.read_text()) if times_file.exists() else {}
+            if not res.get("cached"):
+                times[str(n)] = res.get("build_s")
+                times_file.write_text(json.dumps(times))
+            build_s = times.get(str(n), res.get("build_s"))
             for s in res["scenes"]:
                 peers.append(
                     {
@@ -347,7 +355,7 @@ def run_peer(
                         "paths": n,
                         "query_us": s["query_us"],
                         "lookup_only_us": s.get("lookup_only_us"),
-                        "build_s": res.get("build_s"),
+                        "build_s": build_s,
                         "cached": res.get("cached"),
                         "table_bytes": res.get("table_bytes"),
                         "mrpt_version": res.get("mrpt_version"),
@@ -397,6 +405,12 @@ def report(res: dict[str, Any]) -> str:
     lines.append(f"peer: {res['peer_status']}")
     ours = {(s["name"], s["paths"]): s for s in res["scenes"]}
     for p in res["peers"]:
+        if p["scene"] == "corridor":
+            state = "cached, built in" if p["cached"] else "built in"
+            lines.append(
+                f"  mrpt table, {p['paths']} paths: {state} {p['build_s'] or 0:.1f} s,"
+                f" {(p['table_bytes'] or 0) / 1e6:.1f} MB"
+            )
         mine = ours.get((p["scene"], p["paths"]))
         ratio = p["query_us"]["median"] / mine["query_us"]["median"] if mine else float("nan")
         lines.append(
