@@ -45,12 +45,6 @@ impl Polygon {
                 });
             }
         }
-        let area = signed_area(&vertices);
-        if area.abs() < MIN_AREA {
-            return Err(GeometryError::Degenerate {
-                why: format!("area {:.3e} m² is below {MIN_AREA:e} m²", area.abs()),
-            });
-        }
         for a in 0..n {
             for b in a + 1..n {
                 // Neighbouring edges share a vertex by construction.
@@ -63,6 +57,14 @@ impl Polygon {
                     return Err(GeometryError::SelfIntersecting { a, b });
                 }
             }
+        }
+        // The area after the crossings: a bow tie encloses no net area, yet it is
+        // self-intersecting rather than flat.
+        let area = signed_area(&vertices);
+        if area.abs() < MIN_AREA {
+            return Err(GeometryError::Degenerate {
+                why: format!("area {:.3e} m² is below {MIN_AREA:e} m²", area.abs()),
+            });
         }
         // Neighbouring edges folding back onto each other also make a non-simple shape.
         for i in 0..n {
@@ -359,6 +361,10 @@ mod tests {
         ));
         assert!(matches!(
             Polygon::new(vec![[0., 0.], [2., 0.], [2., 2.], [1., -1.], [0., 2.]]),
+            Err(GeometryError::SelfIntersecting { .. })
+        ));
+        assert!(matches!(
+            Polygon::new(vec![[0., 0.], [1., 1.], [1., 0.], [0., 1.]]),
             Err(GeometryError::SelfIntersecting { .. })
         ));
         assert!(Footprint::new(vec![]).is_err());
