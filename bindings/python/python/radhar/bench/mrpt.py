@@ -52,7 +52,6 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
-    "DEFAULT_FOOTPRINT",
     "PEER_BINARY",
     "MrptPeerError",
     "build_peer",
@@ -64,21 +63,6 @@ __all__ = [
 
 #: Name of the harness executable in the build folder.
 PEER_BINARY = "radhar-mrpt-peer"
-
-#: The wheelchair footprint the shared MRPT cache in ``.cache/mrpt`` was built for
-#: (robot frame [m], x forward, y left, origin at the drive-axle midpoint).
-DEFAULT_FOOTPRINT: dict[str, list[list[float]]] = {
-    "polygon": [
-        [0.30, -0.22],
-        [0.30, 0.22],
-        [0.18, 0.33],
-        [-0.70, 0.33],
-        [-0.75, 0.28],
-        [-0.75, -0.28],
-        [-0.70, -0.33],
-        [0.18, -0.33],
-    ]
-}
 
 _INSTALL_HINT = "apt-get install libmrpt-nav-dev"
 _SOURCES = ("CMakeLists.txt", "mrpt_peer.cpp")
