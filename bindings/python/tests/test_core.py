@@ -38,7 +38,9 @@ DATA = Path(os.environ.get("RADHAR_DATA", Path(__file__).resolve().parents[3] / 
 
 @pytest.fixture(scope="module")
 def spec() -> GridSpec:
-    return GridSpec.centred(0.05, 6.0, 4.0)
+    # Large enough to hold every sweep of `paths` (3 m and the chair's 0.86 m): a path
+    # that reaches past the grid is free at most until it does.
+    return GridSpec.centred(0.05, 8.0, 8.0)
 
 
 @pytest.fixture(scope="module")
@@ -455,6 +457,14 @@ def test_query_never_later_than_exact_contact(table: CollisionTable) -> None:
                 grown = first_contact(v, w, h, fp, boxes, grow=r)
                 grown = h if grown is None else grown
                 assert t[k] >= grown - 1e-4, (k, t[k], grown)
+
+
+def test_a_path_is_free_at_most_until_it_leaves_the_grid() -> None:
+    spec = GridSpec.centred(0.02, 2.0, 2.0)
+    table = CollisionTable.build(PathSet(np.array([[1.0, 0.0, 3.0]])), [Footprint.wheelchair()], spec)
+    t = table.query(np.array([], dtype=np.uint32))
+    # The chair's front (x = 0.30 m) reaches the grid's edge (x = 1.0 m) after ~0.7 s.
+    assert 0.6 < t[0] <= 0.7
 
 
 # --- first_contact ---------------------------------------------------------------------

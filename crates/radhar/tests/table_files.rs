@@ -154,3 +154,35 @@ fn clearance_measures_the_gap_beside_a_straight_path() {
     .unwrap();
     assert!(clear.iter().all(|c| c.is_infinite()));
 }
+
+#[test]
+fn beyond_the_grid_nothing_is_known() {
+    // A 2 m × 2 m grid: the straight path at 1 m/s for 3 s leaves it. Its footprint
+    // (front edge at x = 0.30 m) reaches the grid's edge at x = 1.0 m after about
+    // 0.7 s, and it is free at most until then, though no cell is occupied.
+    let spec = GridSpec::centred(0.02, 2.0, 2.0).unwrap();
+    let paths = PathSet::from_triples(&[[1.0, 0.0, 3.0], [0.0, 0.5, 1.0]]).unwrap();
+    let t = CollisionTable::build(&paths, &[Footprint::wheelchair()], &spec).unwrap();
+    let mut free = vec![0f32; 2];
+    t.query(
+        &Occupancy::empty(&spec),
+        0,
+        &mut QueryScratch::default(),
+        &mut free,
+    )
+    .unwrap();
+    assert!(
+        free[0] > 0.6 && free[0] <= 0.7,
+        "left the grid at {}",
+        free[0]
+    );
+    // Turning on the spot by 0.5 rad keeps the chair (radius 0.82 m) inside.
+    assert_eq!(free[1], 1.0);
+    // A grid that does not hold the chair itself is refused.
+    let tiny = GridSpec::centred(0.02, 1.0, 1.0).unwrap();
+    let e = CollisionTable::build(&paths, &[Footprint::wheelchair()], &tiny).unwrap_err();
+    assert!(
+        e.to_string().contains("does not fit inside the local grid"),
+        "{e}"
+    );
+}

@@ -276,7 +276,10 @@ class CollisionTable:
         """Collision-free time of every path [s] (float32, len(table), user order)
         against the occupied ``cells`` (uint32 indices into the grid, any order, repeats
         allowed; a C-contiguous np.uint32 array is read without a copy, other integer
-        arrays are checked and converted).
+        arrays are checked and converted). A path free to its horizon gets its horizon;
+        never later than the exact contact, at most one cell early. A path whose
+        footprint would reach past the grid before its horizon is free at most until
+        then: beyond the grid nothing is known.
 
         ``footprint`` indexes ``footprints``. ``timed`` adds cells occupied only during a
         window: a float array (m, 3) of rows [cell, t0 s, t1 s], or a structured array

@@ -29,6 +29,12 @@ pub enum BuildError {
         /// Distance its fastest point travels [m].
         travel: f64,
     },
+    /// The grid must hold the chair where it stands.
+    #[error("footprint {footprint} does not fit inside the local grid at the start pose; enlarge the grid")]
+    FootprintOutsideGrid {
+        /// Index of the footprint.
+        footprint: usize,
+    },
     /// The table would not fit the 32-bit offsets of its layout.
     #[error(
         "the table would hold {0} entries, more than 2³² − 1; use fewer paths or a coarser grid"
@@ -132,6 +138,9 @@ impl Sweep {
 #[derive(Default, Clone)]
 struct PathEntries {
     cells: Vec<(u32, i16)>,
+    /// Poses before the grown footprint first reaches past the grid (the path's step
+    /// count when it never does).
+    visible: u16,
     lo: f32,
     scale: f32,
     moving: Vec<u16>,
@@ -153,12 +162,24 @@ fn sweep_path(
     // Forward: cells met first at pose k get first = k. The pose at k·dt grown by the
     // largest displacement within a step covers everything swept until (k+1)·dt.
     w.cover.clear();
+    let [gx0, gy0, gx1, gy1] = spec.extent();
+    let mut visible = s.steps;
     for k in 0..s.steps {
         let pose = path.pose_at(k as f64 * s.dt);
         w.pose_start.push(w.spans.len() as u32);
         for piece in pieces {
             w.verts.clear();
             w.verts.extend(piece.iter().map(|&v| pose.transform(v)));
+            if visible == s.steps
+                && w.verts.iter().any(|v| {
+                    v[0] - s.dil < gx0
+                        || v[0] + s.dil > gx1
+                        || v[1] - s.dil < gy0
+                        || v[1] + s.dil > gy1
+                })
+            {
+                visible = k;
+            }
             spans_of_piece(spec, &w.verts, s.dil, &mut w.rr, &mut w.spans);
         }
         let (a, b) = (w.pose_start[k] as usize, w.spans.len());
@@ -211,6 +232,7 @@ fn sweep_path(
     let scale = DWELL_BINS as f32 / (hi - lo).max(1e-6) * (1.0 - 1e-6);
     let mut out = PathEntries {
         cells: Vec::with_capacity(w.cells.len()),
+        visible: visible as u16,
         lo,
         scale,
         moving: vec![0; DWELL_BINS],
@@ -419,6 +441,13 @@ impl CollisionTable {
             .iter()
             .map(|&u| sampling(&paths.paths()[u as usize], footprints, r, u as usize))
             .collect::<Result<_, _>>()?;
+        let [gx0, gy0, gx1, gy1] = spec.extent();
+        for (index, f) in footprints.iter().enumerate() {
+            let [x0, y0, x1, y1] = f.bounds();
+            if x0 < gx0 || y0 < gy0 || x1 > gx1 || y1 > gy1 {
+                return Err(BuildError::FootprintOutsideGrid { footprint: index });
+            }
+        }
         let layers = footprints
             .iter()
             .map(|f| build_layer(spec, paths, &order, &samplings, f))
@@ -474,6 +503,7 @@ fn build_layer(
         .zip(reflected)
         .map(|(a, b)| a.or(b).expect("each path is swept or reflected"))
         .collect();
+    let visible: Vec<i16> = per_path.iter().map(|e| e.visible as i16).collect();
     let mut dwell = Dwell::default();
     for e in &per_path {
         dwell.lo.push(e.lo);
@@ -551,6 +581,7 @@ fn build_layer(
         offsets,
         data,
         dwell,
+        visible,
         prune_interior,
     })
 }

@@ -16,7 +16,7 @@ use crate::paths::PathSet;
 
 const MAGIC: &[u8; 8] = b"RADHARCT";
 /// Version of the file layout; bump it whenever the layout or the build changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Errors of reading, writing and caching table files; each names the file.
 #[derive(Debug, thiserror::Error)]
@@ -128,6 +128,10 @@ impl CollisionTable {
             );
             put_u16(&mut buf, &l.dwell.moving);
             put_u16(&mut buf, &l.dwell.zero);
+            put_u16(
+                &mut buf,
+                &l.visible.iter().map(|&v| v as u16).collect::<Vec<_>>(),
+            );
         }
         let crc = crc32fast::hash(&buf);
         buf.extend_from_slice(&crc.to_le_bytes());
@@ -334,7 +338,20 @@ fn parse(bytes: &[u8]) -> Result<CollisionTable, String> {
             moving: le_u16(r.array(2, "dwell moving")?),
             zero: le_u16(r.array(2, "dwell zero")?),
         };
+        let visible: Vec<i16> = le_u16(r.array(2, "visible")?)
+            .into_iter()
+            .map(|v| v as i16)
+            .collect();
+        if visible.len() != header.steps.len()
+            || visible
+                .iter()
+                .zip(&header.steps)
+                .any(|(&v, &n)| v < 0 || v > n)
+        {
+            return Err("visible steps do not match the paths".into());
+        }
         let mut layer = validate_layer(&spec, &header.steps, zero_cells, offsets, data, dwell)?;
+        layer.visible = visible;
         layer.prune_interior = super::build::prunable(&footprints[layers.len()], spec.resolution);
         layers.push(layer);
     }
@@ -448,6 +465,7 @@ fn validate_layer(
         offsets,
         data,
         dwell,
+        visible: Vec::new(),
         prune_interior: false,
     })
 }

@@ -68,6 +68,9 @@ struct Layer {
     data: Vec<u8>,
     /// How long the footprint stays on a cell, for timed cells.
     dwell: Dwell,
+    /// Per internal path, the poses before its grown footprint reaches past the grid:
+    /// beyond the grid nothing is known, so a path is free at most until then.
+    visible: Vec<i16>,
     /// Whether occupied cells inside an occupied region may be skipped: true when
     /// every polygon of the footprint is wider than a cell's diagonal.
     prune_interior: bool,
@@ -110,7 +113,7 @@ impl Layer {
             + self.offsets.len() * 4
             + self.data.len()
             + (self.dwell.lo.len() + self.dwell.scale.len()) * 4
-            + (self.dwell.moving.len() + self.dwell.zero.len()) * 2
+            + (self.dwell.moving.len() + self.dwell.zero.len() + self.visible.len()) * 2
     }
 
     /// Calls `win(base, first path, mask, step bytes)` for each window of cell `c` and

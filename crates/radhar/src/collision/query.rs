@@ -69,7 +69,8 @@ impl CollisionTable {
     /// `out[k]` is the time at which path k's footprint (`footprint` indexes
     /// [`CollisionTable::footprints`]) first touches an occupied cell, or its horizon
     /// when it stays free: never later than the exact contact, at most one cell of
-    /// margin earlier. Timed cells block a path only if it covers them inside their
+    /// margin earlier. A path whose footprint would reach past the local grid before
+    /// its horizon is free at most until then: beyond the grid nothing is known. Timed cells block a path only if it covers them inside their
     /// window. Allocates nothing once `scratch` has served one query.
     pub fn query(
         &self,
@@ -91,7 +92,7 @@ impl CollisionTable {
             .blocks
             .resize(np.div_ceil(WINDOW), Block([i16::MAX; WINDOW]));
         let steps = as_steps(&mut scratch.blocks);
-        steps[..np].copy_from_slice(&self.steps);
+        steps[..np].copy_from_slice(&layer.visible);
         let blocked_now = blocked_at_start(layer, occ.cells()) || {
             let cells = if layer.prune_interior && occ.cells().len() >= PRUNE_MIN {
                 boundary_cells(
@@ -504,7 +505,7 @@ mod tests {
             t.query(&occ, 0, &mut QueryScratch::default(), &mut pruned)
                 .unwrap();
             let mut blocks = vec![Block([i16::MAX; WINDOW]); t.len().div_ceil(WINDOW)];
-            as_steps(&mut blocks)[..t.len()].copy_from_slice(&t.steps);
+            as_steps(&mut blocks)[..t.len()].copy_from_slice(&layer.visible);
             assert!(!blocked_at_start(layer, &cells));
             static_kernel_generic(layer, &cells, &mut blocks);
             let all = as_steps(&mut blocks);
