@@ -406,11 +406,13 @@ def report(res: dict[str, Any]) -> str:
     ours = {(s["name"], s["paths"]): s for s in res["scenes"]}
     for p in res["peers"]:
         if p["scene"] == "corridor":
-            state = "cached, built in" if p["cached"] else "built in"
-            lines.append(
-                f"  mrpt table, {p['paths']} paths: {state} {p['build_s'] or 0:.1f} s,"
-                f" {(p['table_bytes'] or 0) / 1e6:.1f} MB"
-            )
+            if not p["cached"]:
+                state = f"built in {p['build_s']:.1f} s"
+            elif p["build_s"]:
+                state = f"loaded from its cache, built in {p['build_s']:.1f} s"
+            else:
+                state = "loaded from a cache whose build time was not recorded"
+            lines.append(f"  mrpt table, {p['paths']} paths: {state}, {(p['table_bytes'] or 0) / 1e6:.1f} MB")
         mine = ours.get((p["scene"], p["paths"]))
         ratio = p["query_us"]["median"] / mine["query_us"]["median"] if mine else float("nan")
         lines.append(
