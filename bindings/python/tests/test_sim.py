@@ -166,6 +166,20 @@ def test_expert_reverses_into_the_elevator(table: radhar.CollisionTable) -> None
     assert x < 0.0
 
 
+@pytest.mark.parametrize("name", ["doorway", "home_tour"])
+def test_driver_who_cannot_turn_left_still_gets_there(name: str, table: radhar.CollisionTable) -> None:
+    # Both ways lie to the chair's left at some point: the first goal of the home
+    # tour is up and left of the start, the doorway's door is to the left.
+    res, records = collect(name, table, seed=0, driver="no_left_turn", config={"stop_on_collision": False})
+    assert res["status"] == "succeeded"
+    reach = sim.driver_params("no_left_turn")["max_left"]
+    turn = np.array([r["joystick"][1] for r in records])
+    assert turn.max() <= reach + 1e-12
+    # The chair never turns left faster than that deflection drives it [rad/s].
+    omega_max = sim.default_config()["chair"]["omega_max"]
+    assert max(r["velocity"][1] for r in records) <= reach * omega_max + 1e-9
+
+
 def test_same_seed_same_ticks_other_seed_other_ticks(table: radhar.CollisionTable) -> None:
     _, a = collect("doorway", table, seed=7)
     _, b = collect("doorway", table, seed=7)

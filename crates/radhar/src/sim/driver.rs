@@ -69,7 +69,9 @@ pub struct DriverParams {
     pub spasm_duration: f64,
     /// Largest deflection the hand reaches [1] (reduced range of motion).
     pub joystick_range: f64,
-    /// Largest left-turn deflection [1] (0: cannot turn left).
+    /// Largest left-turn deflection [1] (0: cannot turn left). Below 0.5 the driver
+    /// means no plan that turns left faster than its hand can steer, and goes round
+    /// to the right when its way lies well to its left.
     pub max_left: f64,
     /// Times the driver lets the left arm hang outside the chair: [t0, t1] [s].
     pub arm_out: Vec<[f64; 2]>,
@@ -151,8 +153,13 @@ impl DriverParams {
                 joystick_range: 0.5,
                 ..d
             },
-            // As in RADHAR's case study of a driver who cannot steer to the left.
-            "no_left_turn" => Self { max_left: 0.0, ..d },
+            // As in RADHAR's case study of a driver who cannot steer to the left: a
+            // quarter of the left deflection at most (with none at all, a greedy
+            // driver wedges itself at the first door on its left).
+            "no_left_turn" => Self {
+                max_left: 0.25,
+                ..d
+            },
             "ignores_people" => Self {
                 ignores_people: true,
                 ..d
@@ -311,6 +318,13 @@ pub struct DriverView<'a> {
 
 /// How far ahead the driver judges a plan's progress [s].
 const LOOK: f64 = 1.5;
+/// A heading this far to the left [rad] a driver who cannot turn left still takes
+/// as nearly right (a curve of the way, a wobble), rather than going round.
+const NO_LEFT_SLACK: f64 = 0.3;
+/// Time without getting 10 cm nearer the goal after which a driver feels stuck [s].
+const STUCK_TIME: f64 = 3.0;
+/// How long a stuck driver backs off before trying its way again [s].
+const BACK_OFF_TIME: f64 = 2.5;
 
 /// The goal-directed driver model with its hand.
 #[derive(Debug, Clone)]
@@ -330,6 +344,13 @@ pub struct DriverModel {
     spasm_dir: [f64; 2],
     /// Each path's pose after the look-ahead time, from the origin (cached).
     ahead: Vec<Pose2>,
+    /// Nearest it has come to the goal [m of way], when [s], and which goal.
+    best_way: (f64, f64, [f64; 3]),
+    /// Backing off until this time [s] (stuck), and which way (+1 forward, −1 back).
+    back_off_until: f64,
+    back_off_dir: f64,
+    /// The way it last meant to drive (+1 forward, −1 back).
+    going: f64,
 }
 
 impl DriverModel {
@@ -354,6 +375,10 @@ impl DriverModel {
             spasm_until: -1.0,
             spasm_dir: [0.0; 2],
             ahead: Vec::new(),
+            best_way: (f64::INFINITY, 0.0, [f64::NAN; 3]),
+            back_off_until: -1.0,
+            back_off_dir: -1.0,
+            going: 1.0,
         }
     }
 
@@ -375,7 +400,11 @@ impl DriverModel {
             self.lapse_until = view.t + self.params.lapse_duration;
             return;
         }
+        self.watch_progress(view);
         let (k, cmd) = self.choose(view);
+        if cmd[0].abs() > 0.05 {
+            self.going = cmd[0].signum();
+        }
         let noise = self.params.aim_noise;
         let n: [f64; 2] = [
             StandardNormal.sample(&mut self.rng),
@@ -393,6 +422,30 @@ impl DriverModel {
         ];
         self.pending
             .push((view.t + self.params.reaction_time, target, k));
+    }
+
+    /// Whether it is backing off, stuck (for logs and tests).
+    pub fn backing_off(&self, t: f64) -> bool {
+        t < self.back_off_until
+    }
+
+    /// A driver who has not come nearer the goal for [`STUCK_TIME`] backs off for
+    /// [`BACK_OFF_TIME`]: the one-step choice of plans can wedge the chair where no
+    /// plan makes progress (a driver who cannot turn left, facing a door post).
+    fn watch_progress(&mut self, view: &DriverView<'_>) {
+        let g = view.goal.pose;
+        let goal = [g.x, g.y, g.theta];
+        let way = view.field.cost([view.pose.x, view.pose.y]);
+        let (best, since, of) = self.best_way;
+        if of != goal || way < best - 0.1 {
+            self.best_way = (way, view.t, goal);
+        } else if view.t - since > STUCK_TIME && view.t >= self.back_off_until {
+            self.back_off_until = view.t + BACK_OFF_TIME;
+            // Back off the other way than it was trying to go.
+            self.back_off_dir = -self.going;
+            // Give the way ahead a new chance after backing off.
+            self.best_way = (way, view.t + BACK_OFF_TIME, goal);
+        }
     }
 
     /// The plan the driver currently means (index into the path set; −1 none yet).
@@ -460,6 +513,11 @@ impl DriverModel {
         let backward = goal.direction == Direction::Backward && d_goal < 3.5;
         let forward_only = goal.direction == Direction::Forward;
         let safety = self.params.safety_time;
+        // The turn rate its hand can reach to the left [rad/s]; beyond it, the
+        // driver does not mean to turn left, and goes round to the right instead.
+        let left_reach = self.params.max_left * view.limits[2];
+        let no_left = self.params.max_left < 0.5;
+        let backing_off = self.backing_off(view.t);
         if self.ahead.len() != view.paths.len() {
             self.ahead = view
                 .paths
@@ -475,8 +533,11 @@ impl DriverModel {
             if (backward && v > 0.0) || (forward_only && v < 0.0) {
                 continue;
             }
-            if self.params.max_left <= 0.0 && w > 0.05 {
-                // A driver who cannot turn left does not mean to.
+            if w > left_reach + 0.05 {
+                // A driver does not mean a left turn their hand cannot make.
+                continue;
+            }
+            if backing_off && v * self.back_off_dir < 0.0 {
                 continue;
             }
             let tf = view.free_time[k] as f64;
@@ -494,7 +555,10 @@ impl DriverModel {
             };
             let short = (safety.min(path.horizon) - tf).max(0.0);
             let mut s = progress - 2.0 * short - 0.05 * w.abs();
-            if v < 0.0 && !backward {
+            if backing_off {
+                // Room to turn matters now, not the way: back out where it is free.
+                s = tf.min(LOOK) * v.abs() - 2.0 * short - 0.05 * w.abs();
+            } else if v < 0.0 && !backward {
                 s -= 0.3;
             }
             if tf <= 0.0 {
@@ -522,7 +586,14 @@ impl DriverModel {
             let heading_err = if goal.tolerance[1] >= std::f64::consts::PI && near > 0.5 {
                 0.0
             } else {
-                wrap(end.theta - want).abs()
+                let d = wrap(end.theta - want);
+                if no_left && d < -NO_LEFT_SLACK {
+                    // It can only turn right: the heading to its left is almost a
+                    // full turn away (the long way round is how it gets there).
+                    std::f64::consts::TAU + d
+                } else {
+                    d.abs()
+                }
             };
             s -= 0.35 * heading_err;
             if held {
@@ -583,15 +654,21 @@ mod tests {
     }
 
     #[test]
-    fn a_hand_without_left_turns_never_turns_left() {
-        let mut d = DriverModel::new(
-            DriverParams::group("no_left_turn").unwrap(),
-            rand::SeedableRng::seed_from_u64(3),
-        );
+    fn a_hand_that_cannot_turn_left_stays_within_its_reach() {
+        let p = DriverParams::group("no_left_turn").unwrap();
+        let reach = p.max_left;
+        assert!(reach < 0.5, "the group's left turns are weak: {reach}");
+        let mut d = DriverModel::new(p, rand::SeedableRng::seed_from_u64(3));
         d.target = [0.5, 1.0];
+        let mut most = 0.0f64;
         for k in 0..200 {
             let u = d.hand(k as f64 * 0.01, 0.01);
-            assert!(u[1] <= 0.0);
+            assert!(u[1] <= reach);
+            most = most.max(u[1]);
         }
+        assert!(
+            most > 0.9 * reach,
+            "it still pushes left as far as it can: {most}"
+        );
     }
 }
