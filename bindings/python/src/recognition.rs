@@ -6,7 +6,9 @@
 use std::sync::Mutex;
 use std::time::Instant;
 
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -135,6 +137,64 @@ impl PyPlanFilter {
     /// The user model as JSON text.
     fn user_model(&self) -> PyResult<String> {
         self.with(|f| Ok(serde_json::to_string(f.user_model()).expect("serialisable")))
+    }
+
+    /// ln p(u_k | u_1..k−1) of the last update: NaN before the first one and after
+    /// one that found every plan blocked, −inf after an underflow.
+    #[getter]
+    fn log_evidence(&self) -> PyResult<f64> {
+        self.with(|f| Ok(f.log_evidence()))
+    }
+
+    /// Filters a whole drive at once, GIL released: joystick (T, 2), collision-free
+    /// times (T, N) float32, `dt` [s]. Returns each tick's log evidence (T,) and,
+    /// with `posteriors=True`, each tick's posterior (T, N) (else None). The filter
+    /// is left after the last tick; a bad tick raises, naming it.
+    #[pyo3(signature = (joystick, free_time, dt, posteriors = false))]
+    #[allow(clippy::type_complexity)]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        joystick: PyReadonlyArray2<'_, f64>,
+        free_time: PyReadonlyArray2<'_, f32>,
+        dt: f64,
+        posteriors: bool,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Option<Bound<'py, PyArray2<f64>>>)> {
+        let (js, fs) = (joystick.shape().to_vec(), free_time.shape().to_vec());
+        if js.len() != 2 || js[1] != 2 || fs[0] != js[0] {
+            return Err(err::<RecognitionError>(format!(
+                "joystick must be (T, 2) and free_time (T, N) with the same T; got {js:?} and {fs:?}"
+            )));
+        }
+        let (t, n) = (fs[0], fs[1]);
+        // Copied in row order, whatever the arrays' strides.
+        let u: Vec<f64> = joystick.as_array().iter().copied().collect();
+        let ft: Vec<f32> = free_time.as_array().iter().copied().collect();
+        let mut f = self.with(|f| Ok(f.clone()))?;
+        let res = py.detach(|| {
+            let mut ev = Vec::with_capacity(t);
+            let mut post = Vec::with_capacity(if posteriors { t * n } else { 0 });
+            for k in 0..t {
+                f.update([u[2 * k], u[2 * k + 1]], &ft[k * n..(k + 1) * n], dt)
+                    .map_err(|e| format!("tick {k}: {e}"))?;
+                ev.push(f.log_evidence());
+                if posteriors {
+                    post.extend_from_slice(f.posterior());
+                }
+            }
+            Ok::<_, String>((ev, post))
+        });
+        let (ev, post) = res.map_err(err::<RecognitionError>)?;
+        self.with(|g| {
+            *g = f;
+            Ok(())
+        })?;
+        let post = if posteriors {
+            Some(PyArray1::from_vec(py, post).reshape([t, n])?)
+        } else {
+            None
+        };
+        Ok((PyArray1::from_vec(py, ev), post))
     }
 
     /// Times `repeats` updates with the same input on a copy of the filter: the

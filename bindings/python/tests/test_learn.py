@@ -114,9 +114,23 @@ def test_fit_prior_recovers_the_switch_rate_of_a_sequence() -> None:
     free = np.full((n, len(cmds)), 4.0)
     prior, ll = learn.fit_prior(cmds, np.array(seq), free, dt)
     assert ll["fitted"] >= ll["default"]
-    # Stays put or jumps anywhere: the sequence's switch rate, and a kernel that no
-    # longer spreads to neighbours: narrower than the turn spacing (0.05); along
-    # forward the set's spacing (0.5) already isolates plans at any width ≤ 0.1, and
-    # the likelihood is flat there.
+    # Stays put or jumps anywhere: the sequence's switch rate, and a kernel that
+    # spreads as little to neighbours as it may: the turn width at its floor (the
+    # default is twice that); along forward the set's spacing (0.5) already isolates
+    # plans at any width ≤ 0.1, and the likelihood is flat there.
     assert prior["switch_rate"] == pytest.approx(rate, rel=0.25)
-    assert prior["width"][1] < 0.025 and prior["width"][0] <= 0.1
+    assert prior["width"][1] == pytest.approx(learn.WIDTH_FLOOR, rel=0.02) and prior["width"][0] <= 0.1
+
+
+def test_fit_prior_skips_transitions_into_blocked_plans() -> None:
+    # Ticks whose matched plan is blocked (the chair touching a wall) would have
+    # zero prior under any parameters; they are left out, not scored as -inf.
+    paths = radhar.PathSet.paper_200().array
+    cmds = np.c_[np.where(paths[:, 0] >= 0, paths[:, 0], paths[:, 0] / 0.6), paths[:, 1]]
+    seq = np.array([5, 5, 6, 6, 6, 7, 7, 7, 7, 8] * 20)
+    free = np.full((len(seq), len(cmds)), 4.0)
+    free[::10, :] = 0.0
+    _, ll = learn.fit_prior(cmds, seq, free, 0.1)
+    assert np.isfinite(ll["default"]) and ll["default"] > -10.0
+    with pytest.raises(ValueError, match="free"):
+        learn.fit_prior(cmds, seq[:3], np.zeros((3, len(cmds))), 0.1)

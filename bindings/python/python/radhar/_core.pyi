@@ -562,6 +562,17 @@ class PlanFilter:
     def reset(self) -> None: ...
     def user_model(self) -> str:
         """The user model as JSON text."""
+    @property
+    def log_evidence(self) -> float:
+        """ln p(u_k | u_1..k-1) of the last update (NaN before one, -inf after an underflow)."""
+    def run(
+        self,
+        joystick: npt.NDArray[np.float64],
+        free_time: npt.NDArray[np.float32],
+        dt: float,
+        posteriors: bool = False,
+    ) -> tuple[_F64, npt.NDArray[np.float64] | None]:
+        """Filters a whole drive: each tick's log evidence (T,) and posteriors (T, N) or None."""
     def time_updates(
         self, joystick: tuple[float, float], free_time: npt.NDArray[np.float32], dt: float, repeats: int
     ) -> _F64:

@@ -323,10 +323,16 @@ def _learn(args: argparse.Namespace) -> int:
         print(json.dumps({"out": os.fspath(args.out), "diagnostics": diag}))
         return 0
     print(f"samples     {diag['samples']} ticks of {args.calibration}")
+    print(f"outliers    {diag['outlier']:.3f} of the signal (spasms, slips), {diag['inliers']} samples kept")
     for axis in ("forward", "turn"):
         d = diag[axis]
         print(f"{axis:<11} R² {d['r2']:.3f}, log marginal likelihood {d['log_marginal_likelihood']:.1f}")
         print(f"{'':<11} {d['kernel']}")
+    ll = diag["prior"]["log_likelihood"]
+    print(
+        f"prior       {diag['prior']['transitions']} transitions, log-likelihood per transition "
+        f"{ll['fitted']:.3f} (default prior {ll['default']:.3f})"
+    )
     print(f"model       {args.out}")
     return 0
 

@@ -3,20 +3,23 @@
 From a calibration drive -- the driver follows a predefined sequence of destinations
 (the ``home_tour`` scenario), so that afterwards the whole trajectory is known -- each
 tick's joystick signal is paired with the local plan that best resembles the chair's
-actual future path (the next :data:`MATCH_HORIZON` seconds, compared pose by pose with
-every path of the set). A Gaussian process (scikit-learn) regresses how the joystick
-signal departs from that plan's own command on the plan's features: its normalised command (forward, turn) and its
-collision-free time. The GP's predictive mean and standard deviation, evaluated on
-every plan and band of collision-free time, are exported to the core as a tabulated
-user model (:class:`radhar.PlanFilter` with ``{"kind": {"table": ...}}``), so that
-online use costs a table look-up per plan.
+actual future path (the next :data:`MATCH_HORIZON` seconds: the chair's response to
+every plan's command, compared pose by pose, heading included). A Gaussian process
+(scikit-learn) regresses how the joystick signal departs from that plan's own
+command on the plan's features: its normalised command (forward, turn) and its
+collision-free time. Spasms and slips are separated from the GP's Gaussian noise by
+hard EM, which also fits the user model's outlier fraction. The GP's predictive mean
+and standard deviation, evaluated on every plan and band of collision-free time, are
+exported to the core as a tabulated user model (:class:`radhar.PlanFilter` with
+``{"kind": {"table": ...}}``), so that online use costs a table look-up per plan.
 
 Model files are JSON with ``"radhar_model": 1``; :func:`load_model` refuses other
 versions and files whose table does not fit the path set.
 
 The transition prior's parameters are fitted by maximum likelihood to the sequence
-of matched plans (:func:`fit_prior`). Not yet here (the recognition issue goes on):
-online adaptation and Fig. 2's picture.
+of matched plans (:func:`fit_prior`, a two-slice DBN). Online adaptation, guarded, is
+:class:`radhar.adaptation.AdaptiveRecogniser` (it refits with
+:func:`fit_user_model` on a window of the drive).
 
 Example::
 
@@ -49,19 +52,36 @@ __all__ = [
     "evaluate",
     "fit",
     "fit_prior",
+    "fit_user_model",
     "load_model",
+    "match_arrays",
     "matched_plans",
     "save_model",
 ]
 
 #: Version of the model files this build writes and reads.
 MODEL_VERSION = 1
-#: How far ahead the actual path is compared with each plan [s].
-MATCH_HORIZON = 1.5
+#: How far ahead the actual path is compared with each plan [s]. Short: over longer
+#: stretches the driver changes plan (several times a second in the simulator), and
+#: the match drifts from the plan meant now (measured on home-tour drives: 0.4 s
+#: matches within about one plan step, 1.5 s within two to three).
+MATCH_HORIZON = 0.4
+#: Metres a radian of heading counts as when a plan is matched to the actual path
+#: [m/rad]: without it, turning on the spot matches standing still.
+HEADING_LENGTH = 0.5
 #: Upper edges of the collision-free-time bands of the exported table [s].
 BINS = (0.25, 0.5, 1.0, 2.0, 3.0, 1e9)
 #: Smallest predictive standard deviation exported [deflection].
-STD_FLOOR = 0.15
+STD_FLOOR = 0.05
+#: Shortest length scale of the GP over the plan features [1]: shorter ones learn
+#: the label noise of the matching (which plan a stretch of path resembles) as if it
+#: were the driver's habit, and do not carry over to another drive.
+LENGTH_FLOOR = 0.5
+#: Narrowest transition kernel the prior's fit may choose [deflection].
+WIDTH_FLOOR = 0.04
+#: Hard-EM rounds that separate the driver's outliers (spasms, slips) from the GP's
+#: Gaussian noise.
+EM_ROUNDS = 4
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -104,7 +124,7 @@ DEFAULT_CHAIR = {
 def _responses(
     paths: np.ndarray, v0: float, w0: float, chair: Mapping[str, float], ts: np.ndarray
 ) -> np.ndarray:
-    """Where the chair goes (positions (P, S, 2) at times `ts`, robot frame) when each
+    """Where the chair goes (poses (P, S, 3) at times `ts`, robot frame) when each
     path's command is held from speed `v0` and turn rate `w0`: the motors' first-order
     response within the acceleration limits, as the simulator's chair
     (``ChairState::advance``), stepped every 20 ms."""
@@ -117,7 +137,7 @@ def _responses(
     x = np.zeros(len(paths))
     y = np.zeros(len(paths))
     th = np.zeros(len(paths))
-    out = np.zeros((len(paths), len(ts), 2))
+    out = np.zeros((len(paths), len(ts), 3))
     steps = np.rint(ts / dt).astype(int)
     j = 0
     for n in range(1, steps[-1] + 1):
@@ -131,7 +151,7 @@ def _responses(
         y += v * dt * np.sin(mid)
         th += w * dt
         while j < len(steps) and steps[j] == n:
-            out[:, j, 0], out[:, j, 1] = x, y
+            out[:, j, 0], out[:, j, 1], out[:, j, 2] = x, y, th
             j += 1
     return out
 
@@ -147,10 +167,28 @@ def matched_plans(
     None = all). Comparing with the bare arcs instead would match a chair speeding up
     to slower plans than the one commanded."""
     log = _open_log(log)
-    paths = _paths_of(log)
     chair = {**DEFAULT_CHAIR, **log.meta.get("chair", {})}
     a = log.arrays()
-    t, pose, vel = a["t"], a["pose"], a["velocity"]
+    return match_arrays(
+        _paths_of(log), a["t"], a["pose"], a["velocity"], chair, horizon=horizon, samples=samples, ticks=ticks
+    )
+
+
+def match_arrays(
+    paths: np.ndarray,
+    t: np.ndarray,
+    pose: np.ndarray,
+    vel: np.ndarray,
+    chair: Mapping[str, float] | None = None,
+    *,
+    horizon: float = MATCH_HORIZON,
+    samples: int = 8,
+    ticks: Any = None,
+) -> np.ndarray:
+    """:func:`matched_plans` on arrays: paths (N, 3), times t (T,) [s], poses (T, 3)
+    [m, m, rad], velocities (T, 2) [m/s, rad/s], the chair's limits (default
+    :data:`DEFAULT_CHAIR`)."""
+    chair = {**DEFAULT_CHAIR, **(chair or {})}
     ts = np.linspace(horizon / samples, horizon, samples)
     out = np.full(len(t), -1, dtype=np.int64)
     for k in range(len(t)) if ticks is None else sorted(int(i) for i in ticks):
@@ -160,8 +198,11 @@ def matched_plans(
         c, s = math.cos(pose[k, 2]), math.sin(pose[k, 2])
         dx, dy = pose[idx, 0] - pose[k, 0], pose[idx, 1] - pose[k, 1]
         lx, ly = c * dx + s * dy, -s * dx + c * dy
+        dth = np.unwrap(pose[np.r_[k, idx], 2])[1:] - pose[k, 2]
         r = _responses(paths, vel[k, 0], vel[k, 1], chair, ts)
-        err = ((r[:, :, 0] - lx) ** 2 + (r[:, :, 1] - ly) ** 2).mean(axis=1)
+        err = (
+            (r[:, :, 0] - lx) ** 2 + (r[:, :, 1] - ly) ** 2 + (HEADING_LENGTH * (r[:, :, 2] - dth)) ** 2
+        ).mean(axis=1)
         out[k] = int(np.argmin(err))
     return out
 
@@ -192,6 +233,13 @@ def fit_prior(
     n = len(cmds)
     src, dst = plans[:-1], plans[1:]
     w_free = np.maximum(free[1:], 0.0)
+    # Ticks whose matched plan is blocked at once (the chair touching something: the
+    # table's one-cell margin blocks every plan) say nothing about transitions, and
+    # their zero prior would swamp the likelihood.
+    keep = w_free[np.arange(len(dst)), dst] > 0.0
+    if keep.sum() < 2:
+        raise ValueError("fewer than two transitions into plans that are free: record more driving")
+    src, dst, w_free = src[keep], dst[keep], w_free[keep]
     # Only the columns of plans the sequence comes from are needed.
     cols, inverse = np.unique(src, return_inverse=True)
     diff = cmds[:, None, :] - cmds[None, cols, :]  # (N, U, 2)
@@ -207,8 +255,10 @@ def fit_prior(
         p = col[np.arange(len(dst)), dst] / np.maximum(col.sum(axis=1), 1e-300)
         return float(np.log(np.maximum(p, 1e-300)).mean())
 
-    # Bounds [log]: widths 0.01–2, switch rate 0.01–20 /s, free scale 0.01–10 s.
-    LOW = np.log([0.01, 0.01, 0.01, 0.01])
+    # Bounds [log]: widths 0.04–2 (half the paper set's step in speed: narrower, the
+    # kernel keeps each plan to itself and a driver's step to the next plan looks
+    # like a switch to any), switch rate 0.01–20 /s, free scale 0.01–10 s.
+    LOW = np.log([WIDTH_FLOOR, WIDTH_FLOOR, 0.01, 0.01])
     HIGH = np.log([2.0, 2.0, 20.0, 10.0])
     x0 = np.log([base["width"][0], base["width"][1], base["switch_rate"], base["free_scale"]])
     res = minimize(
@@ -227,19 +277,113 @@ def _features(cmds: np.ndarray, free: np.ndarray) -> np.ndarray:
     return np.c_[cmds, np.minimum(free, 4.0) / 4.0]
 
 
+def _robust_gp(
+    x: np.ndarray, u: np.ndarray, *, seed: int, outlier: float
+) -> tuple[list[Any], float, np.ndarray, list[list[str]]]:
+    """GPs of the two joystick axes' departure `u` (M, 2) on features `x`, with an
+    outlier component: the user model's mixture (Gaussian around the GP's mean with
+    its predictive spread, or uniform over the joystick's square with probability
+    `outlier`) fitted by hard EM -- each round refits the GPs on the samples the
+    Gaussian explains better, then re-estimates the outlier fraction from the
+    responsibilities. Plain GP regression would widen its noise to cover the
+    spasms and bend its mean toward them. Returns the GPs, the outlier fraction
+    (in [0.005, 0.5]), the final inlier mask and each GP's optimiser warnings."""
+    from sklearn.gaussian_process import GaussianProcessRegressor
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+    inliers = np.ones(len(u), dtype=bool)
+    frac = float(outlier)
+    gps: list[Any] = []
+    caught: list[list[str]] = [[], []]
+    for _ in range(EM_ROUNDS):
+        gps = []
+        mean = np.zeros_like(u)
+        std = np.zeros_like(u)
+        for axis in range(2):
+            kernel = ConstantKernel(0.01, (1e-4, 1.0)) * RBF(
+                length_scale=[0.6, 0.6, 0.8], length_scale_bounds=(LENGTH_FLOOR, 10.0)
+            ) + WhiteKernel(0.01, (1e-4, 1.0))
+            # A zero prior mean on the departure (no normalisation of y).
+            gp = GaussianProcessRegressor(kernel=kernel, normalize_y=False, random_state=seed)
+            # The optimiser's warnings (a bound reached) go into the diagnostics.
+            with warnings.catch_warnings(record=True) as w:
+                warnings.simplefilter("always")
+                gp.fit(x[inliers], u[inliers, axis])
+            caught[axis] = sorted({str(m.message) for m in w})
+            gps.append(gp)
+            mean[:, axis], std[:, axis] = gp.predict(x, return_std=True)
+        std = np.maximum(std, STD_FLOOR)
+        z = ((u - mean) / std) ** 2
+        gauss = np.exp(-0.5 * z.sum(axis=1)) / (2.0 * math.pi * std[:, 0] * std[:, 1])
+        resp = (1.0 - frac) * gauss / ((1.0 - frac) * gauss + frac * 0.25)
+        frac = float(np.clip(1.0 - resp.mean(), 0.005, 0.5))
+        new = resp > 0.5
+        if new.sum() < 10 or np.array_equal(new, inliers):
+            break
+        inliers = new
+    return gps, frac, inliers, caught
+
+
+def fit_user_model(
+    paths: np.ndarray,
+    joystick: np.ndarray,
+    plans: np.ndarray,
+    free: np.ndarray,
+    *,
+    seed: int = 0,
+    outlier: float = 0.05,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The GP user model from samples: joystick signals (M, 2) [deflection], the plan
+    each was matched to (M,), and that plan's collision-free time (M,) [s]. Returns
+    the user model (a table over every plan and band of free time, as
+    :class:`radhar.PlanFilter` reads it) and fit diagnostics."""
+    cmds = _commands(paths)
+    free = np.nan_to_num(np.asarray(free, dtype=np.float64), nan=0.0, posinf=4.0)
+    x = _features(cmds[plans], free)
+    # The GP learns how the driver's signal departs from the plan's own command: far
+    # from the calibration data its mean falls back to the command (the default
+    # model), not to the driver's average signal, which would fit every plan alike.
+    u = np.asarray(joystick, dtype=np.float64) - cmds[plans]
+    gps, frac, inliers, caught = _robust_gp(x, u, seed=seed, outlier=outlier)
+    diag: dict[str, Any] = {"outlier": frac, "inliers": int(inliers.sum())}
+    for axis, name in enumerate(("forward", "turn")):
+        gp = gps[axis]
+        diag[name] = {
+            "kernel": str(gp.kernel_),
+            "r2": float(gp.score(x[inliers], u[inliers, axis])),
+            "log_marginal_likelihood": float(gp.log_marginal_likelihood_value_),
+            "warnings": caught[axis],
+        }
+    # The table: every plan in every band of collision-free time.
+    reps = np.array([min(b, 4.0) for b in BINS])
+    grid_x = np.concatenate([_features(cmds, np.full(len(cmds), r)) for r in reps])
+    order = np.arange(len(cmds) * len(reps)).reshape(len(reps), len(cmds)).T.ravel()
+    mean = np.zeros((len(grid_x), 2))
+    std = np.zeros((len(grid_x), 2))
+    base = np.tile(cmds, (len(reps), 1))
+    for axis, gp in enumerate(gps):
+        m, sd = gp.predict(grid_x, return_std=True)
+        mean[:, axis] = np.clip(base[:, axis] + m, -1.2, 1.2)
+        std[:, axis] = np.maximum(sd, STD_FLOOR)
+    mean, std = mean[order], std[order]
+    model = {
+        "kind": {"table": {"bins": list(BINS), "mean": mean.tolist(), "std": std.tolist()}},
+        "outlier": frac,
+    }
+    return model, diag
+
+
 def fit(
     calibration: Any,
     *,
     max_points: int = 600,
     prior_ticks: int = 600,
     seed: int = 0,
-    outlier: float = 0.02,
+    outlier: float = 0.05,
 ) -> dict[str, Any]:
-    """Fits the GP user model and the transition prior (:func:`fit_prior`) to a
-    calibration drive's log; returns the model document."""
-    from sklearn.gaussian_process import GaussianProcessRegressor
-    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
-
+    """Fits the GP user model (with its outlier fraction, starting from `outlier`)
+    and the transition prior (:func:`fit_prior`) to a calibration drive's log;
+    returns the model document."""
     log = _open_log(calibration)
     paths = _paths_of(log)
     cmds = _commands(paths)
@@ -254,46 +398,8 @@ def fit(
     rows = [k for k in rows if match[k] >= 0]
     plan = match[rows]
     free = np.array([log.ticks[k]["plans"][p] for k, p in zip(rows, plan)], dtype=np.float64)
-    free = np.nan_to_num(free, nan=0.0, posinf=4.0)
-    x = _features(cmds[plan], free)
-    # The GP learns how the driver's signal departs from the plan's own command: far
-    # from the calibration data its mean falls back to the command (the default
-    # model), not to the driver's average signal, which would fit every plan alike.
-    u = np.array([log.ticks[k]["joystick"] for k in rows], dtype=np.float64) - cmds[plan]
-    gps: list[Any] = []
-    diag: dict[str, Any] = {}
-    for axis, name in enumerate(("forward", "turn")):
-        # Length scales of at least 0.15 (commands two to three plans apart): shorter
-        # ones only learn each sample's noise, and leave the predictive spread at the
-        # samples far too small for the filter.
-        kernel = ConstantKernel(0.05, (1e-4, 1.0)) * RBF(
-            length_scale=[0.3, 0.3, 0.5], length_scale_bounds=(0.15, 10.0)
-        ) + WhiteKernel(0.02, (1e-4, 1.0))
-        # A zero prior mean on the departure (no normalisation of y).
-        gp = GaussianProcessRegressor(kernel=kernel, normalize_y=False, random_state=seed)
-        # The optimiser's warnings (a bound reached) go into the diagnostics.
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            gp.fit(x, u[:, axis])
-        gps.append(gp)
-        diag[name] = {
-            "kernel": str(gp.kernel_),
-            "r2": float(gp.score(x, u[:, axis])),
-            "log_marginal_likelihood": float(gp.log_marginal_likelihood_value_),
-            "warnings": sorted({str(w.message) for w in caught}),
-        }
-    # The table: every plan in every band of collision-free time.
-    reps = np.array([min(b, 4.0) for b in BINS])
-    grid_x = np.concatenate([_features(cmds, np.full(len(cmds), r)) for r in reps])
-    order = np.arange(len(cmds) * len(reps)).reshape(len(reps), len(cmds)).T.ravel()
-    mean = np.zeros((len(grid_x), 2))
-    std = np.zeros((len(grid_x), 2))
-    base = np.tile(cmds, (len(reps), 1))
-    for axis, gp in enumerate(gps):
-        m, s = gp.predict(grid_x, return_std=True)
-        mean[:, axis] = np.clip(base[:, axis] + m, -1.2, 1.2)
-        std[:, axis] = np.maximum(s, STD_FLOOR)
-    mean, std = mean[order], std[order]
+    joystick = np.array([log.ticks[k]["joystick"] for k in rows], dtype=np.float64)
+    user_model, diag = fit_user_model(paths, joystick, plan, free, seed=seed, outlier=outlier)
     # The prior from a contiguous stretch of matched plans (every other tick up to
     # `prior_ticks`), as a sequence.
     seq = [k for k, tick in enumerate(log.ticks) if tick.get("plans") is not None and tick["t"] < end]
@@ -309,10 +415,7 @@ def fit(
         "kind": "gp_table",
         "source": os.fspath(log.path),
         "paths": paths.tolist(),
-        "user_model": {
-            "kind": {"table": {"bins": list(BINS), "mean": mean.tolist(), "std": std.tolist()}},
-            "outlier": outlier,
-        },
+        "user_model": user_model,
         "prior": prior,
         "diagnostics": {"samples": len(rows), **diag},
     }

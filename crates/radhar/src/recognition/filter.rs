@@ -52,6 +52,7 @@ pub struct PlanFilter {
     loglik: Vec<f64>,
     prev: [f64; 2],
     started: bool,
+    evidence: f64,
 }
 
 impl PlanFilter {
@@ -102,6 +103,7 @@ impl PlanFilter {
             loglik: vec![0.0; n],
             prev: [0.0; 2],
             started: false,
+            evidence: f64::NAN,
         })
     }
 
@@ -141,6 +143,17 @@ impl PlanFilter {
         let n = self.post.len();
         self.post.fill(1.0 / n as f64);
         self.started = false;
+        self.evidence = f64::NAN;
+    }
+
+    /// ln p(u_k | u_1..k−1) of the last update [ln of 1 / deflection²]: how well
+    /// the model foresaw the joystick signal, the plans summed out. Summed over a
+    /// drive it is the log-likelihood of the whole signal under the model (the
+    /// DBN's, with the plans hidden), which fitting maximises and which tells two
+    /// models apart online. NaN before the first update and after one that found
+    /// every plan blocked (nothing to foresee); −∞ after an underflow.
+    pub fn log_evidence(&self) -> f64 {
+        self.evidence
     }
 
     /// One tick: the joystick signal `u` [forward, turn] in [−1, 1], every plan's
@@ -198,6 +211,7 @@ impl PlanFilter {
         }
         if !any_free {
             self.post.fill(1.0 / n as f64);
+            self.evidence = f64::NAN;
             return Ok(FilterStatus::AllBlocked);
         }
 
@@ -217,6 +231,7 @@ impl PlanFilter {
             for (q, &p) in self.post.iter_mut().zip(&self.prior) {
                 *q = p / total;
             }
+            self.evidence = f64::NEG_INFINITY;
             return Ok(FilterStatus::Underflow);
         }
         let mut total = 0.0;
@@ -227,6 +242,8 @@ impl PlanFilter {
         for q in &mut self.post {
             *q /= total;
         }
+        let prior_total: f64 = self.prior.iter().sum();
+        self.evidence = top + total.ln() - prior_total.ln();
         Ok(FilterStatus::Updated)
     }
 }
@@ -262,6 +279,33 @@ mod tests {
             (p.v - 0.5).abs() < 0.15 && (p.omega + 0.5).abs() < 0.15,
             "{p:?}"
         );
+    }
+
+    #[test]
+    fn the_evidence_is_the_likelihood_summed_over_the_prior() {
+        let mut f = filter();
+        let free = vec![4.0f32; f.paths().len()];
+        assert!(f.log_evidence().is_nan());
+        // The likelihood's mean under the (normalised) prior of the update.
+        f.update([0.5, -0.5], &free, 0.1).unwrap();
+        let mut ll = vec![0.0; f.paths().len()];
+        f.model
+            .log_likelihood([0.5, -0.5], [0.5, -0.5], 0.1, &f.paths, &free, &mut ll);
+        let total: f64 = f.prior.iter().sum();
+        let mean = ll
+            .iter()
+            .zip(&f.prior)
+            .map(|(l, p)| l.exp() * p)
+            .sum::<f64>()
+            / total;
+        assert!((f.log_evidence() - mean.ln()).abs() < 1e-9);
+        // A signal the posterior expects is better foreseen than one it does not.
+        let mut g = f.clone();
+        f.update([0.5, -0.5], &free, 0.1).unwrap();
+        g.update([-0.5, 0.9], &free, 0.1).unwrap();
+        assert!(f.log_evidence() > g.log_evidence() + 1.0);
+        f.reset();
+        assert!(f.log_evidence().is_nan());
     }
 
     #[test]

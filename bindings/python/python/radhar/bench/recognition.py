@@ -145,7 +145,24 @@ def report(res: dict[str, Any]) -> str:
             f"{r['true_plan_mass']:>6.3f} {r['log_loss']:>8.2f}"
         )
     lines.append("(per tick, weighted by ticks over seeds; chance top-1 = 1/plans)")
+    lines += [f"  {line}" for line in compare(res)]
     return "\n".join(lines)
+
+
+def compare(res: dict[str, Any]) -> list[str]:
+    """Learned against default, per driver and scenario: by how much."""
+    rows = {(r["name"], r["scenario"], r["model"]): r for r in res["drivers"]}
+    out = []
+    for (name, scen, model), r in rows.items():
+        d = rows.get((name, scen, "default"))
+        if model != "learned" or d is None:
+            continue
+        out.append(
+            f"learned vs default, {name} on {scen}: true-plan mass ×{r['true_plan_mass'] / d['true_plan_mass']:.2f}, "
+            f"top-1 {r['top1'] - d['top1']:+.3f}, top-5 {r['top5'] - d['top5']:+.3f}, "
+            f"log loss {r['log_loss'] - d['log_loss']:+.2f}"
+        )
+    return out
 
 
 def figure(path: Path, *, scenario: str = "doorway", tick: int = 400, ahead: int = 160) -> None:
