@@ -429,10 +429,15 @@ impl DriverModel {
         t < self.back_off_until
     }
 
-    /// A driver who has not come nearer the goal for [`STUCK_TIME`] backs off for
-    /// [`BACK_OFF_TIME`]: the one-step choice of plans can wedge the chair where no
-    /// plan makes progress (a driver who cannot turn left, facing a door post).
+    /// A driver who cannot turn left (`max_left` < 0.5) and has not come nearer the
+    /// goal for [`STUCK_TIME`] backs off for [`BACK_OFF_TIME`]: its one-step choice
+    /// of plans can wedge the chair where no plan makes progress (facing a door post
+    /// with its way to the left). Other drivers do not: a starter creeping up to a
+    /// table would be thrown off by it.
     fn watch_progress(&mut self, view: &DriverView<'_>) {
+        if self.params.max_left >= 0.5 {
+            return;
+        }
         let g = view.goal.pose;
         let goal = [g.x, g.y, g.theta];
         let way = view.field.cost([view.pose.x, view.pose.y]);
