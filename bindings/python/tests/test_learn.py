@@ -134,3 +134,63 @@ def test_fit_prior_skips_transitions_into_blocked_plans() -> None:
     assert np.isfinite(ll["default"]) and ll["default"] > -10.0
     with pytest.raises(ValueError, match="free"):
         learn.fit_prior(cmds, seq[:3], np.zeros((3, len(cmds))), 0.1)
+
+
+def test_fit_delay_finds_the_hand_lag_of_a_lagging_signal() -> None:
+    # A hand that follows a stepping command with a first-order lag of 80 ms: undoing
+    # that lag brings the signal back to the command.
+    rng = np.random.default_rng(3)
+    dt, tau = 0.01, 0.08
+    target = np.repeat(rng.uniform(-0.8, 0.8, size=(60, 2)), 30, axis=0)
+    u = np.zeros_like(target)
+    for k in range(1, len(u)):
+        u[k] = u[k - 1] + dt / tau * (target[k] - u[k - 1])
+    assert learn.fit_delay(target[1:], u[1:], u[:-1], dt) == pytest.approx(tau, abs=0.021)
+    assert learn.fit_delay(target, target, target, dt) == 0.0
+
+
+def test_the_gp_mean_is_kept_only_for_a_habit_that_carries_over() -> None:
+    # Samples over the plans' commands, in time order; a driver who pushes every turn
+    # 0.25 to the right keeps the GP's turn mean, one with only noise does not.
+    # (Plans away from the joystick's edges: there a clipped signal is a real habit.)
+    paths = radhar.PathSet.paper_200().array
+    all_cmds = np.c_[np.where(paths[:, 0] >= 0, paths[:, 0], paths[:, 0] / 0.6), paths[:, 1]]
+    inner = np.flatnonzero((np.abs(all_cmds[:, 0]) <= 0.7) & (np.abs(all_cmds[:, 1]) <= 0.6))
+    rng = np.random.default_rng(5)
+    plans = rng.choice(inner, size=240)
+    cmds = all_cmds[plans]
+    noise = rng.normal(0.0, 0.05, size=cmds.shape)
+    free = np.full(len(plans), 4.0)
+    biased, d1 = learn.fit_user_model(paths, cmds + noise + [0.0, -0.25], plans, free)
+    assert d1["mean_kept"][1] is True
+    m = np.array(biased["kind"]["table"]["mean"]).reshape(len(paths), len(learn.BINS), 2)
+    seen = np.unique(plans)
+    assert np.median(m[seen, -1, 1] - all_cmds[seen, 1]) == pytest.approx(-0.25, abs=0.05)
+    plain, d2 = learn.fit_user_model(paths, cmds + noise, plans, free)
+    assert d2["mean_kept"] == [False, False]
+    m2 = np.array(plain["kind"]["table"]["mean"]).reshape(len(paths), len(learn.BINS), 2)
+    assert np.allclose(m2[:, :, 1], np.clip(all_cmds[:, None, 1], -1.2, 1.2))
+
+
+def test_fit_prior_filtered_lowers_the_calibration_log_loss(logs: dict[str, Path]) -> None:
+    from radhar.io.episode_log import EpisodeLog
+
+    log = EpisodeLog.open(logs["drive"])
+    ks = [k for k, t in enumerate(log.ticks) if t.get("plans") is not None][:400]
+    matched = learn.matched_plans(log, ticks=ks)[ks]
+    paths = np.asarray(log.meta["paths"])
+    joy = np.array([log.ticks[k]["joystick"] for k in ks])
+    free = np.array([log.ticks[k]["plans"] for k in ks])
+    prior, loss = learn.fit_prior_filtered(
+        paths, radhar_default_model(), joy, free, matched, 0.01, max_evals=15
+    )
+    assert loss["fitted"] <= loss["start"]
+    assert learn.WIDTH_FLOOR * (1 - 1e-9) <= min(prior["width"]) and max(prior["width"]) <= 0.5 * (1 + 1e-9)
+    with pytest.raises(ValueError, match="matched"):
+        learn.fit_prior_filtered(paths, radhar_default_model(), joy, free, np.full(len(ks), -1), 0.01)
+
+
+def radhar_default_model() -> dict:
+    from radhar import recognition
+
+    return recognition.default_user_model()

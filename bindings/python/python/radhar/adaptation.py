@@ -87,7 +87,9 @@ class AdaptiveRecogniser:
         # Every tick's time, pose and velocity (for the matching); every
         # `sample_every`-th tick's joystick and free times (the GP's samples).
         self._track: deque[tuple[float, tuple[float, ...], tuple[float, ...]]] = deque()
-        self._samples: deque[tuple[int, np.ndarray, np.ndarray]] = deque()
+        self._samples: deque[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = deque()
+        self._last_joystick: np.ndarray | None = None
+        self._dt = 0.01
         self._ticks = 0
         self._t = -math.inf
         self._next_refit: float | None = None
@@ -139,7 +141,11 @@ class AdaptiveRecogniser:
         self._t = t
         self._track.append((t, tuple(pose), tuple(velocity)))
         if self._ticks % self.sample_every == 0:
-            self._samples.append((self._ticks, np.asarray(joystick, dtype=np.float64), free.copy()))
+            u = np.asarray(joystick, dtype=np.float64)
+            prev = u if self._last_joystick is None else self._last_joystick
+            self._samples.append((self._ticks, u, prev, free.copy()))
+        self._last_joystick = np.asarray(joystick, dtype=np.float64)
+        self._dt = dt
         self._ticks += 1
         while self._track and self._track[0][0] < t - self.window:
             self._track.popleft()
@@ -157,6 +163,7 @@ class AdaptiveRecogniser:
             cand = (self._filters.pop("candidate"), self._born.pop("candidate"), self._score.pop("candidate"))
             if cand[2] > self._score.get("adapted", -math.inf):
                 self._filters["adapted"], self._born["adapted"], self._score["adapted"] = cand
+                statuses["adapted"] = statuses["candidate"]
                 self.adapted_model = self._candidate_model
         eligible = [n for n in self._filters if n != "candidate" and t - self._born[n] >= self.memory]
         self.in_use = max(eligible, key=lambda n: self._score[n])
@@ -168,7 +175,7 @@ class AdaptiveRecogniser:
         times = np.array([r[0] for r in self._track])
         poses = np.array([r[1] for r in self._track], dtype=np.float64)
         vels = np.array([r[2] for r in self._track], dtype=np.float64)
-        rows = [k - first for k, _, _ in self._samples]
+        rows = [k - first for k, _, _, _ in self._samples]
         rows = [r for r in rows if times[r] <= times[-1] - learn.MATCH_HORIZON]
         if len(rows) > self.max_points:
             rng = np.random.default_rng(self.seed + self.refits)
@@ -176,14 +183,17 @@ class AdaptiveRecogniser:
         if len(rows) < 20:
             return
         match = learn.match_arrays(self._array, times, poses, vels, self.chair, ticks=rows)
-        by_row = {k - first: (u, f) for k, u, f in self._samples}
+        by_row = {k - first: (u, p, f) for k, u, p, f in self._samples}
         keep = [r for r in rows if match[r] >= 0]
         if len(keep) < 20:
             return
         plans = match[keep]
         joy = np.array([by_row[r][0] for r in keep])
-        free = np.array([by_row[r][1][p] for r, p in zip(keep, plans)], dtype=np.float64)
-        model, diag = learn.fit_user_model(self._array, joy, plans, free, seed=self.seed)
+        prev = np.array([by_row[r][1] for r in keep])
+        free = np.array([by_row[r][2][p] for r, p in zip(keep, plans)], dtype=np.float64)
+        model, diag = learn.fit_user_model(
+            self._array, joy, plans, free, previous=prev, dt=self._dt, seed=self.seed
+        )
         self._filters["candidate"] = recognition.make_filter(self.paths, model, self._prior)
         self._born["candidate"] = self._t
         # The new filter starts from the default model's standing, not from zero.

@@ -328,10 +328,11 @@ def _learn(args: argparse.Namespace) -> int:
         d = diag[axis]
         print(f"{axis:<11} R² {d['r2']:.3f}, log marginal likelihood {d['log_marginal_likelihood']:.1f}")
         print(f"{'':<11} {d['kernel']}")
-    ll = diag["prior"]["log_likelihood"]
+    ll = diag["prior"]["calibration_log_loss"]
+    print(f"hand lag    {diag['delay']:.2f} s; GP mean kept (forward, turn): {diag['mean_kept']}")
     print(
-        f"prior       {diag['prior']['transitions']} transitions, log-likelihood per transition "
-        f"{ll['fitted']:.3f} (default prior {ll['default']:.3f})"
+        f"prior       fitted on {diag['prior']['ticks']} ticks: log loss of the matched plans "
+        f"{ll['fitted']:.3f} (default prior {ll['start']:.3f})"
     )
     print(f"model       {args.out}")
     return 0

@@ -16,8 +16,11 @@ exported to the core as a tabulated user model (:class:`radhar.PlanFilter` with
 Model files are JSON with ``"radhar_model": 1``; :func:`load_model` refuses other
 versions and files whose table does not fit the path set.
 
-The transition prior's parameters are fitted by maximum likelihood to the sequence
-of matched plans (:func:`fit_prior`, a two-slice DBN). Online adaptation, guarded, is
+The transition prior's parameters are fitted so that the whole filter, a DBN over
+the plans with the user model just fitted, best recognises the matched plans of the
+calibration drive (:func:`fit_prior_filtered`: conditional maximum likelihood of the
+plan sequence given the joystick); :func:`fit_prior` is the plain two-slice fit to
+the matched sequence's transitions alone. Online adaptation, guarded, is
 :class:`radhar.adaptation.AdaptiveRecogniser` (it refits with
 :func:`fit_user_model` on a window of the drive).
 
@@ -51,7 +54,9 @@ __all__ = [
     "ModelFileError",
     "evaluate",
     "fit",
+    "fit_delay",
     "fit_prior",
+    "fit_prior_filtered",
     "fit_user_model",
     "load_model",
     "match_arrays",
@@ -78,7 +83,11 @@ STD_FLOOR = 0.05
 #: were the driver's habit, and do not carry over to another drive.
 LENGTH_FLOOR = 0.5
 #: Narrowest transition kernel the prior's fit may choose [deflection].
-WIDTH_FLOOR = 0.04
+WIDTH_FLOOR = 0.08
+#: Hand lags tried by :func:`fit_delay` [s].
+DELAYS = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.15)
+#: Residuals beyond this count as this much when the lag is fitted [deflection].
+TRIM = 0.3
 #: Hard-EM rounds that separate the driver's outliers (spasms, slips) from the GP's
 #: Gaussian noise.
 EM_ROUNDS = 4
@@ -273,6 +282,69 @@ def fit_prior(
     return prior, {"default": loglik(x0), "fitted": -float(res.fun)}
 
 
+def fit_prior_filtered(
+    paths: np.ndarray,
+    user_model: Mapping[str, Any],
+    joystick: np.ndarray,
+    free: np.ndarray,
+    matched: np.ndarray,
+    dt: float,
+    *,
+    start: Mapping[str, Any] | None = None,
+    max_evals: int = 50,
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """The transition prior that makes the whole filter -- this user model and the
+    prior, a DBN over the plans -- best recognise the matched plans of a stretch of
+    calibration drive: the conditional maximum likelihood of the plan sequence given
+    the joystick, ``mean(-ln p(plan_k | u_1..k))`` over ticks `dt` [s] apart.
+
+    `joystick` (T, 2), `free` (T, N) collision-free times [s], `matched` (T,) the
+    matched plan of each tick (-1: none, not scored). Fitted by Nelder–Mead on the
+    log parameters within widths 0.08–0.5 (:data:`WIDTH_FLOOR`), switch rate
+    0.01–20 /s and free scale 0.01–10 s. Unlike :func:`fit_prior`, which scores the
+    transitions of the matched sequence alone, this weighs the prior against what
+    the user model already tells: a driver whose signal says it all gets a prior that
+    forgets quickly. Returns the prior and the calibration log loss of the starting
+    and of the fitted prior."""
+    from scipy.optimize import minimize
+
+    base = dict(start or recognition.default_prior())
+    ps = radhar.PathSet(np.asarray(paths))
+    u = np.ascontiguousarray(joystick, dtype=np.float64)
+    f = np.ascontiguousarray(np.nan_to_num(free, nan=0.0, posinf=4.0), dtype=np.float32)
+    rows = np.flatnonzero(np.asarray(matched) >= 0)
+    if len(rows) < 20:
+        raise ValueError(f"only {len(rows)} ticks have a matched plan: record more driving")
+    low = np.log([WIDTH_FLOOR, WIDTH_FLOOR, 0.01, 0.01])
+    high = np.log([0.5, 0.5, 20.0, 10.0])
+
+    def prior_of(theta: np.ndarray) -> dict[str, Any]:
+        wv, ww, rate, scale = np.exp(np.clip(theta, low, high))
+        return {
+            **base,
+            "width": [float(wv), float(ww)],
+            "switch_rate": float(rate),
+            "free_scale": float(scale),
+        }
+
+    def loss(theta: np.ndarray) -> float:
+        flt = recognition.make_filter(ps, user_model, prior_of(theta))
+        _, post = flt.run(u, f, dt, posteriors=True)
+        assert post is not None
+        mass = post[rows, np.asarray(matched)[rows]]
+        return float(-np.log(np.maximum(mass, recognition.LOG_LOSS_FLOOR)).mean())
+
+    x0 = np.clip(
+        np.log([base["width"][0], base["width"][1], base["switch_rate"], max(base["free_scale"], 0.01)]),
+        low,
+        high,
+    )
+    res = minimize(
+        loss, x0, method="Nelder-Mead", options={"maxfev": max_evals, "xatol": 0.05, "fatol": 1e-3}
+    )
+    return prior_of(res.x), {"start": loss(x0), "fitted": float(res.fun)}
+
+
 def _features(cmds: np.ndarray, free: np.ndarray) -> np.ndarray:
     return np.c_[cmds, np.minimum(free, 4.0) / 4.0]
 
@@ -324,28 +396,63 @@ def _robust_gp(
     return gps, frac, inliers, caught
 
 
+def _lead(joystick: np.ndarray, previous: np.ndarray, dt: float, delay: float) -> np.ndarray:
+    """The signal with a hand lag of `delay` [s] undone, as the core's user models do."""
+    return np.clip(joystick + delay / dt * (joystick - previous), -1.2, 1.2)
+
+
+def fit_delay(cmds: np.ndarray, joystick: np.ndarray, previous: np.ndarray, dt: float) -> float:
+    """The hand's lag [s] (one of :data:`DELAYS`) whose undoing brings the signal
+    nearest the matched plans' commands `cmds` (M, 2): a trimmed squared error, so
+    that spasms do not decide it. `previous` (M, 2) is each sample's signal one
+    tick, `dt` [s], earlier."""
+
+    def cost(delay: float) -> float:
+        r = _lead(joystick, previous, dt, delay) - cmds
+        return float(np.minimum(r**2, TRIM**2).sum(axis=1).mean())
+
+    return min(DELAYS, key=cost)
+
+
 def fit_user_model(
     paths: np.ndarray,
     joystick: np.ndarray,
     plans: np.ndarray,
     free: np.ndarray,
     *,
+    previous: np.ndarray | None = None,
+    dt: float = 0.01,
     seed: int = 0,
     outlier: float = 0.05,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The GP user model from samples: joystick signals (M, 2) [deflection], the plan
-    each was matched to (M,), and that plan's collision-free time (M,) [s]. Returns
-    the user model (a table over every plan and band of free time, as
-    :class:`radhar.PlanFilter` reads it) and fit diagnostics."""
+    each was matched to (M,), and that plan's collision-free time (M,) [s]; with
+    `previous` (M, 2), the signal one tick (`dt` [s]) before each, the hand's lag is
+    fitted too (:func:`fit_delay`) and undone before the GP. Returns the user model
+    (a table over every plan and band of free time, as :class:`radhar.PlanFilter`
+    reads it) and fit diagnostics."""
     cmds = _commands(paths)
     free = np.nan_to_num(np.asarray(free, dtype=np.float64), nan=0.0, posinf=4.0)
     x = _features(cmds[plans], free)
+    joystick = np.asarray(joystick, dtype=np.float64)
+    delay = 0.0
+    if previous is not None:
+        previous = np.asarray(previous, dtype=np.float64)
+        delay = fit_delay(cmds[plans], joystick, previous, dt)
+        joystick = _lead(joystick, previous, dt, delay)
     # The GP learns how the driver's signal departs from the plan's own command: far
     # from the calibration data its mean falls back to the command (the default
     # model), not to the driver's average signal, which would fit every plan alike.
-    u = np.asarray(joystick, dtype=np.float64) - cmds[plans]
+    u = joystick - cmds[plans]
     gps, frac, inliers, caught = _robust_gp(x, u, seed=seed, outlier=outlier)
-    diag: dict[str, Any] = {"outlier": frac, "inliers": int(inliers.sum())}
+    keep_mean, held_out = _mean_helps(x, u, seed=seed, outlier=outlier)
+    diag: dict[str, Any] = {
+        "outlier": frac,
+        "inliers": int(inliers.sum()),
+        "delay": delay,
+        "mean_kept": keep_mean,
+        "held_out_log_likelihood": held_out,
+    }
     for axis, name in enumerate(("forward", "turn")):
         gp = gps[axis]
         diag[name] = {
@@ -363,21 +470,52 @@ def fit_user_model(
     base = np.tile(cmds, (len(reps), 1))
     for axis, gp in enumerate(gps):
         m, sd = gp.predict(grid_x, return_std=True)
-        mean[:, axis] = np.clip(base[:, axis] + m, -1.2, 1.2)
+        mean[:, axis] = np.clip(base[:, axis] + (m if keep_mean[axis] else 0.0), -1.2, 1.2)
         std[:, axis] = np.maximum(sd, STD_FLOOR)
     mean, std = mean[order], std[order]
     model = {
-        "kind": {"table": {"bins": list(BINS), "mean": mean.tolist(), "std": std.tolist()}},
+        "kind": {"table": {"bins": list(BINS), "mean": mean.tolist(), "std": std.tolist(), "delay": delay}},
         "outlier": frac,
     }
     return model, diag
+
+
+def _mixture_loglik(r: np.ndarray, std: np.ndarray, frac: float) -> float:
+    """Mean log-likelihood of departures `r` under one axis of the user model: a
+    Gaussian of spread `std` around zero, or uniform over [−1, 1] with `frac`."""
+    g = np.exp(-0.5 * (r / std) ** 2) / (math.sqrt(2.0 * math.pi) * std)
+    return float(np.log((1.0 - frac) * g + frac * 0.5).mean())
+
+
+def _mean_helps(
+    x: np.ndarray, u: np.ndarray, *, seed: int, outlier: float
+) -> tuple[list[bool], dict[str, Any]]:
+    """Whether the GP's mean departure foresees later driving better than none, per
+    axis: fitted on the first half of the samples (in time order), scored on the
+    second half against the plans' own commands with the same spread. Spasms that
+    last longer than the gap between samples give the GP a structure that is not the
+    driver's habit; then the table keeps the plans' commands as its means."""
+    half = len(u) // 2
+    if half < 20:
+        return [False, False], {}
+    gps, frac, _, _ = _robust_gp(x[:half], u[:half], seed=seed, outlier=outlier)
+    keep: list[bool] = []
+    scores: dict[str, Any] = {}
+    for axis, name in enumerate(("forward", "turn")):
+        m, sd = gps[axis].predict(x[half:], return_std=True)
+        sd = np.maximum(sd, STD_FLOOR)
+        r = u[half:, axis]
+        with_mean, without = _mixture_loglik(r - m, sd, frac), _mixture_loglik(r, sd, frac)
+        keep.append(with_mean > without)
+        scores[name] = {"gp_mean": with_mean, "plan_command": without}
+    return keep, scores
 
 
 def fit(
     calibration: Any,
     *,
     max_points: int = 600,
-    prior_ticks: int = 600,
+    prior_ticks: int = 3000,
     seed: int = 0,
     outlier: float = 0.05,
 ) -> dict[str, Any]:
@@ -386,7 +524,6 @@ def fit(
     returns the model document."""
     log = _open_log(calibration)
     paths = _paths_of(log)
-    cmds = _commands(paths)
     end = log.ticks[-1]["t"] - MATCH_HORIZON if log.ticks else 0.0
     rows = [k for k, tick in enumerate(log.ticks) if tick.get("plans") is not None and tick["t"] < end]
     if len(rows) < 20:
@@ -399,17 +536,22 @@ def fit(
     plan = match[rows]
     free = np.array([log.ticks[k]["plans"][p] for k, p in zip(rows, plan)], dtype=np.float64)
     joystick = np.array([log.ticks[k]["joystick"] for k in rows], dtype=np.float64)
-    user_model, diag = fit_user_model(paths, joystick, plan, free, seed=seed, outlier=outlier)
-    # The prior from a contiguous stretch of matched plans (every other tick up to
-    # `prior_ticks`), as a sequence.
+    # The signal a tick before each sample (the first tick: itself), for the lag.
+    previous = np.array([log.ticks[max(k - 1, 0)]["joystick"] for k in rows], dtype=np.float64)
+    dt = float(np.median(np.diff([tick["t"] for tick in log.ticks[:200]]))) if len(log.ticks) > 1 else 0.01
+    user_model, diag = fit_user_model(
+        paths, joystick, plan, free, previous=previous, dt=dt, seed=seed, outlier=outlier
+    )
+    # The prior from a contiguous stretch of ticks (up to `prior_ticks`), filtered
+    # with the user model just fitted, scored against their matched plans.
     seq = [k for k, tick in enumerate(log.ticks) if tick.get("plans") is not None and tick["t"] < end]
-    seq = seq[: 2 * prior_ticks : 2]
+    seq = seq[:prior_ticks]
+    dt_seq = float(np.median(np.diff([log.ticks[k]["t"] for k in seq]))) if len(seq) > 1 else dt
     seq_match = matched_plans(log, ticks=seq)[seq]
     seq_free = np.array([log.ticks[k]["plans"] for k in seq], dtype=np.float64)
-    seq_free = np.nan_to_num(seq_free, nan=0.0, posinf=4.0)
-    dt_seq = float(np.median(np.diff([log.ticks[k]["t"] for k in seq]))) if len(seq) > 1 else 0.01
-    prior, prior_fit = fit_prior(cmds, seq_match, seq_free, dt_seq)
-    diag["prior"] = {"transitions": len(seq) - 1, "log_likelihood": prior_fit}
+    seq_joy = np.array([log.ticks[k]["joystick"] for k in seq], dtype=np.float64)
+    prior, prior_fit = fit_prior_filtered(paths, user_model, seq_joy, seq_free, seq_match, dt_seq)
+    diag["prior"] = {"ticks": len(seq), "calibration_log_loss": prior_fit}
     return {
         "radhar_model": MODEL_VERSION,
         "kind": "gp_table",

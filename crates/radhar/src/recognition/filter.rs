@@ -309,6 +309,75 @@ mod tests {
     }
 
     #[test]
+    fn a_table_of_the_plans_commands_with_a_lag_is_the_parametric_model() {
+        let paths = PathSet::paper_200();
+        let (sigma, delay) = ([0.1, 0.15], 0.08);
+        let parametric = UserModel {
+            kind: UserModelKind::Parametric {
+                sigma,
+                delay,
+                v_max: 1.0,
+                v_reverse_max: 0.6,
+                omega_max: 1.0,
+            },
+            outlier: 0.05,
+        };
+        let cmds = TransitionPrior::default().commands(&paths);
+        let table = UserModel {
+            kind: UserModelKind::Table {
+                bins: vec![1e9],
+                mean: cmds
+                    .iter()
+                    .map(|c| [c[0].clamp(-1.0, 1.0), c[1].clamp(-1.0, 1.0)])
+                    .collect(),
+                std: vec![sigma; paths.len()],
+                delay,
+            },
+            outlier: 0.05,
+        };
+        let free = vec![4.0f32; paths.len()];
+        let (mut a, mut b) = (vec![0.0; paths.len()], vec![0.0; paths.len()]);
+        // A signal on its way: the lag is undone the same way in both.
+        let (u, prev) = ([0.42, -0.3], [0.4, -0.25]);
+        parametric.log_likelihood(u, prev, 0.01, &paths, &free, &mut a);
+        table.log_likelihood(u, prev, 0.01, &paths, &free, &mut b);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-12, "{x} vs {y}");
+        }
+        let lagless = UserModel {
+            kind: match table.kind.clone() {
+                UserModelKind::Table {
+                    bins, mean, std, ..
+                } => UserModelKind::Table {
+                    bins,
+                    mean,
+                    std,
+                    delay: 0.0,
+                },
+                k => k,
+            },
+            ..table.clone()
+        };
+        lagless.log_likelihood(u, prev, 0.01, &paths, &free, &mut b);
+        assert!(a.iter().zip(&b).any(|(x, y)| (x - y).abs() > 0.1));
+        let bad = UserModel {
+            kind: match table.kind {
+                UserModelKind::Table {
+                    bins, mean, std, ..
+                } => UserModelKind::Table {
+                    bins,
+                    mean,
+                    std,
+                    delay: -1.0,
+                },
+                k => k,
+            },
+            ..lagless
+        };
+        assert!(bad.validate(&paths).is_err());
+    }
+
+    #[test]
     fn blocked_plans_lose_probability_and_all_blocked_is_reported() {
         let mut f = filter();
         let n = f.paths().len();

@@ -57,6 +57,10 @@ pub enum UserModelKind {
         mean: Vec<[f64; 2]>,
         /// Standard deviation per plan and band [1], positive.
         std: Vec<[f64; 2]>,
+        /// Lag of the hand [s], undone as in the parametric model before the table
+        /// is read; 0 (the default) = none.
+        #[serde(default)]
+        delay: f64,
     },
 }
 
@@ -107,7 +111,15 @@ impl UserModel {
                     return bad("delay", *delay, "finite and ≥ 0 s");
                 }
             }
-            UserModelKind::Table { bins, mean, std } => {
+            UserModelKind::Table {
+                bins,
+                mean,
+                std,
+                delay,
+            } => {
+                if !(delay.is_finite() && *delay >= 0.0) {
+                    return bad("delay", *delay, "finite and ≥ 0 s");
+                }
                 let n = paths.len() * bins.len();
                 if bins.is_empty() || mean.len() != n || std.len() != n {
                     return Err(RecognitionError::BadTable(format!(
@@ -152,6 +164,11 @@ impl UserModel {
             let (a, b) = ((x[0] - m[0]) / s[0], (x[1] - m[1]) / s[1]);
             (-0.5 * (a * a + b * b)).exp() / (std::f64::consts::TAU * s[0] * s[1])
         };
+        // Undo the hand's lag of `delay` [s]: where the signal is heading.
+        let lead = |delay: f64| {
+            let at = |k: usize| (u[k] + delay / dt * (u[k] - prev[k])).clamp(-1.2, 1.2);
+            [at(0), at(1)]
+        };
         match &self.kind {
             UserModelKind::Parametric {
                 sigma,
@@ -160,9 +177,7 @@ impl UserModel {
                 v_reverse_max,
                 omega_max,
             } => {
-                // Undo the hand's lag: where the signal is heading.
-                let lead = |k: usize| (u[k] + delay / dt * (u[k] - prev[k])).clamp(-1.2, 1.2);
-                let x = [lead(0), lead(1)];
+                let x = lead(*delay);
                 for (o, p) in out.iter_mut().zip(paths.paths()) {
                     let fwd = if p.v >= 0.0 {
                         p.v / v_max
@@ -173,12 +188,18 @@ impl UserModel {
                     *o = (keep * gauss(x, m, *sigma) + floor).ln();
                 }
             }
-            UserModelKind::Table { bins, mean, std } => {
+            UserModelKind::Table {
+                bins,
+                mean,
+                std,
+                delay,
+            } => {
+                let x = lead(*delay);
                 let nb = bins.len();
                 for (i, (o, &tf)) in out.iter_mut().zip(free_time).enumerate() {
                     let b = bins.partition_point(|&e| e < tf as f64).min(nb - 1);
                     let k = i * nb + b;
-                    *o = (keep * gauss(u, mean[k], std[k]) + floor).ln();
+                    *o = (keep * gauss(x, mean[k], std[k]) + floor).ln();
                 }
             }
         }
