@@ -185,7 +185,9 @@ def test_fit_prior_filtered_lowers_the_calibration_log_loss(logs: dict[str, Path
         paths, radhar_default_model(), joy, free, matched, 0.01, max_evals=15
     )
     assert loss["fitted"] <= loss["start"]
-    assert learn.WIDTH_FLOOR * (1 - 1e-9) <= min(prior["width"]) and max(prior["width"]) <= 0.5 * (1 + 1e-9)
+    assert learn.WIDTH_FLOOR * (1 - 1e-9) <= min(prior["width"]) and max(
+        prior["width"]
+    ) <= learn.WIDTH_CEILING * (1 + 1e-9)
     with pytest.raises(ValueError, match="matched"):
         learn.fit_prior_filtered(paths, radhar_default_model(), joy, free, np.full(len(ks), -1), 0.01)
 

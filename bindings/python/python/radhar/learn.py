@@ -82,8 +82,13 @@ STD_FLOOR = 0.05
 #: the label noise of the matching (which plan a stretch of path resembles) as if it
 #: were the driver's habit, and do not carry over to another drive.
 LENGTH_FLOOR = 0.5
-#: Narrowest transition kernel the prior's fit may choose [deflection].
+#: Narrowest transition kernel the prior's fit may choose [deflection]: the
+#: intention moves between neighbouring plans more often than the matched sequence
+#: shows (in the simulator 5–7 times a second, by 0.06–0.1).
 WIDTH_FLOOR = 0.08
+#: Widest kernel [deflection]: the update's cost grows with it (at 0.5 each plan
+#: draws from about 125 others, and one update takes about 150 µs instead of 50).
+WIDTH_CEILING = 0.25
 #: Hand lags tried by :func:`fit_delay` [s].
 DELAYS = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.15)
 #: Residuals beyond this count as this much when the lag is fitted [deflection].
@@ -300,7 +305,7 @@ def fit_prior_filtered(
 
     `joystick` (T, 2), `free` (T, N) collision-free times [s], `matched` (T,) the
     matched plan of each tick (-1: none, not scored). Fitted by Nelder–Mead on the
-    log parameters within widths 0.08–0.5 (:data:`WIDTH_FLOOR`), switch rate
+    log parameters within widths :data:`WIDTH_FLOOR`–:data:`WIDTH_CEILING`, switch rate
     0.01–20 /s and free scale 0.01–10 s. Unlike :func:`fit_prior`, which scores the
     transitions of the matched sequence alone, this weighs the prior against what
     the user model already tells: a driver whose signal says it all gets a prior that
@@ -316,7 +321,7 @@ def fit_prior_filtered(
     if len(rows) < 20:
         raise ValueError(f"only {len(rows)} ticks have a matched plan: record more driving")
     low = np.log([WIDTH_FLOOR, WIDTH_FLOOR, 0.01, 0.01])
-    high = np.log([0.5, 0.5, 20.0, 10.0])
+    high = np.log([WIDTH_CEILING, WIDTH_CEILING, 20.0, 10.0])
 
     def prior_of(theta: np.ndarray) -> dict[str, Any]:
         wv, ww, rate, scale = np.exp(np.clip(theta, low, high))
