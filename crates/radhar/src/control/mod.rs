@@ -1,0 +1,72 @@
+//! Shared control (paper section IV): the haptic joystick and the safety limiter.
+//!
+//! * [`joystick`]: a 2-DOF haptic joystick (mass, centring spring, damper, end stops,
+//!   a motor force and the driver's hand force) and the map from its deflection to a
+//!   command (v, ω);
+//! * [`limiter`]: the safety limiter, which lets through only commands that keep a
+//!   collision-free path at least as long as the chair's stopping distance plus a
+//!   margin, slowing down smoothly rather than stopping hard.
+//!
+//! Not yet here (the shared-control issue goes on): haptic guidance from the
+//! collision-free paths, plan-based assistance, visual guidance, the policies.
+
+pub mod joystick;
+pub mod limiter;
+
+pub use joystick::{Joystick, JoystickMap, JoystickParams};
+pub use limiter::{LimitReason, Limited, SafetyLimiter};
+
+/// Errors of shared control; the control loop gets them as values, never as panics.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    /// A parameter out of its range.
+    #[error("{what} = {value}: must be {why}")]
+    BadParameter {
+        /// The parameter.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        why: &'static str,
+    },
+    /// A force, command or speed that is NaN or infinite.
+    #[error("{what} is not finite: ({0}, {1})", .value[0], .value[1])]
+    NotFinite {
+        /// What it is.
+        what: &'static str,
+        /// Its value.
+        value: [f64; 2],
+    },
+    /// The collision-free times do not fit the path set.
+    #[error("{got} collision-free times for {want} paths")]
+    LengthMismatch {
+        /// Times given.
+        got: usize,
+        /// Paths in the set.
+        want: usize,
+    },
+}
+
+pub(crate) fn positive(what: &'static str, value: f64) -> Result<(), ControlError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ControlError::BadParameter {
+            what,
+            value,
+            why: "positive and finite",
+        })
+    }
+}
+
+pub(crate) fn non_negative(what: &'static str, value: f64) -> Result<(), ControlError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ControlError::BadParameter {
+            what,
+            value,
+            why: "finite and ≥ 0",
+        })
+    }
+}
