@@ -51,8 +51,8 @@ test-rust: ## cargo test of the core (unit, randomized, doc tests)
 test-python: develop ## pytest of the Python package
 	$(BIN)/pytest -q bindings/python/tests
 
-test-random: ## The randomized tests (table vs reference, safety limiter) with CASES and SEED
-	RADHAR_TEST_CASES=$(CASES) RADHAR_TEST_SEED=$(SEED) cargo test -p radhar --release --test collision_reference --test limiter_safety -- --nocapture
+test-random: ## The randomized tests (table vs reference, safety limiter, haptic overrule) with CASES and SEED
+	RADHAR_TEST_CASES=$(CASES) RADHAR_TEST_SEED=$(SEED) cargo test -p radhar --release --test collision_reference --test limiter_safety --test haptic_overrule -- --nocapture
 
 peers: ## Install the benchmark's peer (MRPT, Debian's libmrpt-nav-dev) if possible
 	@if ! dpkg -s libmrpt-nav-dev >/dev/null 2>&1; then \

@@ -1,18 +1,23 @@
-//! Shared control (paper section IV): the haptic joystick and the safety limiter.
+//! Shared control (paper section IV): the haptic joystick, the safety limiter and
+//! haptic guidance.
 //!
 //! * [`joystick`]: a 2-DOF haptic joystick (mass, centring spring, damper, end stops,
 //!   a motor force and the driver's hand force) and the map from its deflection to a
 //!   command (v, ω);
 //! * [`limiter`]: the safety limiter, which lets through only commands that keep a
 //!   collision-free path at least as long as the chair's stopping distance plus a
-//!   margin, slowing down smoothly rather than stopping hard.
+//!   margin, slowing down smoothly rather than stopping hard;
+//! * [`haptic`]: haptic guidance, an adaptive impedance from the collision-free
+//!   paths that a bounded hand force always overrules.
 //!
-//! Not yet here (the shared-control issue goes on): haptic guidance from the
-//! collision-free paths, plan-based assistance, visual guidance, the policies.
+//! Not yet here (the shared-control issue goes on): plan-based assistance, visual
+//! guidance, the named policies and their episode loop.
 
+pub mod haptic;
 pub mod joystick;
 pub mod limiter;
 
+pub use haptic::{GuidanceForce, HapticGuidance};
 pub use joystick::{Joystick, JoystickMap, JoystickParams};
 pub use limiter::{LimitReason, Limited, SafetyLimiter};
 
