@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod bench;
 mod collision;
+mod control;
 mod errors;
 mod geometry;
 mod grid;
@@ -28,6 +29,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<map::PyOccupancyMap>()?;
     sim::register(m)?;
     recognition::register(m)?;
+    control::register(m)?;
     m.add_function(wrap_pyfunction!(reference::first_contact, m)?)?;
     m.add_function(wrap_pyfunction!(bench::time_queries, m)?)?;
     m.add_function(wrap_pyfunction!(bench::time_build, m)?)?;

@@ -13,7 +13,9 @@ lookup table, fast enough for a 1 kHz control loop. This package re-exports it:
 * :class:`PlanFilter` -- Bayesian recognition of the plan the driver means (see
   :mod:`radhar.recognition`);
 * :class:`Scenario`, :class:`World`, :class:`Episode` -- the simulator (see
-  :mod:`radhar.sim` for built-in scenarios, drivers and episode runs).
+  :mod:`radhar.sim` for built-in scenarios, drivers and episode runs);
+* :class:`Joystick`, :class:`JoystickMap`, :class:`SafetyLimiter`,
+  :class:`HapticGuidance` -- shared control (parameters as JSON text).
 
 Units are SI everywhere (m, s, rad, m/s, rad/s). The robot frame has x forward, y left
 and its origin at the point that follows the path. Geometry goes in and out as numpy
@@ -21,7 +23,8 @@ float64, per-path results as float32, cell indices as uint32.
 
 Errors are named exceptions: :class:`GeometryError`, :class:`PathError`,
 :class:`GridError`, :class:`BuildError`, :class:`QueryError` subclass ``ValueError``;
-:class:`ScenarioError` and :class:`ConfigError` (the simulator's) too;
+:class:`ScenarioError` and :class:`ConfigError` (the simulator's),
+:class:`RecognitionError` and :class:`ControlError` too;
 :class:`MapError` and :class:`TableFileError` subclass ``OSError``.
 
 Example::
@@ -44,11 +47,15 @@ from radhar._core import (
     BuildError,
     CollisionTable,
     ConfigError,
+    ControlError,
     Episode,
     Footprint,
     GeometryError,
     GridError,
     GridSpec,
+    HapticGuidance,
+    Joystick,
+    JoystickMap,
     MapError,
     OccupancyMap,
     PathError,
@@ -56,6 +63,7 @@ from radhar._core import (
     PlanFilter,
     QueryError,
     RecognitionError,
+    SafetyLimiter,
     Scenario,
     ScenarioError,
     TableFileError,
@@ -73,11 +81,15 @@ __all__ = [
     "BuildError",
     "CollisionTable",
     "ConfigError",
+    "ControlError",
     "Episode",
     "Footprint",
     "GeometryError",
     "GridError",
     "GridSpec",
+    "HapticGuidance",
+    "Joystick",
+    "JoystickMap",
     "MapError",
     "OccupancyMap",
     "PathError",
@@ -85,6 +97,7 @@ __all__ = [
     "PlanFilter",
     "QueryError",
     "RecognitionError",
+    "SafetyLimiter",
     "Scenario",
     "ScenarioError",
     "TableFileError",

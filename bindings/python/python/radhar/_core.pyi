@@ -23,11 +23,15 @@ __all__ = [
     "BuildError",
     "CollisionTable",
     "ConfigError",
+    "ControlError",
     "Episode",
     "Footprint",
     "GeometryError",
     "GridError",
     "GridSpec",
+    "HapticGuidance",
+    "Joystick",
+    "JoystickMap",
     "MapError",
     "OccupancyMap",
     "PathError",
@@ -35,6 +39,7 @@ __all__ = [
     "PlanFilter",
     "QueryError",
     "RecognitionError",
+    "SafetyLimiter",
     "Scenario",
     "ScenarioError",
     "TableFileError",
@@ -583,3 +588,62 @@ def default_user_model() -> str:
 
 def default_transition_prior() -> str:
     """The default transition prior as JSON text."""
+
+class ControlError(ValueError):
+    """Bad shared-control input or parameter: the message names it."""
+
+@final
+class Joystick:
+    """The 2-DOF haptic joystick (mass, centring spring, damper, gate, motor)."""
+
+    def __new__(cls, params: str | None = None) -> Self: ...
+    def step(self, dt: float, hand: tuple[float, float], motor: tuple[float, float]) -> tuple[float, float]:
+        """Advances `dt` [s] under the hand and motor forces [N]; returns the motor force applied [N]."""
+    @property
+    def deflection(self) -> tuple[float, float]:
+        """Deflection (forward, turn) [1], inside the unit disc."""
+    def params(self) -> str:
+        """The parameters as JSON text."""
+    def holding_force(self, deflection: tuple[float, float]) -> tuple[float, float]:
+        """Hand force that holds the stick at `deflection` against the spring [N]."""
+
+@final
+class JoystickMap:
+    """The map from deflection to the command (v [m/s], omega [rad/s])."""
+
+    def __new__(cls, params: str | None = None) -> Self: ...
+    def command(self, deflection: tuple[float, float]) -> tuple[float, float]:
+        """The command (v, omega) of a deflection."""
+    def params(self) -> str:
+        """The parameters as JSON text."""
+
+@final
+class SafetyLimiter:
+    """The safety limiter: a free path at least as long as the stopping distance plus a margin."""
+
+    def __new__(cls, params: str | None = None) -> Self: ...
+    def limit(
+        self, asked: tuple[float, float], paths: PathSet, free_time: npt.NDArray[np.float32]
+    ) -> dict[str, Any]:
+        """{"command": (v, omega), "path": int | None, "free": m (rad on the spot), "reason": str}."""
+    def stopping_distance(self, speed: float) -> float:
+        """Distance needed to stop from `speed` [m/s], margin included [m]."""
+    def params(self) -> str:
+        """The parameters as JSON text."""
+
+@final
+class HapticGuidance:
+    """Haptic guidance from the collision-free paths."""
+
+    def __new__(cls, params: str | None = None) -> Self: ...
+    def field(
+        self,
+        paths: PathSet,
+        free_time: npt.NDArray[np.float32],
+        deflections: npt.NDArray[np.float64],
+        map: str | None = None,
+        reach: float = 0.6,
+    ) -> tuple[npt.NDArray[np.float64], _F64]:
+        """Motor force [N] (M, 2) and freedom [1] (M,) at each deflection (M, 2)."""
+    def params(self) -> str:
+        """The parameters as JSON text."""

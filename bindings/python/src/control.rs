@@ -1,0 +1,281 @@
+//! `radhar.Joystick`, `radhar.JoystickMap`, `radhar.SafetyLimiter`,
+//! `radhar.HapticGuidance`: shared control.
+//!
+//! Parameters cross as JSON text (the Python layer dumps dicts), read by serde with
+//! the field path in every error.
+
+use std::sync::Mutex;
+
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use radhar::control::{
+    ControlError as CoreControlError, HapticGuidance, Joystick, JoystickMap, JoystickParams,
+    LimitReason, SafetyLimiter,
+};
+
+use crate::errors::{self, err};
+use crate::paths::PyPathSet;
+
+pyo3::create_exception!(
+    radhar,
+    ControlError,
+    PyValueError,
+    "Bad shared-control input or parameter: the message names it."
+);
+
+fn ctl_err(e: CoreControlError) -> PyErr {
+    err::<ControlError>(e.to_string())
+}
+
+fn from_json<T: serde::de::DeserializeOwned + Default>(
+    what: &str,
+    text: Option<&str>,
+) -> PyResult<T> {
+    let Some(text) = text else {
+        return Ok(T::default());
+    };
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de)
+        .map_err(|e| err::<ControlError>(format!("{what}, field {}: {}", e.path(), e.inner())))
+}
+
+fn to_json<T: serde::Serialize>(v: &T) -> String {
+    serde_json::to_string(v).expect("serialisable")
+}
+
+/// Adds the control classes.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ControlError", m.py().get_type::<ControlError>())?;
+    m.add_class::<PyJoystick>()?;
+    m.add_class::<PyJoystickMap>()?;
+    m.add_class::<PySafetyLimiter>()?;
+    m.add_class::<PyHapticGuidance>()?;
+    Ok(())
+}
+
+/// The 2-DOF haptic joystick (mass, centring spring, damper, gate, motor).
+#[pyclass(frozen, module = "radhar", name = "Joystick")]
+pub struct PyJoystick {
+    inner: Mutex<Joystick>,
+}
+
+#[pymethods]
+impl PyJoystick {
+    /// A joystick at rest; `params` as JSON text (default: the compact 1 kHz stick).
+    #[new]
+    #[pyo3(signature = (params = None))]
+    fn new(params: Option<&str>) -> PyResult<Self> {
+        let p: JoystickParams = from_json("joystick", params)?;
+        Ok(Self {
+            inner: Mutex::new(Joystick::new(p).map_err(ctl_err)?),
+        })
+    }
+
+    /// Advances `dt` [s] under the hand and motor forces [N]; returns the motor
+    /// force applied (clipped) [N].
+    fn step(&self, dt: f64, hand: (f64, f64), motor: (f64, f64)) -> PyResult<(f64, f64)> {
+        let mut g = self
+            .inner
+            .try_lock()
+            .map_err(|_| PyRuntimeError::new_err("the joystick is busy in another thread"))?;
+        errors::guard::<ControlError, _>("Joystick.step", || {
+            let m = g
+                .step(dt, [hand.0, hand.1], [motor.0, motor.1])
+                .map_err(ctl_err)?;
+            Ok((m[0], m[1]))
+        })
+    }
+
+    /// Deflection (forward, turn) [1], inside the unit disc.
+    #[getter]
+    fn deflection(&self) -> PyResult<(f64, f64)> {
+        let g = self
+            .inner
+            .try_lock()
+            .map_err(|_| PyRuntimeError::new_err("the joystick is busy in another thread"))?;
+        let d = g.deflection();
+        Ok((d[0], d[1]))
+    }
+
+    /// The parameters as JSON text.
+    fn params(&self) -> PyResult<String> {
+        let g = self
+            .inner
+            .try_lock()
+            .map_err(|_| PyRuntimeError::new_err("the joystick is busy in another thread"))?;
+        Ok(to_json(g.params()))
+    }
+
+    /// Hand force that holds the stick at `deflection` against the spring [N].
+    fn holding_force(&self, deflection: (f64, f64)) -> PyResult<(f64, f64)> {
+        let g = self
+            .inner
+            .try_lock()
+            .map_err(|_| PyRuntimeError::new_err("the joystick is busy in another thread"))?;
+        let f = g.params().holding_force([deflection.0, deflection.1]);
+        Ok((f[0], f[1]))
+    }
+}
+
+/// The map from deflection to the command (v [m/s], ω [rad/s]).
+#[pyclass(frozen, module = "radhar", name = "JoystickMap")]
+pub struct PyJoystickMap {
+    inner: JoystickMap,
+}
+
+#[pymethods]
+impl PyJoystickMap {
+    /// `params` as JSON text (default: 5 % dead zone, linear, 1 m/s, 0.6 m/s, 1 rad/s).
+    #[new]
+    #[pyo3(signature = (params = None))]
+    fn new(params: Option<&str>) -> PyResult<Self> {
+        let m: JoystickMap = from_json("joystick map", params)?;
+        m.validate().map_err(ctl_err)?;
+        Ok(Self { inner: m })
+    }
+
+    /// The command (v, ω) of a deflection.
+    fn command(&self, deflection: (f64, f64)) -> PyResult<(f64, f64)> {
+        let c = self
+            .inner
+            .command([deflection.0, deflection.1])
+            .map_err(ctl_err)?;
+        Ok((c[0], c[1]))
+    }
+
+    /// The parameters as JSON text.
+    fn params(&self) -> String {
+        to_json(&self.inner)
+    }
+}
+
+/// The safety limiter.
+#[pyclass(frozen, module = "radhar", name = "SafetyLimiter")]
+pub struct PySafetyLimiter {
+    inner: SafetyLimiter,
+}
+
+#[pymethods]
+impl PySafetyLimiter {
+    /// `params` as JSON text (default: the default chair's braking, 0.1 s, 5 cm).
+    #[new]
+    #[pyo3(signature = (params = None))]
+    fn new(params: Option<&str>) -> PyResult<Self> {
+        let l: SafetyLimiter = from_json("safety limiter", params)?;
+        l.validate().map_err(ctl_err)?;
+        Ok(Self { inner: l })
+    }
+
+    /// Limits the command `asked` (v, ω) given every path's collision-free time [s]
+    /// (float32, path order): a dict with `command` (v, ω), `path` (index or None),
+    /// `free` [m, or rad on the spot] and `reason` ("free", "slowed", "blocked").
+    fn limit<'py>(
+        &self,
+        py: Python<'py>,
+        asked: (f64, f64),
+        paths: PyRef<'_, PyPathSet>,
+        free_time: PyReadonlyArray1<'_, f32>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let ft = free_time.as_slice()?;
+        let out = self
+            .inner
+            .limit([asked.0, asked.1], &paths.inner, ft)
+            .map_err(ctl_err)?;
+        let d = PyDict::new(py);
+        d.set_item("command", (out.command[0], out.command[1]))?;
+        d.set_item("path", out.path)?;
+        d.set_item("free", out.free)?;
+        d.set_item(
+            "reason",
+            match out.reason {
+                LimitReason::Free => "free",
+                LimitReason::Slowed => "slowed",
+                LimitReason::Blocked => "blocked",
+            },
+        )?;
+        Ok(d)
+    }
+
+    /// Distance needed to stop from `speed` [m/s], margin included [m].
+    fn stopping_distance(&self, speed: f64) -> f64 {
+        self.inner.stopping_distance(speed)
+    }
+
+    /// The parameters as JSON text.
+    fn params(&self) -> String {
+        to_json(&self.inner)
+    }
+}
+
+/// Haptic guidance from the collision-free paths.
+#[pyclass(frozen, module = "radhar", name = "HapticGuidance")]
+pub struct PyHapticGuidance {
+    inner: HapticGuidance,
+}
+
+#[pymethods]
+impl PyHapticGuidance {
+    /// `params` as JSON text (default: 2 m free, spread 0.1, 2 N resist, 2.5 N at most).
+    #[new]
+    #[pyo3(signature = (params = None))]
+    fn new(params: Option<&str>) -> PyResult<Self> {
+        let g: HapticGuidance = from_json("haptic guidance", params)?;
+        g.validate().map_err(ctl_err)?;
+        Ok(Self { inner: g })
+    }
+
+    /// The guidance over the joystick's workspace: at each of `deflections` (M, 2)
+    /// the motor force [N] (M, 2) and the freedom [1] (M,), for the paths' free
+    /// times [s] (float32, path order); `map` (JSON text) places the paths on the
+    /// stick, `reach` [m] turns spot turns' angle into length.
+    #[pyo3(signature = (paths, free_time, deflections, map = None, reach = 0.6))]
+    #[allow(clippy::type_complexity)]
+    fn field<'py>(
+        &self,
+        py: Python<'py>,
+        paths: PyRef<'_, PyPathSet>,
+        free_time: PyReadonlyArray1<'_, f32>,
+        deflections: PyReadonlyArray2<'_, f64>,
+        map: Option<&str>,
+        reach: f64,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let m: JoystickMap = from_json("joystick map", map)?;
+        m.validate().map_err(ctl_err)?;
+        let shape = deflections.shape().to_vec();
+        if shape.len() != 2 || shape[1] != 2 {
+            return Err(err::<ControlError>(format!(
+                "deflections must be (M, 2), got {shape:?}"
+            )));
+        }
+        let d: Vec<f64> = deflections.as_array().iter().copied().collect();
+        if !d.iter().all(|x| x.is_finite()) {
+            return Err(err::<ControlError>(
+                "deflections must be finite".to_string(),
+            ));
+        }
+        let enc = self
+            .inner
+            .encode(&paths.inner, free_time.as_slice()?, &m, reach)
+            .map_err(ctl_err)?;
+        let (mut forces, mut freedom) = (Vec::with_capacity(d.len()), Vec::with_capacity(shape[0]));
+        for k in 0..shape[0] {
+            let g = self.inner.force([d[2 * k], d[2 * k + 1]], &enc);
+            forces.extend_from_slice(&g.force);
+            freedom.push(g.freedom);
+        }
+        Ok((
+            PyArray1::from_vec(py, forces).reshape([shape[0], 2])?,
+            PyArray1::from_vec(py, freedom),
+        ))
+    }
+
+    /// The parameters as JSON text.
+    fn params(&self) -> String {
+        to_json(&self.inner)
+    }
+}

@@ -1,0 +1,96 @@
+"""Shared control from Python: joystick, map, safety limiter, haptic guidance, Fig. 10."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import radhar
+from radhar import plots, sim
+
+
+@pytest.fixture(scope="module")
+def table() -> radhar.CollisionTable:
+    return sim.default_table()
+
+
+def corridor_free(table: radhar.CollisionTable) -> tuple[np.ndarray, np.ndarray]:
+    """The corridor scenario's scan-built grid and free times after 1 s."""
+    ep = sim.make_episode("corridor", table=table)
+    for _ in range(100):
+        rec = ep.step(plans=True)
+    return np.asarray(ep.local_cells()), np.asarray(rec["plans"], dtype=np.float32)
+
+
+def test_joystick_follows_the_hand_and_the_gate_holds() -> None:
+    j = radhar.Joystick()
+    hold = j.holding_force((0.5, -0.2))
+    for _ in range(2000):
+        j.step(1e-3, hold, (0.0, 0.0))
+    assert j.deflection == pytest.approx((0.5, -0.2), abs=1e-6)
+    for _ in range(200):
+        j.step(1e-3, (50.0, 0.0), (0.0, 0.0))
+    assert np.hypot(*j.deflection) == pytest.approx(1.0)
+    with pytest.raises(radhar.ControlError, match="hand force"):
+        j.step(1e-3, (float("nan"), 0.0), (0.0, 0.0))
+    assert json.loads(j.params())["travel"] == pytest.approx(0.02)
+    with pytest.raises(radhar.ControlError, match="max_step"):
+        radhar.Joystick('{"max_step": 0.5}')
+
+
+def test_map_and_limiter_parameters_are_checked_by_field() -> None:
+    m = radhar.JoystickMap('{"dead_zone": 0.1}')
+    assert m.command((0.05, 0.05)) == (0.0, 0.0)
+    assert m.command((-1.0, 0.0)) == pytest.approx((-0.6, 0.0))
+    with pytest.raises(radhar.ControlError, match="field decl"):
+        radhar.SafetyLimiter('{"decl": 1}')
+    with pytest.raises(radhar.ControlError, match="decel"):
+        radhar.SafetyLimiter('{"decel": -1}')
+
+
+def test_limiter_slows_in_the_corridor_and_keeps_its_promise(table: radhar.CollisionTable) -> None:
+    _, free = corridor_free(table)
+    lim = radhar.SafetyLimiter()
+    paths = table.paths
+    # Every command asked: what is let through fits its free length.
+    rng = np.random.default_rng(1)
+    reasons = set()
+    for v, w in rng.uniform(-1, 1, size=(300, 2)):
+        out = lim.limit((float(v), float(w)), paths, free)
+        reasons.add(out["reason"])
+        cv = out["command"][0]
+        if cv != 0.0:
+            assert lim.stopping_distance(cv) <= out["free"] + 1e-9
+        if out["reason"] == "blocked":
+            assert out["command"] == (0.0, 0.0)
+    assert "free" in reasons and "slowed" in reasons
+    with pytest.raises(radhar.ControlError):
+        lim.limit((0.5, 0.0), paths, free[:10])
+
+
+def test_guidance_field_is_bounded_and_resists_toward_the_walls(table: radhar.CollisionTable) -> None:
+    _, free = corridor_free(table)
+    g = radhar.HapticGuidance('{"max_force": 1.5}')
+    d = np.array([[0.8, 0.0], [0.0, 0.9], [0.0, -0.9], [0.3, 0.3]])
+    force, freedom = g.field(table.paths, free, d)
+    assert force.shape == (4, 2) and freedom.shape == (4,)
+    assert np.all(np.hypot(force[:, 0], force[:, 1]) <= 1.5 + 1e-12)
+    assert np.all((0.0 <= freedom) & (freedom <= 1.0))
+    # Open paths: the corridor runs straight ahead.
+    assert freedom[0] > 0.5
+    with pytest.raises(radhar.ControlError, match=r"\(M, 2\)"):
+        g.field(table.paths, free, np.zeros((3, 3)))
+    with pytest.raises(radhar.ControlError, match="finite"):
+        g.field(table.paths, free, np.array([[np.nan, 0.0]]))
+
+
+def test_force_field_figure_draws(table: radhar.CollisionTable, tmp_path: Path) -> None:
+    cells, free = corridor_free(table)
+    fig = plots.force_field_figure(table, cells, free, resolution=21)
+    out = tmp_path / "fig10.png"
+    fig.savefig(out)
+    assert out.stat().st_size > 10_000
+    with pytest.raises(ValueError, match="one value per path"):
+        plots.force_field_figure(table, cells, free[:5])
