@@ -62,10 +62,11 @@ peers: ## Install the benchmark's peer (MRPT, Debian's libmrpt-nav-dev) if possi
 	  else echo "radhar: libmrpt-nav-dev is not installed; the benchmark runs without its peer"; fi; \
 	fi
 
-bench: develop peers ## Set everything up, then run the main jobs: radhar bench collision, sim, recognition
+bench: develop peers ## Set everything up, then run the main jobs: radhar bench collision, sim, recognition, tick
 	$(BIN)/radhar bench collision --out $(BENCH_OUT)
 	$(BIN)/radhar bench sim --out $(BENCH_OUT)
 	$(BIN)/radhar bench recognition --out $(BENCH_OUT)
+	$(BIN)/radhar bench tick --out $(BENCH_OUT)
 
 bench-rust: ## Criterion benchmarks of the core's kernels
 	cargo bench -p radhar --bench collision

@@ -459,6 +459,67 @@ impl PyEpisode {
         })
     }
 
+    /// Times `ticks` decision ticks of the assistance (`radhar.sim.assist`'s
+    /// DecisionTick: local grid from the scans, every path's collision check, the
+    /// plan filter with `user_model` and `prior` (JSON text, default models), the
+    /// safety limiter and the haptic force), one after each simulator tick, on the
+    /// driver model's joystick; the simulator's own work is not timed. Restarts the
+    /// scenario from a copy whenever it ends. Returns each decision tick [µs].
+    #[pyo3(signature = (ticks, user_model = None, prior = None))]
+    fn time_decision_ticks<'py>(
+        &self,
+        py: Python<'py>,
+        ticks: usize,
+        user_model: Option<&str>,
+        prior: Option<&str>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        use radhar::control::{HapticGuidance, JoystickMap, SafetyLimiter};
+        use radhar::recognition::{PlanFilter, TransitionPrior, UserModel};
+        let parse = |what: &str, text: &str| -> PyResult<serde_json::Value> {
+            serde_json::from_str(text).map_err(|e| err::<ConfigError>(format!("{what}: {e}")))
+        };
+        let model: UserModel = match user_model {
+            Some(t) => serde_json::from_value(parse("user model", t)?)
+                .map_err(|e| err::<ConfigError>(format!("user model: {e}")))?,
+            None => UserModel::default(),
+        };
+        let prior: TransitionPrior = match prior {
+            Some(t) => serde_json::from_value(parse("prior", t)?)
+                .map_err(|e| err::<ConfigError>(format!("prior: {e}")))?,
+            None => TransitionPrior::default(),
+        };
+        self.with(|st| {
+            let filter = PlanFilter::new(st.ep.table().paths(), model, prior)
+                .map_err(|e| err::<ConfigError>(e.to_string()))?;
+            let mut tick = radhar::sim::DecisionTick::new(
+                &st.ep,
+                filter,
+                SafetyLimiter::default(),
+                HapticGuidance::default(),
+                JoystickMap::default(),
+            );
+            let us = py.detach(|| {
+                let mut out = StepOutput::default();
+                let mut us = Vec::with_capacity(ticks);
+                while us.len() < ticks {
+                    let status = st.ep.step(&StepInput::default(), &mut out);
+                    if status.is_terminal() {
+                        st.ep = st.ep.restarted();
+                        tick.filter.reset();
+                        continue;
+                    }
+                    let t0 = Instant::now();
+                    let r = tick.run(&st.ep, out.joystick, 0.01).map(|d| d.force);
+                    let took = t0.elapsed().as_secs_f64() * 1e6;
+                    std::hint::black_box(r.map_err(|e| e.to_string())?);
+                    us.push(took);
+                }
+                Ok::<_, String>(us)
+            });
+            Ok(PyArray1::from_vec(py, us.map_err(err::<ConfigError>)?))
+        })
+    }
+
     /// Simulated time [s].
     #[getter]
     fn time(&self) -> PyResult<f64> {

@@ -94,3 +94,20 @@ def test_force_field_figure_draws(table: radhar.CollisionTable, tmp_path: Path) 
     assert out.stat().st_size > 10_000
     with pytest.raises(ValueError, match="one value per path"):
         plots.force_field_figure(table, cells, free[:5])
+
+
+def test_cli_bench_tick_json(capsys: pytest.CaptureFixture[str]) -> None:
+    import os
+
+    from radhar import cli
+
+    before = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    assert cli.main(["bench", "tick", "--ticks", "200", "--scenario", "elevator", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["paths"] == 1000 and doc["scanners"] == 3
+    t = doc["tick_us"]
+    assert 0 < t["median"] <= t["p99"] <= t["max"]
+    assert [r["name"] for r in doc["scenarios"]] == ["elevator"] and doc["scenarios"][0]["ticks"] == 200
+    if before is not None:
+        assert os.sched_getaffinity(0) == before, "the caller's CPUs are given back"
+    assert cli.main(["bench", "tick", "--ticks", "5"]) == 2

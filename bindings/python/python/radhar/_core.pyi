@@ -529,6 +529,10 @@ class Episode:
         """Runs the driver model to the end or `max_time` [s]; returns the status."""
     def time_run(self, seconds: float) -> tuple[float, float]:
         """Times `seconds` of simulated time: (simulated s, wall s)."""
+    def time_decision_ticks(
+        self, ticks: int, user_model: str | None = None, prior: str | None = None
+    ) -> _F64:
+        """Duration of each of `ticks` decision ticks of the assistance on the episode's scans [µs]."""
     @property
     def time(self) -> float:
         """Simulated time [s]."""

@@ -357,6 +357,11 @@ BENCHES = {
         "the simulator benchmark",
         "real-time factor of the simulator (3 scanners, 1000 paths checked every tick)",
     ),
+    "tick": (
+        "radhar.bench.tick",
+        "the decision-tick benchmark",
+        "one full decision tick of the assistance (grid, 1000 paths, recognition, limiter, haptic force)",
+    ),
 }
 
 

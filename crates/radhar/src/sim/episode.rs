@@ -454,6 +454,11 @@ impl Episode {
         &self.driver_free
     }
 
+    /// The odometry's pose estimate now [m, m, rad] (the frame the scans are kept in).
+    pub fn odometry(&self) -> crate::geometry::Pose2 {
+        self.odom.pose
+    }
+
     /// The occupied cells of the scan-built local grid of the last tick.
     pub fn local_grid(&self) -> &Occupancy {
         &self.occ

@@ -23,6 +23,7 @@
 //! assert!(ep.metrics().success);
 //! ```
 
+pub mod assist;
 pub mod chair;
 pub mod driver;
 pub mod episode;
@@ -31,6 +32,7 @@ pub mod scenario;
 pub mod sensors;
 pub mod world;
 
+pub use assist::{Decision, DecisionError, DecisionTick};
 pub use chair::{ChairParams, ChairState};
 pub use driver::{DriverModel, DriverParams, NavigationField, DRIVER_GROUPS};
 pub use episode::{

@@ -1,0 +1,105 @@
+"""``radhar bench tick``: one full decision tick of the assistance.
+
+Each tick, on the scans of a running episode (the corridor with people and the
+elevator, by default; the expert driver model at the joystick): the local grid from
+the 3 scanners' latest scans, the collision check of the paper's 1000 paths, the plan
+filter's update, the safety limiter on the driver's command and the haptic guidance
+force (``radhar.sim``'s DecisionTick, in the core). The simulator's own work between
+ticks (ray casting, people) is not timed. Target: ≤ 1 ms at the 99th percentile on
+one core, so that the whole assistance fits inside a 1 kHz haptic loop. The process
+is pinned to one core where the OS allows.
+
+JSON (``--json``)::
+
+    {"tick_us": {"median", "p99", "max"}, "paths", "scanners",
+     "scenarios": [{"name", "tick_us": {"median", "p99", "max"}, "ticks"}, ...],
+     "machine": {...}}
+
+The top-level ``tick_us`` pools every scenario's ticks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from radhar import sim
+from radhar.bench.sim import _pin_one_core
+
+DEFAULT_SCENARIOS = ("corridor", "elevator")
+#: Target at the 99th percentile [µs].
+TARGET_P99_US = 1000.0
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Adds the benchmark's options to ``p``."""
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--out", type=Path, help="also write tick.json into this folder")
+    p.add_argument("--scenario", action="append", help="scenario name or file (repeatable)")
+    p.add_argument("--ticks", type=int, default=5000, help="timed ticks per scenario (default 5000)")
+
+
+def _stats(us: np.ndarray) -> dict[str, float]:
+    return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99)), "max": float(us.max())}
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    """Runs the benchmark; returns the results dict."""
+    if args.ticks < 100:
+        raise ValueError("--ticks must be at least 100")
+    pinned, before = _pin_one_core()
+    try:
+        table = sim.default_table()
+        rows, pooled = [], []
+        scanners = 0
+        for name in args.scenario or DEFAULT_SCENARIOS:
+            scen = sim.load_scenario(name)
+            ep = sim.make_episode(scen, table=table)
+            ep.time_decision_ticks(200)  # warm caches and allocations
+            us = np.asarray(ep.time_decision_ticks(args.ticks))
+            scanners = len(json.loads(ep.config())["scanners"])
+            rows.append({"name": scen.name, "tick_us": _stats(us), "ticks": len(us)})
+            pooled.append(us)
+        return {
+            "tick_us": _stats(np.concatenate(pooled)),
+            "paths": len(table),
+            "scanners": scanners,
+            "scenarios": rows,
+            "machine": {"cpu": platform.processor() or platform.machine(), "affinity": pinned},
+        }
+    finally:
+        if before is not None:
+            os.sched_setaffinity(0, before)
+
+
+def report(res: dict[str, Any]) -> str:
+    """The results as a table."""
+    lines = [f"{'scenario':<12} {'ticks':>6} {'median µs':>10} {'p99 µs':>8} {'max µs':>8}"]
+    for r in res["scenarios"] + [{"name": "all", "tick_us": res["tick_us"], "ticks": None}]:
+        t = r["tick_us"]
+        n = "" if r["ticks"] is None else r["ticks"]
+        lines.append(f"{r['name']:<12} {n:>6} {t['median']:>10.1f} {t['p99']:>8.1f} {t['max']:>8.1f}")
+    lines.append(
+        f"(one decision tick: local grid from {res['scanners']} scans, {res['paths']} paths checked, "
+        f"recognition, safety limiter, haptic force; target p99 ≤ {TARGET_P99_US:.0f} µs; "
+        f"{res['machine']['affinity']})"
+    )
+    return "\n".join(lines)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Entry point of ``radhar bench tick``."""
+    res = run(args)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "tick.json").write_text(json.dumps(res, indent=2))
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(report(res))
+    return 0
