@@ -111,3 +111,65 @@ def test_cli_bench_tick_json(capsys: pytest.CaptureFixture[str]) -> None:
     if before is not None:
         assert os.sched_getaffinity(0) == before, "the caller's CPUs are given back"
     assert cli.main(["bench", "tick", "--ticks", "5"]) == 2
+
+
+WALL_AHEAD = (
+    "radhar_scenario: 1\nname: wall_ahead\nworld:\n  bounds: [-2, -3, 6, 3]\n"
+    "  walls: [{points: [[3, -3], [3, 3]], thickness: 0.1}]\n"
+    "start: [0, 0, 0]\ngoals: [{pose: [5, 0, 0]}]\ntime_limit: 8\n"
+)
+
+
+class FullAhead:
+    """A Python driver who pushes the stick fully forward, whatever is ahead."""
+
+    def act(self, record: dict) -> tuple[float, float]:
+        return (1.0, 0.0)
+
+
+def test_the_safety_limiter_policy_stops_a_driver_who_would_hit_the_wall(
+    table: radhar.CollisionTable,
+) -> None:
+    scen = radhar.Scenario.parse(WALL_AHEAD)
+    plain = sim.run_episode(scen, driver=FullAhead(), table=table)
+    assert plain["status"] == "collided" and plain["metrics"]["collisions"] == 1
+    records: list[dict] = []
+    held = sim.run_episode(
+        scen,
+        driver=FullAhead(),
+        table=table,
+        config={"policy": "safety_limiter"},
+        on_tick=records.append,
+    )
+    assert held["status"] == "timed_out" and held["metrics"]["collisions"] == 0
+    # It drove, then slowed to a stop before the wall (x = 2.95 is its face).
+    assert max(r["velocity"][0] for r in records) > 0.5
+    assert records[-1]["velocity"][0] == pytest.approx(0.0, abs=1e-3)
+    assert held["metrics"]["min_clearance"] > 0.02
+    stops = [e for e in held["events"] if e["kind"] == "assistance_stop"]
+    assert stops and stops[0]["detail"] == "blocked"
+    # The joystick asked for full speed all along (from its first reading on); the
+    # executed command fell to 0.
+    assert all(r["user_command"][0] == pytest.approx(1.0) for r in records[1:])
+    assert records[-1]["command"] == pytest.approx([0.0, 0.0])
+
+
+def test_the_safety_limiter_brakes_on_stale_perception(table: radhar.CollisionTable) -> None:
+    scanners = [dict(s, fails_at=1.0) for s in sim.default_config()["scanners"]]
+    records: list[dict] = []
+    res = sim.run_episode(
+        radhar.Scenario.parse(WALL_AHEAD.replace("[3, -3], [3, 3]", "[5.5, -3], [5.5, 3]")),
+        driver=FullAhead(),
+        table=table,
+        config={"policy": "safety_limiter", "scanners": scanners},
+        on_tick=records.append,
+    )
+    stops = [e for e in res["events"] if e["kind"] == "assistance_stop"]
+    assert stops and stops[0]["detail"] == "stale perception"
+    stale = [r for r in records if r["perception_stale"]]
+    assert stale and all(r["command"] == [0.0, 0.0] for r in stale)
+    assert records[-1]["velocity"][0] == pytest.approx(0.0, abs=1e-3)
+    with pytest.raises(radhar.ConfigError, match="limiter.decel"):
+        sim.make_episode("doorway", table=table, config={"policy": "safety_limiter", "limiter": {"decel": 0}})
+    with pytest.raises(radhar.ConfigError, match="policy"):
+        sim.make_episode("doorway", table=table, config={"policy": "haptic_sorcery"})

@@ -180,7 +180,7 @@ def run_episode(
             "tick_hz": float(json.loads(ep.config())["tick_hz"]),
             "radhar_version": radhar.__version__,
             "driver": driver_params(model) if isinstance(model, str) else dict(model),
-            "policy": "none",
+            "policy": json.loads(ep.config())["policy"],
             "paths": (table or default_table()).paths.array.tolist(),
             "chair": json.loads(ep.config())["chair"],
         }

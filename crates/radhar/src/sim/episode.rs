@@ -7,6 +7,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::collision::{CollisionTable, QueryScratch};
+use crate::control::{LimitReason, SafetyLimiter};
 use crate::geometry::{point_segment_distance, Footprint, Point, Pose2};
 use crate::grid::Occupancy;
 
@@ -44,6 +45,33 @@ pub struct EpisodeConfig {
     pub nav_resolution: f64,
     /// Clearance the driver's way keeps from obstacles [m].
     pub nav_clearance: f64,
+    /// The shared-control policy between the joystick and the motors.
+    pub policy: Policy,
+    /// The safety limiter's parameters (policy `safety_limiter`).
+    pub limiter: SafetyLimiter,
+}
+
+/// Shared-control policies an episode can run (the shared-control issue goes on:
+/// plan-based assistance and guidance are not here yet).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Policy {
+    /// The joystick drives.
+    #[default]
+    None,
+    /// The safety limiter ([`SafetyLimiter`]) on the joystick's command; with stale
+    /// perception it brakes the chair to a stop.
+    SafetyLimiter,
+}
+
+impl Policy {
+    /// Name, as in configurations and logs.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Policy::None => "none",
+            Policy::SafetyLimiter => "safety_limiter",
+        }
+    }
 }
 
 impl Default for EpisodeConfig {
@@ -60,6 +88,8 @@ impl Default for EpisodeConfig {
             driver: DriverParams::default(),
             nav_resolution: 0.05,
             nav_clearance: 0.3,
+            policy: Policy::None,
+            limiter: SafetyLimiter::default(),
         }
     }
 }
@@ -153,7 +183,9 @@ pub struct Contact {
 pub struct Event {
     /// Time [s].
     pub t: f64,
-    /// `contact`, `goal`, `succeeded`, `timed_out`, `stale_perception`, `perception_back`.
+    /// `contact`, `goal`, `succeeded`, `timed_out`, `stale_perception`, `perception_back`,
+    /// `assistance_stop` (the policy started holding the chair against the joystick;
+    /// `detail` says why).
     pub kind: &'static str,
     /// Where [m, world].
     pub at: Point,
@@ -268,6 +300,8 @@ pub struct Episode {
     driver_free: Vec<f32>,
     status: Status,
     in_contact: bool,
+    /// The assistance is holding the chair against the joystick.
+    assist_stopped: bool,
     stale: bool,
     metrics: Metrics,
     jerk_sum: f64,
@@ -329,6 +363,10 @@ impl Episode {
                 "driver.decision_rate must be positive".into(),
             ));
         }
+        config
+            .limiter
+            .validate()
+            .map_err(|e| SimError::Config(format!("limiter.{e}")))?;
         let footprints = table.footprints().to_vec();
         let pieces = footprints.iter().map(Footprint::convex_pieces).collect();
         let outlines = footprints
@@ -366,6 +404,7 @@ impl Episode {
             driver_free: vec![0.0; n],
             status: Status::Running,
             in_contact: false,
+            assist_stopped: false,
             stale: false,
             metrics: Metrics {
                 min_clearance: f64::INFINITY,
@@ -600,7 +639,36 @@ impl Episode {
             },
             joystick[1] * lim.omega_max,
         ];
-        let command = input.command.unwrap_or(user);
+        let mut command = input.command.unwrap_or(user);
+        if self.config.policy == Policy::SafetyLimiter {
+            // Never on old data: stale perception brakes (the chair's own braking
+            // limits take it to a stop); otherwise only what can stop in time.
+            let (limited, why) = if stale {
+                ([0.0, 0.0], "stale perception")
+            } else {
+                match self
+                    .config
+                    .limiter
+                    .limit(command, self.table.paths(), &out.free_time)
+                {
+                    Ok(l) if l.reason == LimitReason::Blocked => (l.command, "blocked"),
+                    Ok(l) => (l.command, ""),
+                    Err(_) => ([0.0, 0.0], "invalid command"),
+                }
+            };
+            let stopping = !why.is_empty() && (command[0] != 0.0 || command[1] != 0.0);
+            if stopping && !self.assist_stopped {
+                out.events.push(Event {
+                    t,
+                    kind: "assistance_stop",
+                    at: [pose.x, pose.y],
+                    speed: self.chair.v,
+                    detail: why.to_string(),
+                });
+            }
+            self.assist_stopped = stopping;
+            command = limited;
+        }
 
         // Drive.
         let chair_params = self.config.chair;
