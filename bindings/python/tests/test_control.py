@@ -173,3 +173,44 @@ def test_the_safety_limiter_brakes_on_stale_perception(table: radhar.CollisionTa
         sim.make_episode("doorway", table=table, config={"policy": "safety_limiter", "limiter": {"decel": 0}})
     with pytest.raises(radhar.ConfigError, match="policy"):
         sim.make_episode("doorway", table=table, config={"policy": "haptic_sorcery"})
+
+
+def test_plan_assist_blends_toward_the_recognised_plan(table: radhar.CollisionTable) -> None:
+    paths = table.paths.array
+
+    def run(policy: str, **assist: float) -> list[dict]:
+        records: list[dict] = []
+        sim.run_episode(
+            "doorway",
+            driver="tremor",
+            seed=1,
+            table=table,
+            config={"policy": policy, "assist": assist, "stop_on_collision": False},
+            on_tick=records.append,
+        )
+        return records
+
+    limiter = run("safety_limiter")
+    advice = run("plan_assist", autonomy=0.0)
+    # Advice only: the safety limiter alone, bit for bit.
+    assert [r["command"] for r in advice] == [r["command"] for r in limiter]
+    chair = run("plan_assist", autonomy=1.0)
+    assert [r["command"] for r in chair] != [r["command"] for r in limiter]
+    # The executed turn follows the plan the tremulous driver means more closely
+    # than the driver's own signal does.
+    ip = np.array([r["intended_plan"] for r in chair])
+    ok = ip >= 0
+    meant = paths[ip[ok], 1]
+    executed = np.array([r["command"][1] for r in chair])[ok]
+    asked = np.array([r["user_command"][1] for r in chair])[ok]
+    assert np.abs(executed - meant).mean() < np.abs(asked - meant).mean()
+    with pytest.raises(radhar.ConfigError, match="autonomy"):
+        sim.make_episode(
+            "doorway", table=table, config={"policy": "plan_assist", "assist": {"autonomy": 2.0}}
+        )
+    with pytest.raises(radhar.ConfigError, match="assist"):
+        sim.make_episode(
+            "doorway",
+            table=table,
+            config={"policy": "plan_assist", "assist": {"user_model": {"kind": "parametric", "outlier": 2}}},
+        )

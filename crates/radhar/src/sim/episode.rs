@@ -10,6 +10,7 @@ use crate::collision::{CollisionTable, QueryScratch};
 use crate::control::{LimitReason, SafetyLimiter};
 use crate::geometry::{point_segment_distance, Footprint, Point, Pose2};
 use crate::grid::Occupancy;
+use crate::recognition::{FilterStatus, PlanFilter, TransitionPrior, UserModel};
 
 use super::chair::{wrap, ChairParams, ChairState};
 use super::driver::{DriverModel, DriverParams, DriverView, NavigationField};
@@ -47,8 +48,35 @@ pub struct EpisodeConfig {
     pub nav_clearance: f64,
     /// The shared-control policy between the joystick and the motors.
     pub policy: Policy,
-    /// The safety limiter's parameters (policy `safety_limiter`).
+    /// The safety limiter's parameters (policies `safety_limiter` and `plan_assist`).
     pub limiter: SafetyLimiter,
+    /// Plan-based assistance (policy `plan_assist`).
+    pub assist: PlanAssist,
+}
+
+/// Plan-based assistance: the driver's command blended with the command of the plan
+/// the recognition finds most probable, by `autonomy × its posterior probability`,
+/// then the safety limiter.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlanAssist {
+    /// Level of autonomy [1]: 0 = advice only (the driver's command), 1 = the chair
+    /// drives the recognised plan when it is sure of it.
+    pub autonomy: f64,
+    /// The recognition's user model.
+    pub user_model: UserModel,
+    /// The recognition's transition prior.
+    pub prior: TransitionPrior,
+}
+
+impl Default for PlanAssist {
+    fn default() -> Self {
+        Self {
+            autonomy: 0.5,
+            user_model: UserModel::default(),
+            prior: TransitionPrior::default(),
+        }
+    }
 }
 
 /// Shared-control policies an episode can run (the shared-control issue goes on:
@@ -62,6 +90,8 @@ pub enum Policy {
     /// The safety limiter ([`SafetyLimiter`]) on the joystick's command; with stale
     /// perception it brakes the chair to a stop.
     SafetyLimiter,
+    /// Plan-based assistance ([`PlanAssist`]), then the safety limiter.
+    PlanAssist,
 }
 
 impl Policy {
@@ -70,6 +100,7 @@ impl Policy {
         match self {
             Policy::None => "none",
             Policy::SafetyLimiter => "safety_limiter",
+            Policy::PlanAssist => "plan_assist",
         }
     }
 }
@@ -90,6 +121,7 @@ impl Default for EpisodeConfig {
             nav_clearance: 0.3,
             policy: Policy::None,
             limiter: SafetyLimiter::default(),
+            assist: PlanAssist::default(),
         }
     }
 }
@@ -283,6 +315,8 @@ pub struct Episode {
     people: Vec<Person>,
     driver: DriverModel,
     fields: Vec<Option<NavigationField>>,
+    /// The plan filter of policy `plan_assist`.
+    filter: Option<PlanFilter>,
     goal: usize,
     tick: u64,
     dt: f64,
@@ -367,6 +401,24 @@ impl Episode {
             .limiter
             .validate()
             .map_err(|e| SimError::Config(format!("limiter.{e}")))?;
+        let filter = if config.policy == Policy::PlanAssist {
+            if !(0.0..=1.0).contains(&config.assist.autonomy) {
+                return Err(SimError::Config(format!(
+                    "assist.autonomy {} must be in [0, 1]",
+                    config.assist.autonomy
+                )));
+            }
+            Some(
+                PlanFilter::new(
+                    table.paths(),
+                    config.assist.user_model.clone(),
+                    config.assist.prior.clone(),
+                )
+                .map_err(|e| SimError::Config(format!("assist: {e}")))?,
+            )
+        } else {
+            None
+        };
         let footprints = table.footprints().to_vec();
         let pieces = footprints.iter().map(Footprint::convex_pieces).collect();
         let outlines = footprints
@@ -387,6 +439,7 @@ impl Episode {
             people: scenario.people.iter().map(Person::new).collect(),
             driver: DriverModel::new(config.driver.clone(), stream(3)),
             fields: vec![None; scenario.goals.len()],
+            filter,
             goal: 0,
             tick: 0,
             dt: 1.0 / config.tick_hz,
@@ -640,7 +693,29 @@ impl Episode {
             joystick[1] * lim.omega_max,
         ];
         let mut command = input.command.unwrap_or(user);
-        if self.config.policy == Policy::SafetyLimiter {
+        if let Some(f) = self.filter.as_mut() {
+            // Blend toward the recognised plan by how sure the recognition is.
+            let sure = match f.update(joystick, &out.free_time, self.dt) {
+                Ok(FilterStatus::Updated) => {
+                    let k = f.most_likely();
+                    Some((k, f.posterior()[k]))
+                }
+                _ => None,
+            };
+            if let Some((k, p)) = sure {
+                let plan = self.table.paths().paths()[k];
+                let target = [
+                    plan.v.clamp(-lim.v_reverse_max, lim.v_max),
+                    plan.omega.clamp(-lim.omega_max, lim.omega_max),
+                ];
+                let w = self.config.assist.autonomy * p;
+                command = [
+                    (1.0 - w) * command[0] + w * target[0],
+                    (1.0 - w) * command[1] + w * target[1],
+                ];
+            }
+        }
+        if self.config.policy != Policy::None {
             // Never on old data: stale perception brakes (the chair's own braking
             // limits take it to a stop); otherwise only what can stop in time.
             let (limited, why) = if stale {

@@ -36,7 +36,8 @@ pub use assist::{Decision, DecisionError, DecisionTick};
 pub use chair::{ChairParams, ChairState};
 pub use driver::{DriverModel, DriverParams, NavigationField, DRIVER_GROUPS};
 pub use episode::{
-    Contact, Episode, EpisodeConfig, Event, Metrics, Policy, Posture, Status, StepInput, StepOutput,
+    Contact, Episode, EpisodeConfig, Event, Metrics, PlanAssist, Policy, Posture, Status,
+    StepInput, StepOutput,
 };
 pub use people::Person;
 pub use scenario::{Scenario, ScenarioError, SCENARIO_VERSION};
