@@ -55,7 +55,24 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyJoystickMap>()?;
     m.add_class::<PySafetyLimiter>()?;
     m.add_class::<PyHapticGuidance>()?;
+    m.add_function(wrap_pyfunction!(visual_guidance, m)?)?;
     Ok(())
+}
+
+/// Visual guidance: the free reach [m] in `sectors` equal directions around the
+/// chair (entry s covers bearings [-pi + s*2pi/n, -pi + (s+1)*2pi/n), 0 = ahead),
+/// from every path's collision-free time [s] (float32, path order).
+#[pyfunction]
+#[pyo3(signature = (paths, free_time, sectors = 36))]
+fn visual_guidance<'py>(
+    py: Python<'py>,
+    paths: PyRef<'_, PyPathSet>,
+    free_time: PyReadonlyArray1<'_, f32>,
+    sectors: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let v = radhar::control::visual::sector_lengths(&paths.inner, free_time.as_slice()?, sectors)
+        .map_err(ctl_err)?;
+    Ok(PyArray1::from_vec(py, v))
 }
 
 /// The 2-DOF haptic joystick (mass, centring spring, damper, gate, motor).

@@ -214,3 +214,15 @@ def test_plan_assist_blends_toward_the_recognised_plan(table: radhar.CollisionTa
             table=table,
             config={"policy": "plan_assist", "assist": {"user_model": {"kind": "parametric", "outlier": 2}}},
         )
+
+
+def test_visual_guidance_in_the_corridor(table: radhar.CollisionTable) -> None:
+    _, free = corridor_free(table)
+    reach = radhar.visual_guidance(table.paths, free, 36)
+    assert reach.shape == (36,) and np.all(reach >= 0)
+    # Ahead (bearings 0-10 deg, sector 18) the corridor is open; to the left (about
+    # 90 deg, sector 27) its wall is 1.5 m away, and the chair is 0.66 m wide.
+    assert reach[18] > 2.0
+    assert 0.0 < reach[27] < 1.5 - 0.3
+    with pytest.raises(radhar.ControlError, match="sectors"):
+        radhar.visual_guidance(table.paths, free, 0)

@@ -15,7 +15,8 @@ lookup table, fast enough for a 1 kHz control loop. This package re-exports it:
 * :class:`Scenario`, :class:`World`, :class:`Episode` -- the simulator (see
   :mod:`radhar.sim` for built-in scenarios, drivers and episode runs);
 * :class:`Joystick`, :class:`JoystickMap`, :class:`SafetyLimiter`,
-  :class:`HapticGuidance` -- shared control (parameters as JSON text).
+  :class:`HapticGuidance`, :func:`visual_guidance` -- shared control (parameters as
+  JSON text).
 
 Units are SI everywhere (m, s, rad, m/s, rad/s). The robot frame has x forward, y left
 and its origin at the point that follows the path. Geometry goes in and out as numpy
@@ -70,6 +71,7 @@ from radhar._core import (
     World,
     __version__,
     first_contact,
+    visual_guidance,
 )
 
 #: Structured dtype accepted as ``timed`` by the queries: a cell index and the window
@@ -104,4 +106,5 @@ __all__ = [
     "World",
     "__version__",
     "first_contact",
+    "visual_guidance",
 ]

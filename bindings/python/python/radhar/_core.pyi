@@ -53,6 +53,7 @@ __all__ = [
     "first_contact",
     "time_build",
     "time_queries",
+    "visual_guidance",
 ]
 
 __version__: str
@@ -651,3 +652,6 @@ class HapticGuidance:
         """Motor force [N] (M, 2) and freedom [1] (M,) at each deflection (M, 2)."""
     def params(self) -> str:
         """The parameters as JSON text."""
+
+def visual_guidance(paths: PathSet, free_time: npt.NDArray[np.float32], sectors: int = 36) -> _F64:
+    """Free reach [m] in `sectors` equal directions around the chair (0 = ahead)."""

@@ -8,14 +8,16 @@
 //!   collision-free path at least as long as the chair's stopping distance plus a
 //!   margin, slowing down smoothly rather than stopping hard;
 //! * [`haptic`]: haptic guidance, an adaptive impedance from the collision-free
-//!   paths that a bounded hand force always overrules.
+//!   paths that a bounded hand force always overrules;
+//! * [`visual`]: visual guidance, the same encoding summed up for a screen.
 //!
-//! Not yet here (the shared-control issue goes on): plan-based assistance, visual
-//! guidance, the named policies and their episode loop.
+//! The episode's policies (none, safety limiter, plan-based assistance) are in
+//! `sim::episode`; haptic and visual guidance as policies are not yet.
 
 pub mod haptic;
 pub mod joystick;
 pub mod limiter;
+pub mod visual;
 
 pub use haptic::{GuidanceForce, HapticGuidance};
 pub use joystick::{Joystick, JoystickMap, JoystickParams};

@@ -1,0 +1,90 @@
+//! Visual guidance: the collision-free paths around the chair, summed up for a
+//! screen (the paper's second experiment type).
+//!
+//! The same encoding as the haptic guidance, drawn instead of felt: around the chair,
+//! in `sectors` equal directions, how far from where it stands the chair can get that
+//! way along one of the paths before a collision: each path counts for the bearing
+//! of the point where its free stretch ends, with that point's distance.
+
+use crate::paths::PathSet;
+
+use super::ControlError;
+
+/// Free reach per direction around the chair [m]: entry `s` covers the bearings
+/// [−π + s·2π/n, −π + (s+1)·2π/n) [rad] (0 = straight ahead, positive to the left);
+/// 0 where no path goes that way. `free_time` [s] is the table's query, path order.
+pub fn sector_lengths(
+    paths: &PathSet,
+    free_time: &[f32],
+    sectors: usize,
+) -> Result<Vec<f64>, ControlError> {
+    if sectors == 0 {
+        return Err(ControlError::BadParameter {
+            what: "sectors",
+            value: 0.0,
+            why: "at least 1",
+        });
+    }
+    if free_time.len() != paths.len() {
+        return Err(ControlError::LengthMismatch {
+            got: free_time.len(),
+            want: paths.len(),
+        });
+    }
+    let mut out = vec![0.0f64; sectors];
+    let width = std::f64::consts::TAU / sectors as f64;
+    for (p, &tf) in paths.paths().iter().zip(free_time) {
+        if p.v == 0.0 {
+            continue; // turning on the spot goes nowhere
+        }
+        let tf = (tf as f64).clamp(0.0, p.horizon);
+        let end = p.pose_at(tf);
+        let reach = end.x.hypot(end.y);
+        if reach <= 0.0 {
+            continue;
+        }
+        let bearing = end.y.atan2(end.x);
+        let s = (((bearing + std::f64::consts::PI) / width) as usize).min(sectors - 1);
+        out[s] = out[s].max(reach);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::{CollisionTable, QueryScratch};
+    use crate::geometry::Footprint;
+    use crate::grid::{GridSpec, Occupancy};
+
+    #[test]
+    fn a_wall_ahead_shortens_the_front_sectors_only() {
+        let paths = PathSet::grid(9, 15, 1.0, 1.0, 3.0).unwrap();
+        let spec = GridSpec::centred(0.05, 8.0, 8.0).unwrap();
+        let table = CollisionTable::build(&paths, &[Footprint::wheelchair()], &spec).unwrap();
+        let wall: Vec<[f64; 2]> = (0..80).map(|k| [1.5, -2.0 + 0.05 * k as f64]).collect();
+        let mut free = vec![0f32; paths.len()];
+        let mut scratch = QueryScratch::default();
+        let query = |occ: &Occupancy, free: &mut Vec<f32>, scratch: &mut QueryScratch| {
+            table.query(occ, 0, scratch, free).unwrap();
+        };
+        query(&Occupancy::empty(&spec), &mut free, &mut scratch);
+        let open = sector_lengths(&paths, &free, 12).unwrap();
+        query(
+            &Occupancy::from_points(&spec, &wall).unwrap(),
+            &mut free,
+            &mut scratch,
+        );
+        let walled = sector_lengths(&paths, &free, 12).unwrap();
+        // Sectors 5 and 6 of 12 cover bearings [−30°, 30°): ahead. The wall's face is
+        // at 1.5 m, the chair's front 0.2 m ahead of its origin.
+        for s in [5, 6] {
+            assert!(open[s] > 2.5 && walled[s] < 1.45, "{open:?} {walled:?}");
+        }
+        // Behind (bearings ±180°): reverse paths, untouched.
+        assert_eq!(open[0], walled[0]);
+        assert!(open[0] > 0.5);
+        assert!(sector_lengths(&paths, &free, 0).is_err());
+        assert!(sector_lengths(&paths, &free[1..], 12).is_err());
+    }
+}
