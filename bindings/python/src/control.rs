@@ -36,12 +36,10 @@ fn from_json<T: serde::de::DeserializeOwned + Default>(
     what: &str,
     text: Option<&str>,
 ) -> PyResult<T> {
-    let Some(text) = text else {
-        return Ok(T::default());
-    };
-    let de = &mut serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de)
-        .map_err(|e| err::<ControlError>(format!("{what}, field {}: {}", e.path(), e.inner())))
+    text.map_or_else(
+        || Ok(T::default()),
+        |t| errors::from_json::<ControlError, T>(what, t),
+    )
 }
 
 fn to_json<T: serde::Serialize>(v: &T) -> String {

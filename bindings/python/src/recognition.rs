@@ -31,9 +31,7 @@ fn rec_err(e: CoreRecognitionError) -> PyErr {
 }
 
 fn from_json<T: serde::de::DeserializeOwned>(what: &str, text: &str) -> PyResult<T> {
-    let de = &mut serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de)
-        .map_err(|e| err::<RecognitionError>(format!("{what}, field {}: {}", e.path(), e.inner())))
+    errors::from_json::<RecognitionError, T>(what, text)
 }
 
 /// Adds the recognition classes.
