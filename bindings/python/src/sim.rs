@@ -475,17 +475,12 @@ impl PyEpisode {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         use radhar::control::{HapticGuidance, JoystickMap, SafetyLimiter};
         use radhar::recognition::{PlanFilter, TransitionPrior, UserModel};
-        let parse = |what: &str, text: &str| -> PyResult<serde_json::Value> {
-            serde_json::from_str(text).map_err(|e| err::<ConfigError>(format!("{what}: {e}")))
-        };
         let model: UserModel = match user_model {
-            Some(t) => serde_json::from_value(parse("user model", t)?)
-                .map_err(|e| err::<ConfigError>(format!("user model: {e}")))?,
+            Some(t) => errors::from_json::<ConfigError, _>("user model", t)?,
             None => UserModel::default(),
         };
         let prior: TransitionPrior = match prior {
-            Some(t) => serde_json::from_value(parse("prior", t)?)
-                .map_err(|e| err::<ConfigError>(format!("prior: {e}")))?,
+            Some(t) => errors::from_json::<ConfigError, _>("prior", t)?,
             None => TransitionPrior::default(),
         };
         self.with(|st| {
@@ -500,7 +495,7 @@ impl PyEpisode {
             );
             let us = py.detach(|| {
                 let mut out = StepOutput::default();
-                let mut us = Vec::with_capacity(ticks);
+                let mut us = Vec::new();
                 while us.len() < ticks {
                     let status = st.ep.step(&StepInput::default(), &mut out);
                     if status.is_terminal() {

@@ -69,9 +69,9 @@ pub struct DriverParams {
     pub spasm_duration: f64,
     /// Largest deflection the hand reaches [1] (reduced range of motion).
     pub joystick_range: f64,
-    /// Largest left-turn deflection [1] (0: cannot turn left). Below 0.5 the driver
-    /// means no plan that turns left faster than its hand can steer, and goes round
-    /// to the right when its way lies well to its left.
+    /// Largest left-turn deflection [1] (0: cannot turn left). The driver means no
+    /// plan that turns left faster than its hand can steer; below [`WEAK_LEFT`] it
+    /// also goes round to the right when its way lies well to its left.
     pub max_left: f64,
     /// Times the driver lets the left arm hang outside the chair: [t0, t1] [s].
     pub arm_out: Vec<[f64; 2]>,
@@ -122,6 +122,11 @@ pub const DRIVER_GROUPS: [&str; 9] = [
 ];
 
 impl DriverParams {
+    /// Whether its left turns are weak (`max_left` below [`WEAK_LEFT`]).
+    pub fn weak_left(&self) -> bool {
+        self.max_left < WEAK_LEFT
+    }
+
     /// The parameter set of a named group ([`DRIVER_GROUPS`]), `None` if unknown.
     pub fn group(name: &str) -> Option<Self> {
         let d = Self::default();
@@ -321,6 +326,9 @@ const LOOK: f64 = 1.5;
 /// A heading this far to the left [rad] a driver who cannot turn left still takes
 /// as nearly right (a curve of the way, a wobble), rather than going round.
 const NO_LEFT_SLACK: f64 = 0.3;
+/// Largest left deflection [1] below which a driver's left turns are weak: it goes
+/// round to the right, and backs off when wedged.
+pub const WEAK_LEFT: f64 = 0.5;
 /// Time without getting 10 cm nearer the goal after which a driver feels stuck [s].
 const STUCK_TIME: f64 = 3.0;
 /// How long a stuck driver backs off before trying its way again [s].
@@ -429,13 +437,13 @@ impl DriverModel {
         t < self.back_off_until
     }
 
-    /// A driver who cannot turn left (`max_left` < 0.5) and has not come nearer the
+    /// A driver whose left turns are weak ([`DriverParams::weak_left`]) and has not come nearer the
     /// goal for [`STUCK_TIME`] backs off for [`BACK_OFF_TIME`]: its one-step choice
     /// of plans can wedge the chair where no plan makes progress (facing a door post
     /// with its way to the left). Other drivers do not: a starter creeping up to a
     /// table would be thrown off by it.
     fn watch_progress(&mut self, view: &DriverView<'_>) {
-        if self.params.max_left >= 0.5 {
+        if !self.params.weak_left() {
             return;
         }
         let g = view.goal.pose;
@@ -521,7 +529,7 @@ impl DriverModel {
         // The turn rate its hand can reach to the left [rad/s]; beyond it, the
         // driver does not mean to turn left, and goes round to the right instead.
         let left_reach = self.params.max_left * view.limits[2];
-        let no_left = self.params.max_left < 0.5;
+        let no_left = self.params.weak_left();
         let backing_off = self.backing_off(view.t);
         if self.ahead.len() != view.paths.len() {
             self.ahead = view
@@ -662,7 +670,10 @@ mod tests {
     fn a_hand_that_cannot_turn_left_stays_within_its_reach() {
         let p = DriverParams::group("no_left_turn").unwrap();
         let reach = p.max_left;
-        assert!(reach < 0.5, "the group's left turns are weak: {reach}");
+        assert!(
+            reach < WEAK_LEFT,
+            "the group's left turns are weak: {reach}"
+        );
         let mut d = DriverModel::new(p, rand::SeedableRng::seed_from_u64(3));
         d.target = [0.5, 1.0];
         let mut most = 0.0f64;
