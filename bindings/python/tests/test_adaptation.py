@@ -121,6 +121,10 @@ def test_adaptation_refuses_bad_arguments(table: radhar.CollisionTable) -> None:
     rec = AdaptiveRecogniser(table.paths)
     free = np.full(len(table), 4.0, np.float32)
     rec.update(0.0, (0, 0, 0), (0, 0), (0.0, 0.0), free, 0.01)
+    with pytest.raises(ValueError, match="pose"):
+        rec.update(0.005, (0, float("nan"), 0), (0, 0), (0.0, 0.0), free, 0.01)
+    with pytest.raises(ValueError, match="velocity"):
+        rec.update(0.005, (0, 0, 0), (0,), (0.0, 0.0), free, 0.01)
     with pytest.raises(ValueError, match="time must increase"):
         rec.update(0.0, (0, 0, 0), (0, 0), (0.0, 0.0), free, 0.01)
     with pytest.raises(radhar.RecognitionError):

@@ -68,6 +68,12 @@ def test_limiter_slows_in_the_corridor_and_keeps_its_promise(table: radhar.Colli
     assert "free" in reasons and "slowed" in reasons
     with pytest.raises(radhar.ControlError):
         lim.limit((0.5, 0.0), paths, free[:10])
+    bad = free.copy()
+    bad[7] = np.nan
+    with pytest.raises(radhar.ControlError, match="path 7"):
+        lim.limit((0.5, 0.0), paths, bad)
+    with pytest.raises(radhar.ControlError, match="path 7"):
+        radhar.HapticGuidance().field(paths, bad, np.zeros((1, 2)))
 
 
 def test_guidance_field_is_bounded_and_resists_toward_the_walls(table: radhar.CollisionTable) -> None:
@@ -226,3 +232,5 @@ def test_visual_guidance_in_the_corridor(table: radhar.CollisionTable) -> None:
     assert 0.0 < reach[27] < 1.5 - 0.3
     with pytest.raises(radhar.ControlError, match="sectors"):
         radhar.visual_guidance(table.paths, free, 0)
+    with pytest.raises(radhar.ControlError, match="sectors"):
+        radhar.visual_guidance(table.paths, free, 10**12)

@@ -128,6 +128,10 @@ class AdaptiveRecogniser:
         use."""
         if not t > self._t:
             raise ValueError(f"time must increase: {t!r} after {self._t!r}")
+        for name, value, n in (("pose", pose, 3), ("velocity", velocity, 2)):
+            arr = np.asarray(value, dtype=np.float64)
+            if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be {n} finite numbers, got {value!r}")
         free = np.asarray(free_time, dtype=np.float32)
         statuses = {}
         rate = 1.0 - math.exp(-dt / self.memory)

@@ -16,7 +16,7 @@
 
 use crate::paths::PathSet;
 
-use super::{non_negative, positive, ControlError, JoystickMap};
+use super::{check_free_time, non_negative, positive, ControlError, JoystickMap};
 
 /// Parameters of the haptic guidance.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -80,18 +80,13 @@ impl HapticGuidance {
         reach: f64,
     ) -> Result<Vec<([f64; 2], f64)>, ControlError> {
         self.validate()?;
-        if free_time.len() != paths.len() {
-            return Err(ControlError::LengthMismatch {
-                got: free_time.len(),
-                want: paths.len(),
-            });
-        }
+        check_free_time(paths, free_time)?;
         Ok(paths
             .paths()
             .iter()
             .zip(free_time)
             .map(|(p, &tf)| {
-                let tf = (tf as f64).max(0.0);
+                let tf = tf as f64;
                 let length = if p.v != 0.0 {
                     p.v.abs() * tf
                 } else {

@@ -12,7 +12,7 @@
 
 use crate::paths::PathSet;
 
-use super::{non_negative, positive, ControlError};
+use super::{check_free_time, non_negative, positive, ControlError};
 
 /// Why the limiter changed the command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -120,12 +120,7 @@ impl SafetyLimiter {
                 value: asked,
             });
         }
-        if free_time.len() != paths.len() {
-            return Err(ControlError::LengthMismatch {
-                got: free_time.len(),
-                want: paths.len(),
-            });
-        }
+        check_free_time(paths, free_time)?;
         let [v, w] = asked;
         if v == 0.0 && w == 0.0 {
             return Ok(Limited {
@@ -167,7 +162,7 @@ impl SafetyLimiter {
             });
         };
         let p = paths.paths()[k];
-        let tf = (free_time[k] as f64).max(0.0);
+        let tf = free_time[k] as f64;
         let (rate_asked, rate_path, free, top) = if spot {
             let free = p.omega.abs() * tf;
             let top = Self::largest(free, self.angular_decel, self.reaction, self.angular_margin);
@@ -249,6 +244,12 @@ mod tests {
             .limit([f64::NAN, 0.0], &paths, &free(&paths, 4.0))
             .is_err());
         assert!(l.limit([0.5, 0.0], &paths, &[4.0; 3]).is_err());
+        let mut nan = free(&paths, 4.0);
+        nan[17] = f32::NAN;
+        assert!(matches!(
+            l.limit([0.5, 0.0], &paths, &nan),
+            Err(ControlError::BadFreeTime { index: 17, .. })
+        ));
         let stop = l.limit([0.0, 0.0], &paths, &free(&paths, 0.0)).unwrap();
         assert_eq!(stop.command, [0.0, 0.0]);
     }

@@ -44,6 +44,14 @@ pub enum ControlError {
         /// Its value.
         value: [f64; 2],
     },
+    /// A collision-free time that is NaN, infinite or negative.
+    #[error("collision-free time of path {index} is {value}: must be finite and ≥ 0 s")]
+    BadFreeTime {
+        /// The path.
+        index: usize,
+        /// Its time [s].
+        value: f32,
+    },
     /// The collision-free times do not fit the path set.
     #[error("{got} collision-free times for {want} paths")]
     LengthMismatch {
@@ -52,6 +60,27 @@ pub enum ControlError {
         /// Paths in the set.
         want: usize,
     },
+}
+
+/// Checks the table's collision-free times against the path set: one per path,
+/// finite and ≥ 0 [s] (an invalid time is refused, never read as free or blocked).
+pub(crate) fn check_free_time(
+    paths: &crate::paths::PathSet,
+    free_time: &[f32],
+) -> Result<(), ControlError> {
+    if free_time.len() != paths.len() {
+        return Err(ControlError::LengthMismatch {
+            got: free_time.len(),
+            want: paths.len(),
+        });
+    }
+    match free_time.iter().position(|t| !(t.is_finite() && *t >= 0.0)) {
+        Some(index) => Err(ControlError::BadFreeTime {
+            index,
+            value: free_time[index],
+        }),
+        None => Ok(()),
+    }
 }
 
 pub(crate) fn positive(what: &'static str, value: f64) -> Result<(), ControlError> {

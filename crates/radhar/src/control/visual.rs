@@ -8,7 +8,10 @@
 
 use crate::paths::PathSet;
 
-use super::ControlError;
+use super::{check_free_time, ControlError};
+
+/// Most directions a screen is given (0.1° each).
+pub const MAX_SECTORS: usize = 3600;
 
 /// Free reach per direction around the chair [m]: entry `s` covers the bearings
 /// [−π + s·2π/n, −π + (s+1)·2π/n) [rad] (0 = straight ahead, positive to the left);
@@ -18,26 +21,21 @@ pub fn sector_lengths(
     free_time: &[f32],
     sectors: usize,
 ) -> Result<Vec<f64>, ControlError> {
-    if sectors == 0 {
+    if !(1..=MAX_SECTORS).contains(&sectors) {
         return Err(ControlError::BadParameter {
             what: "sectors",
-            value: 0.0,
-            why: "at least 1",
+            value: sectors as f64,
+            why: "from 1 to 3600",
         });
     }
-    if free_time.len() != paths.len() {
-        return Err(ControlError::LengthMismatch {
-            got: free_time.len(),
-            want: paths.len(),
-        });
-    }
+    check_free_time(paths, free_time)?;
     let mut out = vec![0.0f64; sectors];
     let width = std::f64::consts::TAU / sectors as f64;
     for (p, &tf) in paths.paths().iter().zip(free_time) {
         if p.v == 0.0 {
             continue; // turning on the spot goes nowhere
         }
-        let tf = (tf as f64).clamp(0.0, p.horizon);
+        let tf = (tf as f64).min(p.horizon);
         let end = p.pose_at(tf);
         let reach = end.x.hypot(end.y);
         if reach <= 0.0 {
@@ -85,6 +83,12 @@ mod tests {
         assert_eq!(open[0], walled[0]);
         assert!(open[0] > 0.5);
         assert!(sector_lengths(&paths, &free, 0).is_err());
+        assert!(sector_lengths(&paths, &free, MAX_SECTORS + 1).is_err());
+        free[3] = f32::NAN;
+        assert!(matches!(
+            sector_lengths(&paths, &free, 12),
+            Err(ControlError::BadFreeTime { index: 3, .. })
+        ));
         assert!(sector_lengths(&paths, &free[1..], 12).is_err());
     }
 }
