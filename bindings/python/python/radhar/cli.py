@@ -8,7 +8,8 @@
     radhar run SCENARIO [--driver GROUP] [--seed N] [--log FILE.mcap] [--json]
     radhar log summary FILE.mcap [--json]
     radhar learn CALIBRATION.mcap --out MODEL.json | radhar learn --evaluate MODEL.json DRIVE.mcap
-    radhar bench collision|sim|recognition [options]
+    radhar bench [--suite NAME|SUITE.yaml] [--out DIR] [--engine local|ray] [options]
+    radhar bench collision|sim|recognition|tick|suite [options]
 
 Every error the user can cause prints one line ``radhar: error: <message>`` on stderr
 and exits non-zero, never with a traceback:
@@ -357,6 +358,11 @@ BENCHES = {
         "the simulator benchmark",
         "real-time factor of the simulator (3 scanners, 1000 paths checked every tick)",
     ),
+    "suite": (
+        "radhar.bench.suite",
+        "the benchmark of navigation assistance",
+        "run a suite of scenarios x drivers x assistance policies x seeds (what 'radhar bench' runs)",
+    ),
     "tick": (
         "radhar.bench.tick",
         "the decision-tick benchmark",
@@ -499,7 +505,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=_learn, prog=p.prog)
 
-    p = commands.add_parser("bench", help="benchmarks that print figures")
+    p = commands.add_parser(
+        "bench",
+        help="benchmarks that print figures; without a name, the benchmark of navigation assistance",
+        description="Without a BENCHMARK, 'radhar bench [options]' runs 'radhar bench suite [options]': "
+        "the default suite of scenarios x drivers x assistance policies x seeds and the paper's "
+        "elevator experiment (see 'radhar bench suite --help').",
+    )
     benches = p.add_subparsers(title="benchmarks", metavar="BENCHMARK")
     p.set_defaults(handler=_missing_command(p, list(BENCHES)))
     for name, (_, _, help_text) in BENCHES.items():
@@ -512,7 +524,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
-    args, rest = parser.parse_known_args(sys.argv[1:] if argv is None else list(argv))
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # `radhar bench [--suite ...]` without a benchmark's name runs the suite (the main job).
+    if argv[:1] == ["bench"] and (
+        len(argv) == 1 or (argv[1].startswith("-") and argv[1] not in ("-h", "--help"))
+    ):
+        argv = ["bench", "suite", *argv[1:]]
+    args, rest = parser.parse_known_args(argv)
     if rest and not getattr(args, "takes_rest", False):
         prog = getattr(args, "prog", parser.prog)
         raise UsageError(f"unrecognized arguments: {' '.join(rest)} (see '{prog} --help')")

@@ -1,0 +1,1332 @@
+"""``radhar bench``: the repeatable benchmark of navigation assistance.
+
+A *suite* is a YAML file that names scenarios × drivers × assistance policies × seeds
+(and, optionally, the paper's elevator experiment, Table I). Expanding it gives one
+*job* per episode; the jobs run on local processes (default) or on a Ray cluster
+(``--engine ray``), each worker process building the collision table and the
+rasterised worlds once. Every episode is run by the core, deterministic given its
+seed, so the same suite, seeds and radhar version give the same numbers bit for bit,
+whatever the engine or the number of workers: rows are put in the order of the
+suite's definition, and the wall-clock figures are kept apart under ``"timing"``.
+
+Suite file (``radhar_suite: 1``; relative paths resolve against the suite's folder)::
+
+    radhar_suite: 1
+    name: my-suite
+    description: what it is for
+    scenarios: all                       # or [elevator, my_room.yaml, ...]
+    drivers:                             # or all
+      - expert                           # a driver group (radhar.sim.DRIVER_GROUPS)
+      - {name: slow_expert, group: expert, params: {reaction_time: 0.6}}
+      - {name: wall_follower, class: "my_drivers.py:WallFollower", args: {gain: 0.5}}
+    policies:
+      - none                             # a core policy, passed through as config["policy"]
+      - {name: gentle_haptic, config: {policy: haptic, haptic: {max_force: 1.5}}}
+    seeds: 3                             # 0, 1, 2; or a list [0, 5, 7]
+    config: {}                           # episode configuration over radhar.sim.default_config()
+    max_time: null                       # cut every episode at this simulated time [s]
+    table1: {scenario: elevator, runs: 10}   # the paper's Table I (or true)
+    report:
+      moments:                           # force fields and posteriors drawn at these moments
+        - {scenario: elevator, driver: expert, params: {look_back: false}, policy: haptic,
+           seed: 0, fractions: [0.3, 0.7]}   # or times: [2.0, 4.0] [s]
+
+A Python driver class is ``"module:Class"`` or ``"file.py:Class"``: one object per
+episode, ``Class(**args)``, whose ``act(record) -> (forward, turn)`` moves the joystick
+every tick (see :class:`radhar.sim.Driver`); ``reset(seed)`` is called first when it
+has one. A file is imported under a private module name: keep its script part under
+``if __name__ == "__main__":``.
+
+Results (:func:`write_results`): ``suite.json`` (the configuration, versions, the
+sha256 of every scenario file, one row per episode, summaries per driver × policy,
+scenario × policy and policy, Table I, and ``timing``), ``suite.csv`` (one row per
+episode), ``trajectories.npz`` (each episode's (t [s], x [m], y [m], theta [rad]) at
+10 Hz, by row key) and ``report.html`` (:mod:`radhar.bench.report`).
+
+Example::
+
+    from radhar.bench import suite
+    s = suite.load_suite("quick")
+    res = suite.run_suite(s, workers=2)
+    print(res.doc["summary"]["by_policy"])
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import csv
+import hashlib
+import importlib
+import importlib.util
+import json
+import math
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import radhar
+from radhar import sim
+
+__all__ = [
+    "SUITE_DIR",
+    "TABLE1_CONDITIONS",
+    "DriverSpec",
+    "Job",
+    "PolicySpec",
+    "Results",
+    "Suite",
+    "SuiteError",
+    "expand",
+    "load_suite",
+    "parse_suite",
+    "run_job",
+    "run_suite",
+    "suite_names",
+    "write_results",
+]
+
+#: Folder of the built-in suite files.
+SUITE_DIR = Path(__file__).resolve().parent.parent / "suites"
+#: Format version of suite files (``radhar_suite:``) and of ``suite.json``.
+SUITE_FORMAT = 1
+
+#: The three conditions of the paper's elevator experiment (Table I): backwards into
+#: the elevator from the fixed start, the expert driver, (1) no guidance but allowed to
+#: look back over the shoulder, (2) visual guidance, (3) haptic guidance, both without
+#: looking back.
+TABLE1_CONDITIONS: dict[str, dict[str, Any]] = {
+    "type1": {
+        "what": "no guidance, looking back over the shoulder allowed",
+        "driver": "expert",
+        "params": {"look_back": True},
+        "policy": "none",
+    },
+    "type2": {
+        "what": "visual guidance, no looking back",
+        "driver": "expert",
+        "params": {"look_back": False},
+        "policy": "visual",
+    },
+    "type3": {
+        "what": "haptic guidance, no looking back",
+        "driver": "expert",
+        "params": {"look_back": False},
+        "policy": "haptic",
+    },
+}
+
+#: Metrics shown in the printed tables and summarised, in this order, where present
+#: (every metric of the core is kept in the rows): name -> (header, unit, format).
+TABLE_METRICS: dict[str, tuple[str, str, str]] = {
+    "completion_time": ("time", "s", "{:.1f}"),
+    "collisions": ("coll.", "", "{:.2f}"),
+    "min_clearance": ("clear.", "m", "{:.3f}"),
+    "path_length": ("path", "m", "{:.1f}"),
+    "effort": ("effort", "N", "{:.2f}"),
+    "disagreement": ("disagr.", "", "{:.3f}"),
+    "interventions": ("interv.", "", "{:.1f}"),
+    "intervention_time": ("interv. t", "s", "{:.1f}"),
+    "intervention_strength": ("interv. str.", "", "{:.3f}"),
+    "guidance_force": ("guid. F", "N", "{:.2f}"),
+    "recognition_top1": ("rec. top-1", "", "{:.3f}"),
+    "recognition_mass": ("rec. mass", "", "{:.3f}"),
+}
+
+#: Trajectory sample period [s] when it is recorded in Python.
+TRAJECTORY_DT = 0.1
+
+_SUITE_KEYS = {
+    "radhar_suite",
+    "name",
+    "description",
+    "scenarios",
+    "drivers",
+    "policies",
+    "seeds",
+    "config",
+    "max_time",
+    "table1",
+    "report",
+}
+_DRIVER_KEYS = {"name", "group", "params", "class", "args"}
+_POLICY_KEYS = {"name", "config"}
+_TABLE1_KEYS = {"scenario", "runs", "seed"}
+_REPORT_KEYS = {"moments"}
+_MOMENT_KEYS = {"scenario", "driver", "params", "policy", "seed", "times", "fractions"}
+
+
+class SuiteError(ValueError):
+    """A suite file or suite definition is wrong: the message names the file and the field."""
+
+
+# ------------------------------------------------------------------------------ definition
+
+
+@dataclass(frozen=True)
+class DriverSpec:
+    """A driver of a suite: a group's parameters (with overrides) or a Python class.
+
+    `params` is the full parameter set of the core's driver model (the group's, with
+    the overrides merged in); `cls` is ``"module:Class"`` or ``"file.py:Class"``
+    (absolute path) for a Python driver, `args` its constructor's keyword arguments.
+    """
+
+    name: str
+    params: Mapping[str, Any] | None = None
+    cls: str | None = None
+    args: Mapping[str, Any] = field(default_factory=dict)
+    group: str | None = None
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """An assistance policy: a name and the episode configuration it sets
+    (``{"policy": name}`` for a core policy)."""
+
+    name: str
+    config: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """A scenario of a suite: its name (as the scenario file says) and its file."""
+
+    name: str
+    file: Path
+    label: str
+
+
+@dataclass(frozen=True)
+class Moment:
+    """An episode whose force field and posterior the report draws at chosen moments:
+    at `times` [s] or at `fractions` of its duration."""
+
+    scenario: ScenarioSpec
+    driver: DriverSpec
+    policy: PolicySpec
+    seed: int
+    times: tuple[float, ...] = ()
+    fractions: tuple[float, ...] = ()
+
+
+@dataclass
+class Suite:
+    """A parsed suite: what :func:`expand` turns into jobs."""
+
+    name: str
+    source: str
+    description: str
+    scenarios: list[ScenarioSpec]
+    drivers: list[DriverSpec]
+    policies: list[PolicySpec]
+    seeds: list[int]
+    config: dict[str, Any] = field(default_factory=dict)
+    max_time: float | None = None
+    table1: dict[str, Any] | None = None
+    moments: list[Moment] = field(default_factory=list)
+    definition: dict[str, Any] = field(default_factory=dict)
+    sha256: str | None = None
+
+
+def suite_names() -> list[str]:
+    """Names of the built-in suites (``default``, ``elevator``, ``quick``, ...)."""
+    return sorted(p.stem for p in SUITE_DIR.glob("*.yaml"))
+
+
+def load_suite(suite: str | os.PathLike[str]) -> Suite:
+    """A built-in suite by name, or a suite YAML file; raises :class:`SuiteError`
+    (naming the file and the field) for a malformed one, ``OSError`` when unreadable."""
+    import yaml  # type: ignore[import-untyped]
+
+    text = os.fspath(suite)
+    path = SUITE_DIR / f"{text}.yaml" if text in suite_names() else Path(text)
+    if not path.is_file():
+        raise SuiteError(
+            f"{text}: no such suite; give a suite file or one of the built-in suites: "
+            f"{', '.join(suite_names())}"
+        )
+    raw = path.read_bytes()
+    try:
+        doc = yaml.safe_load(raw.decode("utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as e:
+        raise SuiteError(f"{path}: not a YAML file: {' '.join(str(e).split())}") from None
+    s = parse_suite(doc, source=str(path), folder=path.parent)
+    s.sha256 = hashlib.sha256(raw).hexdigest()
+    return s
+
+
+def _where(source: str, field_name: str) -> str:
+    return f"{source}: {field_name}"
+
+
+def _check_keys(doc: Mapping[str, Any], allowed: set[str], source: str, where: str) -> None:
+    for key in doc:
+        if key not in allowed:
+            prefix = f"{where}." if where else ""
+            raise SuiteError(
+                f"{_where(source, prefix + str(key))}: unknown key; allowed: {', '.join(sorted(allowed))}"
+            )
+
+
+def _mapping(value: Any, source: str, where: str) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise SuiteError(f"{_where(source, where)}: expected a mapping, got {type(value).__name__}")
+    return dict(value)
+
+
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(dict(base))
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _check_config_keys(over: Mapping[str, Any], base: Mapping[str, Any], source: str, where: str) -> None:
+    """Every key of `over` must be a key of `base` (recursively, where `base` has a
+    mapping with fixed keys); names the first unknown one."""
+    for key, value in over.items():
+        if key not in base:
+            raise SuiteError(
+                f"{_where(source, f'{where}.{key}')}: unknown configuration key; "
+                f"known: {', '.join(sorted(base))}"
+            )
+        sub = base[key]
+        if isinstance(value, Mapping) and isinstance(sub, Mapping) and sub and key not in ("driver",):
+            _check_config_keys(value, sub, source, f"{where}.{key}")
+
+
+def _scenario(item: Any, source: str, where: str, folder: Path | None) -> ScenarioSpec:
+    if not isinstance(item, str):
+        raise SuiteError(f"{_where(source, where)}: a scenario is a built-in name or a file path")
+    builtin = sim.scenario_names()
+    if item in builtin:
+        path = sim.SCENARIO_DIR / f"{item}.yaml"
+    else:
+        path = Path(item)
+        if not path.is_absolute() and folder is not None:
+            path = folder / path
+        if not path.is_file():
+            raise SuiteError(
+                f"{_where(source, where)}: unknown scenario {item!r}; give a scenario file "
+                f"or one of the built-in scenarios: {', '.join(builtin)}"
+            )
+    try:
+        scen = sim.load_scenario(path)
+    except ValueError as e:  # ScenarioError: names the file, line and field
+        raise SuiteError(f"{_where(source, where)}: {e}") from None
+    return ScenarioSpec(name=scen.name, file=path.resolve(), label=item)
+
+
+def _driver(item: Any, source: str, where: str, folder: Path | None) -> DriverSpec:
+    groups = sim.DRIVER_GROUPS
+    if isinstance(item, str):
+        if item not in groups:
+            raise SuiteError(
+                f"{_where(source, where)}: unknown driver group {item!r}; choose one of "
+                f"{', '.join(groups)}, or give {{name, group, params}} or {{name, class, args}}"
+            )
+        return DriverSpec(name=item, params=sim.driver_params(item), group=item)
+    if not isinstance(item, Mapping):
+        raise SuiteError(f"{_where(source, where)}: a driver is a group name or a mapping")
+    _check_keys(item, _DRIVER_KEYS, source, where)
+    name = item.get("name")
+    if not isinstance(name, str) or not name:
+        raise SuiteError(f"{_where(source, where + '.name')}: a driver needs a name")
+    if "class" in item:
+        if "group" in item or "params" in item:
+            raise SuiteError(
+                f"{_where(source, where)}: a Python driver (class) takes args, not group or params"
+            )
+        cls = item["class"]
+        if not isinstance(cls, str) or ":" not in cls:
+            raise SuiteError(
+                f"{_where(source, where + '.class')}: give 'module:Class' or 'file.py:Class', got {cls!r}"
+            )
+        mod, _, attr = cls.rpartition(":")
+        if mod.endswith(".py"):
+            p = Path(mod)
+            if not p.is_absolute() and folder is not None:
+                p = folder / p
+            if not p.is_file():
+                raise SuiteError(f"{_where(source, where + '.class')}: no such file {p}")
+            cls = f"{p.resolve()}:{attr}"
+        args = _mapping(item.get("args"), source, where + ".args")
+        try:
+            _load_class(cls)
+        except Exception as e:  # noqa: BLE001 -- any import error is the user's to fix
+            raise SuiteError(f"{_where(source, where + '.class')}: cannot load {cls}: {e}") from None
+        return DriverSpec(name=name, cls=cls, args=args)
+    group = item.get("group", "expert")
+    if group not in groups:
+        raise SuiteError(
+            f"{_where(source, where + '.group')}: unknown driver group {group!r}; choose one of "
+            f"{', '.join(groups)}"
+        )
+    over = _mapping(item.get("params"), source, where + ".params")
+    base = sim.driver_params(group)
+    for key in over:
+        if key not in base:
+            raise SuiteError(
+                f"{_where(source, f'{where}.params.{key}')}: unknown driver parameter; "
+                f"known: {', '.join(sorted(base))}"
+            )
+    params = _merge(base, over)
+    params["name"] = name
+    return DriverSpec(name=name, params=params, group=group)
+
+
+def _policy(item: Any, source: str, where: str) -> PolicySpec:
+    if isinstance(item, str):
+        return PolicySpec(name=item, config={"policy": item})
+    if not isinstance(item, Mapping):
+        raise SuiteError(f"{_where(source, where)}: a policy is a name or {{name, config}}")
+    _check_keys(item, _POLICY_KEYS, source, where)
+    name = item.get("name")
+    if not isinstance(name, str) or not name:
+        raise SuiteError(f"{_where(source, where + '.name')}: a policy needs a name")
+    config = _mapping(item.get("config"), source, where + ".config")
+    config.setdefault("policy", name)
+    return PolicySpec(name=name, config=config)
+
+
+def _seeds(value: Any, source: str, where: str) -> list[int]:
+    if isinstance(value, bool):
+        raise SuiteError(f"{_where(source, where)}: give a count or a list of seeds")
+    if isinstance(value, int):
+        if value < 1:
+            raise SuiteError(f"{_where(source, where)}: at least one seed")
+        return list(range(value))
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
+        if any(v < 0 for v in value) or len(set(value)) != len(value):
+            raise SuiteError(f"{_where(source, where)}: seeds are distinct integers >= 0")
+        return list(value)
+    raise SuiteError(f"{_where(source, where)}: give a count or a list of seeds (integers >= 0)")
+
+
+def _names_unique(items: Sequence[Any], source: str, where: str) -> None:
+    seen: set[str] = set()
+    for k, it in enumerate(items):
+        if it.name in seen:
+            raise SuiteError(f"{_where(source, f'{where}[{k}]')}: {it.name!r} appears twice")
+        seen.add(it.name)
+
+
+def _validate_episode(
+    scen: ScenarioSpec, driver: DriverSpec, policy: PolicySpec, config: Mapping[str, Any], where: str
+) -> None:
+    """Builds one episode of the combination, so that the core refuses a bad policy or
+    parameter value now, with the suite's field in the message, not in a worker."""
+    cfg = _merge(config, policy.config)
+    try:
+        sim.make_episode(
+            str(scen.file),
+            driver=dict(driver.params) if driver.params is not None else "expert",
+            config=cfg,
+            seed=0,
+        )
+    except ValueError as e:
+        raise SuiteError(f"{where}: {' '.join(str(e).split())}") from None
+
+
+def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None) -> Suite:
+    """A :class:`Suite` from the plain data of a suite file (`source` names it in errors,
+    relative paths resolve against `folder`)."""
+    if not isinstance(doc, Mapping):
+        raise SuiteError(f"{source}: a suite file is a mapping with radhar_suite, scenarios, drivers, ...")
+    _check_keys(doc, _SUITE_KEYS, source, "")
+    version = doc.get("radhar_suite")
+    if version != SUITE_FORMAT:
+        raise SuiteError(
+            f"{_where(source, 'radhar_suite')}: expected {SUITE_FORMAT} (the suite format), got {version!r}"
+        )
+    name = doc.get("name")
+    if not isinstance(name, str) or not name:
+        raise SuiteError(f"{_where(source, 'name')}: a suite needs a name")
+    for key in ("scenarios", "drivers", "policies"):
+        if key not in doc:
+            raise SuiteError(f"{_where(source, key)}: missing")
+
+    raw_scen = doc["scenarios"]
+    raw_scen = sim.scenario_names() if raw_scen == "all" else raw_scen
+    if not isinstance(raw_scen, list) or not raw_scen:
+        raise SuiteError(f"{_where(source, 'scenarios')}: give 'all' or a list of scenarios")
+    scenarios = [_scenario(it, source, f"scenarios[{k}]", folder) for k, it in enumerate(raw_scen)]
+    raw_drv = doc["drivers"]
+    raw_drv = list(sim.DRIVER_GROUPS) if raw_drv == "all" else raw_drv
+    if not isinstance(raw_drv, list) or not raw_drv:
+        raise SuiteError(f"{_where(source, 'drivers')}: give 'all' or a list of drivers")
+    drivers = [_driver(it, source, f"drivers[{k}]", folder) for k, it in enumerate(raw_drv)]
+    raw_pol = doc["policies"]
+    if not isinstance(raw_pol, list) or not raw_pol:
+        raise SuiteError(f"{_where(source, 'policies')}: give a list of policies")
+    policies = [_policy(it, source, f"policies[{k}]") for k, it in enumerate(raw_pol)]
+    _names_unique(scenarios, source, "scenarios")
+    _names_unique(drivers, source, "drivers")
+    _names_unique(policies, source, "policies")
+    seeds = _seeds(doc.get("seeds", 1), source, "seeds")
+
+    base_config = sim.default_config()
+    config = _mapping(doc.get("config"), source, "config")
+    _check_config_keys(config, base_config, source, "config")
+    for k, p in enumerate(policies):
+        _check_config_keys(p.config, base_config, source, f"policies[{k}].config")
+    max_time = doc.get("max_time")
+    if max_time is not None and (
+        isinstance(max_time, bool)
+        or not isinstance(max_time, (int, float))
+        or not (math.isfinite(max_time) and max_time > 0)
+    ):
+        raise SuiteError(f"{_where(source, 'max_time')}: a positive number of seconds, or null")
+
+    table1: dict[str, Any] | None = None
+    raw_t1 = doc.get("table1")
+    if raw_t1 is True:
+        raw_t1 = {}
+    if raw_t1 not in (None, False):
+        t1 = _mapping(raw_t1, source, "table1")
+        _check_keys(t1, _TABLE1_KEYS, source, "table1")
+        runs = t1.get("runs", 10)
+        if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+            raise SuiteError(f"{_where(source, 'table1.runs')}: a positive number of runs")
+        seed0 = t1.get("seed", 0)
+        if isinstance(seed0, bool) or not isinstance(seed0, int) or seed0 < 0:
+            raise SuiteError(f"{_where(source, 'table1.seed')}: the first seed, an integer >= 0")
+        table1 = {
+            "scenario": _scenario(t1.get("scenario", "elevator"), source, "table1.scenario", folder),
+            "seeds": list(range(seed0, seed0 + runs)),
+        }
+
+    report = _mapping(doc.get("report"), source, "report")
+    _check_keys(report, _REPORT_KEYS, source, "report")
+    moments = []
+    raw_m = report.get("moments", [])
+    if not isinstance(raw_m, list):
+        raise SuiteError(f"{_where(source, 'report.moments')}: a list")
+    for k, m in enumerate(raw_m):
+        w = f"report.moments[{k}]"
+        m = _mapping(m, source, w)
+        _check_keys(m, _MOMENT_KEYS, source, w)
+        drv = {"name": m.get("driver", "expert"), "group": m.get("driver", "expert")}
+        if "params" in m:
+            drv["params"] = m["params"]
+        times = tuple(float(t) for t in m.get("times", ()))
+        fractions = tuple(float(t) for t in m.get("fractions", ()))
+        if not times and not fractions:
+            raise SuiteError(f"{_where(source, w)}: give times [s] or fractions of the run")
+        if any(not (0 <= f <= 1) for f in fractions) or any(t < 0 for t in times):
+            raise SuiteError(f"{_where(source, w)}: times >= 0 s, fractions in [0, 1]")
+        moments.append(
+            Moment(
+                scenario=_scenario(m.get("scenario", "elevator"), source, w + ".scenario", folder),
+                driver=_driver(drv, source, w, folder),
+                policy=_policy(m.get("policy", "haptic"), source, w + ".policy"),
+                seed=int(m.get("seed", 0)),
+                times=times,
+                fractions=fractions,
+            )
+        )
+
+    suite = Suite(
+        name=name,
+        source=source,
+        description=" ".join(str(doc.get("description", "")).split()),
+        scenarios=scenarios,
+        drivers=drivers,
+        policies=policies,
+        seeds=seeds,
+        config=config,
+        max_time=None if max_time is None else float(max_time),
+        table1=table1,
+        moments=moments,
+    )
+    # The core judges policy names and parameter values: one episode per driver and
+    # per policy (and per Table I condition), on the first scenario.
+    first = scenarios[0]
+    expert = DriverSpec(name="expert", params=sim.driver_params("expert"))
+    for k, d in enumerate(drivers):
+        if d.params is not None:
+            _validate_episode(first, d, policies[0], config, _where(source, f"drivers[{k}]"))
+    for k, p in enumerate(policies):
+        _validate_episode(first, expert, p, config, _where(source, f"policies[{k}]"))
+    if table1 is not None:
+        for cond in TABLE1_CONDITIONS.values():
+            pol = PolicySpec(cond["policy"], {"policy": cond["policy"]})
+            _validate_episode(table1["scenario"], expert, pol, config, _where(source, "table1"))
+    suite.definition = _definition(suite)
+    return suite
+
+
+def _definition(s: Suite) -> dict[str, Any]:
+    """The suite as resolved plain data (what the results record as the configuration)."""
+    return {
+        "name": s.name,
+        "description": s.description,
+        "scenarios": [{"name": sc.name, "file": str(sc.file)} for sc in s.scenarios],
+        "drivers": [
+            {"name": d.name, "group": d.group, "params": d.params, "class": d.cls, "args": dict(d.args)}
+            for d in s.drivers
+        ],
+        "policies": [{"name": p.name, "config": dict(p.config)} for p in s.policies],
+        "seeds": list(s.seeds),
+        "config": s.config,
+        "max_time": s.max_time,
+        "table1": None
+        if s.table1 is None
+        else {
+            "scenario": s.table1["scenario"].name,
+            "seeds": s.table1["seeds"],
+            "conditions": TABLE1_CONDITIONS,
+        },
+    }
+
+
+# ------------------------------------------------------------------------------------ jobs
+
+
+@dataclass(frozen=True)
+class Job:
+    """One episode of a suite: plain data, so it pickles for any engine.
+
+    `part` is ``"grid"`` (scenarios × drivers × policies × seeds) or ``"table1"``
+    (then `condition` is ``"type1"``, ...); `config` is the episode configuration
+    override (JSON text) over :func:`radhar.sim.default_config`.
+    """
+
+    index: int
+    part: str
+    condition: str | None
+    scenario: str
+    scenario_file: str
+    driver: str
+    driver_params: str | None
+    driver_class: str | None
+    driver_args: str
+    policy: str
+    config: str
+    seed: int
+    max_time: float | None
+
+    @property
+    def key(self) -> str:
+        """A unique, readable name of the job: part/condition/scenario/driver/policy/seed."""
+        return "/".join(
+            [self.part, self.condition or "-", self.scenario, self.driver, self.policy, str(self.seed)]
+        )
+
+
+def _job(
+    index: int,
+    part: str,
+    condition: str | None,
+    scen: ScenarioSpec,
+    driver: DriverSpec,
+    policy: PolicySpec,
+    config: Mapping[str, Any],
+    seed: int,
+    max_time: float | None,
+) -> Job:
+    return Job(
+        index=index,
+        part=part,
+        condition=condition,
+        scenario=scen.name,
+        scenario_file=str(scen.file),
+        driver=driver.name,
+        driver_params=None if driver.params is None else json.dumps(driver.params, sort_keys=True),
+        driver_class=driver.cls,
+        driver_args=json.dumps(dict(driver.args), sort_keys=True),
+        policy=policy.name,
+        config=json.dumps(_merge(config, policy.config), sort_keys=True),
+        seed=int(seed),
+        max_time=max_time,
+    )
+
+
+def expand(suite: Suite, seed_offset: int = 0) -> list[Job]:
+    """The suite's jobs in the order of its definition: the grid (scenario, driver,
+    policy, seed, the last varying fastest), then Table I (condition, run)."""
+    jobs: list[Job] = []
+    for scen in suite.scenarios:
+        for d in suite.drivers:
+            for p in suite.policies:
+                for s in suite.seeds:
+                    jobs.append(
+                        _job(
+                            len(jobs), "grid", None, scen, d, p, suite.config, s + seed_offset, suite.max_time
+                        )
+                    )
+    if suite.table1 is not None:
+        scen = suite.table1["scenario"]
+        for cond, c in TABLE1_CONDITIONS.items():
+            params = _merge(sim.driver_params(c["driver"]), c["params"])
+            d = DriverSpec(name=c["driver"], params=params, group=c["driver"])
+            p = PolicySpec(name=c["policy"], config={"policy": c["policy"]})
+            for s in suite.table1["seeds"]:
+                jobs.append(_job(len(jobs), "table1", cond, scen, d, p, suite.config, s + seed_offset, None))
+    return jobs
+
+
+# ---------------------------------------------------------------------------------- worker
+
+_SCENARIOS: dict[str, radhar.Scenario] = {}
+_WORLDS: dict[tuple[str, float], radhar.World] = {}
+_CLASSES: dict[str, Any] = {}
+
+
+def _init_worker() -> None:
+    """Process initializer: the collision table, built once per worker process."""
+    sim.default_table()
+
+
+def _load_class(spec: str) -> Any:
+    """The class named ``"module:Class"`` or ``"/abs/file.py:Class"`` (cached per process)."""
+    if spec in _CLASSES:
+        return _CLASSES[spec]
+    mod_name, _, attr = spec.rpartition(":")
+    if mod_name.endswith(".py"):
+        path = Path(mod_name)
+        private = "_radhar_suite_driver_" + hashlib.sha256(str(path).encode()).hexdigest()[:12]
+        module = sys.modules.get(private)
+        if module is None:
+            loader_spec = importlib.util.spec_from_file_location(private, path)
+            if loader_spec is None or loader_spec.loader is None:
+                raise ImportError(f"cannot import {path}")
+            module = importlib.util.module_from_spec(loader_spec)
+            sys.modules[private] = module
+            try:
+                loader_spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[private]
+                raise
+    else:
+        module = importlib.import_module(mod_name)
+    obj = module
+    for part in attr.split("."):
+        obj = getattr(obj, part)
+    if not callable(obj):
+        raise TypeError(f"{spec} is not a class")
+    _CLASSES[spec] = obj
+    return obj
+
+
+def _scenario_and_world(file: str, resolution: float) -> tuple[radhar.Scenario, radhar.World]:
+    scen = _SCENARIOS.get(file)
+    if scen is None:
+        scen = _SCENARIOS[file] = sim.load_scenario(file)
+    world = _WORLDS.get((file, resolution))
+    if world is None:
+        world = _WORLDS[(file, resolution)] = radhar.World(scen, resolution)
+    return scen, world
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe metrics: numpy scalars to Python, non-finite floats to None."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    if isinstance(value, Mapping):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_clean(v) for v in value]
+    return value
+
+
+def _step_loop(
+    ep: radhar.Episode, act: Callable[[Any], Any] | None, max_time: float | None
+) -> tuple[str, np.ndarray]:
+    """Steps `ep` in Python to its end (or `max_time` [s]); with `act`, a Python driver
+    moves the joystick. Returns the status and the trajectory at 10 Hz."""
+    hz = float(json.loads(ep.config())["tick_hz"])
+    every = max(1, round(hz * TRAJECTORY_DT))
+    poses: list[list[float]] = []
+    record: dict[str, Any] | None = None
+    status, ticks = "running", 0
+    while status == "running" and (max_time is None or ep.time < max_time - 0.5 / hz):
+        if act is not None:
+            stick = (0.0, 0.0) if record is None else act(record)
+            record = ep.step(joystick=(float(stick[0]), float(stick[1])), plans=True)
+        else:
+            record = ep.step()
+        ticks += 1
+        status = record["status"]
+        if ticks % every == 0 or status != "running":
+            poses.append([float(record["t"]), *map(float, record["pose"])])
+    return ep.status, np.asarray(poses, dtype=np.float64).reshape(-1, 4)
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Runs one job in this process; returns ``{"index", "row", "trajectory", "wall_s"}``.
+
+    The row holds the job's fields, the status and every metric of the core (floats
+    exactly as the core gives them; a non-finite one as None). `trajectory` is (n, 4):
+    t [s], x [m], y [m], theta [rad] at 10 Hz.
+    """
+    t0 = time.perf_counter()
+    table = sim.default_table()
+    config = json.loads(job.config)
+    resolution = float(_merge(sim.default_config(), config).get("world_resolution", 0.02))
+    scen, world = _scenario_and_world(job.scenario_file, resolution)
+    params = json.loads(job.driver_params) if job.driver_params is not None else "expert"
+    ep = sim.make_episode(scen, driver=params, seed=job.seed, config=config, table=table, world=world)
+    if job.driver_class is not None:
+        obj = _load_class(job.driver_class)(**json.loads(job.driver_args))
+        if hasattr(obj, "reset"):
+            obj.reset(job.seed)
+        status, traj = _step_loop(ep, obj.act, job.max_time)
+    elif hasattr(ep, "trajectory"):
+        status = ep.run(job.max_time)
+        traj = np.asarray(ep.trajectory(), dtype=np.float64).reshape(-1, 4)
+    else:
+        status, traj = _step_loop(ep, None, job.max_time)
+    row: dict[str, Any] = {
+        "key": job.key,
+        "part": job.part,
+        "condition": job.condition,
+        "scenario": job.scenario,
+        "driver": job.driver,
+        "policy": job.policy,
+        "seed": job.seed,
+        "status": status,
+    }
+    for k, v in ep.metrics().items():
+        if k not in row:
+            row[k] = _clean(v)
+    return {"index": job.index, "row": row, "trajectory": traj, "wall_s": time.perf_counter() - t0}
+
+
+# ---------------------------------------------------------------------------------- engines
+
+Progress = Callable[[int, int], None]
+
+
+def _run_local(jobs: Sequence[Job], workers: int, progress: Progress | None) -> list[dict[str, Any]]:
+    out: list[dict[str, Any]] = []
+    if workers <= 1:
+        _init_worker()
+        for j in jobs:
+            out.append(run_job(j))
+            if progress is not None:
+                progress(len(out), len(jobs))
+        return out
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # spawn: the same fresh interpreter on every platform, and no fork of a process
+    # whose threads (a progress bar) hold locks.
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker) as pool:
+        futures = [pool.submit(run_job, j) for j in _longest_first(jobs)]
+        for f in as_completed(futures):
+            out.append(f.result())
+            if progress is not None:
+                progress(len(out), len(jobs))
+    return out
+
+
+def _cpus() -> int:
+    """CPUs this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def _longest_first(jobs: Sequence[Job]) -> list[Job]:
+    """Jobs of the longest scenarios first (by the time limit), so that the workers
+    finish together; the order of the results does not depend on it."""
+    limits: dict[str, float] = {}
+    for j in jobs:
+        if j.scenario_file not in limits:
+            limits[j.scenario_file] = float(sim.load_scenario(j.scenario_file).time_limit)
+    return sorted(jobs, key=lambda j: (-limits[j.scenario_file], j.index))
+
+
+def _ray_remote() -> Any:
+    import ray
+
+    @ray.remote(num_cpus=1)
+    def run_remote(job: Job) -> dict[str, Any]:
+        return run_job(job)
+
+    return run_remote
+
+
+def _run_ray(
+    jobs: Sequence[Job], address: str | None, progress: Progress | None
+) -> tuple[list[dict[str, Any]], int]:
+    try:
+        import ray
+    except ImportError:
+        raise SuiteError("--engine ray needs Ray: pip install ray") from None
+    started = False
+    if not ray.is_initialized():
+        kwargs: dict[str, Any] = {"log_to_driver": False, "logging_level": "ERROR"}
+        try:
+            ray.init(address=address, **kwargs)
+        except ConnectionError as e:
+            raise SuiteError(
+                f"--engine ray: cannot reach the Ray cluster at {address or 'auto'}: {e}"
+            ) from None
+        started = True
+    try:
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        remote = _ray_remote()
+        pending = [remote.remote(j) for j in _longest_first(jobs)]
+        out: list[dict[str, Any]] = []
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            out.extend(ray.get(done))
+            if progress is not None:
+                progress(len(out), len(jobs))
+        return out, cpus
+    finally:
+        if started:
+            ray.shutdown()
+
+
+# -------------------------------------------------------------------------------- results
+
+
+@dataclass
+class Results:
+    """A finished suite: `doc` is what ``suite.json`` holds, `trajectories` each row's
+    (t, x, y, theta) array by row key, `suite` the definition it ran."""
+
+    doc: dict[str, Any]
+    trajectories: dict[str, np.ndarray]
+    suite: Suite
+
+
+def _mean(values: Iterable[float]) -> float | None:
+    vals = list(values)
+    return math.fsum(vals) / len(vals) if vals else None
+
+
+def _numeric(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def summarise(rows: Sequence[Mapping[str, Any]], by: Sequence[str]) -> list[dict[str, Any]]:
+    """Rows grouped by the fields `by`, in the order the groups first appear: runs,
+    successes, success rate, collisions (total) and collided runs, the completion time
+    [s] averaged over the successful runs and every other numeric metric averaged over
+    the runs that have it (null where none has)."""
+    groups: dict[tuple[Any, ...], list[Mapping[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(tuple(r[k] for k in by), []).append(r)
+    skip = {"seed", "success", "collisions", "completion_time", "first_collision"}
+    metric_names: list[str] = []
+    for r in rows:
+        for k, v in r.items():
+            if k not in skip and k not in metric_names and _numeric(v):
+                metric_names.append(k)
+    out = []
+    for key, rs in groups.items():
+        s: dict[str, Any] = dict(zip(by, key))
+        succ = [r for r in rs if r.get("success")]
+        s["runs"] = len(rs)
+        s["successes"] = len(succ)
+        s["success_rate"] = len(succ) / len(rs)
+        s["collisions"] = int(sum(int(r.get("collisions") or 0) for r in rs))
+        s["collided"] = sum(1 for r in rs if (r.get("collisions") or 0) > 0)
+        s["completion_time"] = _mean(
+            float(r["completion_time"]) for r in succ if _numeric(r.get("completion_time"))
+        )
+        for m in metric_names:
+            s[m] = _mean(float(r[m]) for r in rs if _numeric(r.get(m)))
+        out.append(s)
+    return out
+
+
+def table1(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The paper's Table I from the rows of the elevator experiment: per condition the
+    time of each run [s] (the completion time, or the duration of a run that failed),
+    which runs succeeded, successes, collisions (total), and the mean and sample
+    standard deviation of the times of the successful runs [s] (null with fewer than
+    1 and 2 successes)."""
+    out: dict[str, Any] = {}
+    for cond, c in TABLE1_CONDITIONS.items():
+        rs = sorted(
+            (r for r in rows if r["part"] == "table1" and r["condition"] == cond), key=lambda r: r["seed"]
+        )
+        if not rs:
+            continue
+        times = [
+            r["completion_time"]
+            if r.get("success") and r.get("completion_time") is not None
+            else r.get("duration")
+            for r in rs
+        ]
+        ok = [bool(r.get("success")) for r in rs]
+        good = [float(t) for t, s in zip(times, ok) if s and t is not None]
+        out[cond] = {
+            "what": c["what"],
+            "policy": c["policy"],
+            "look_back": c["params"]["look_back"],
+            "seeds": [r["seed"] for r in rs],
+            "times": times,
+            "succeeded": ok,
+            "successes": sum(ok),
+            "runs": len(rs),
+            "collisions": int(sum(int(r.get("collisions") or 0) for r in rs)),
+            "mean": _mean(good),
+            "stdev": statistics.stdev(good) if len(good) >= 2 else None,
+        }
+    return out
+
+
+def digest(rows: Sequence[Mapping[str, Any]]) -> str:
+    """sha256 of the rows as canonical JSON: equal digests, equal numbers bit for bit."""
+    return hashlib.sha256(json.dumps(rows, sort_keys=True).encode()).hexdigest()
+
+
+def _file_hashes(suite: Suite) -> dict[str, dict[str, str]]:
+    """sha256 of every scenario file of the suite, and of the map files a scenario stands on."""
+    files: dict[str, Path] = {sc.name: sc.file for sc in suite.scenarios}
+    if suite.table1 is not None:
+        files[suite.table1["scenario"].name] = suite.table1["scenario"].file
+    for m in suite.moments:
+        files[m.scenario.name] = m.scenario.file
+    out: dict[str, dict[str, str]] = {}
+    for name, f in sorted(files.items()):
+        entry = {"file": str(f), "sha256": hashlib.sha256(f.read_bytes()).hexdigest()}
+        map_path = sim.load_scenario(f).map_path
+        if map_path:
+            mp = Path(map_path)
+            if mp.is_file():
+                entry["map"] = str(mp)
+                entry["map_sha256"] = hashlib.sha256(mp.read_bytes()).hexdigest()
+                image = _map_image(mp)
+                if image is not None and image.is_file():
+                    entry["map_image_sha256"] = hashlib.sha256(image.read_bytes()).hexdigest()
+        out[name] = entry
+    return out
+
+
+def _map_image(map_yaml: Path) -> Path | None:
+    import yaml  # type: ignore[import-untyped]
+
+    try:
+        doc = yaml.safe_load(map_yaml.read_text())
+    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        return None
+    image = doc.get("image") if isinstance(doc, Mapping) else None
+    return map_yaml.parent / image if isinstance(image, str) else None
+
+
+def versions() -> dict[str, str]:
+    """Versions of what produced the numbers: radhar, Python, numpy, the platform."""
+    return {
+        "radhar": radhar.__version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+    }
+
+
+def run_suite(
+    suite: Suite,
+    *,
+    engine: str = "local",
+    workers: int | None = None,
+    ray_address: str | None = None,
+    seed_offset: int = 0,
+    progress: Progress | None = None,
+) -> Results:
+    """Runs every job of `suite` on `engine` (``"local"``: `workers` processes, default
+    one per CPU; ``"ray"``: the Ray cluster at `ray_address`, default ``RAY_ADDRESS``
+    or a local one); returns the :class:`Results`. `progress(done, total)` is called
+    as episodes finish."""
+    jobs = expand(suite, seed_offset)
+    t0 = time.perf_counter()
+    if engine == "local":
+        n = workers if workers is not None else max(1, min(_cpus(), len(jobs)))
+        outs = _run_local(jobs, n, progress)
+    elif engine == "ray":
+        outs, n = _run_ray(jobs, ray_address, progress)
+    else:
+        raise SuiteError(f"unknown engine {engine!r}; choose local or ray")
+    wall = time.perf_counter() - t0
+    outs.sort(key=lambda o: o["index"])
+    rows = [o["row"] for o in outs]
+    grid = [r for r in rows if r["part"] == "grid"]
+    doc: dict[str, Any] = {
+        "format": "radhar-suite-results",
+        "format_version": SUITE_FORMAT,
+        "suite": {
+            "name": suite.name,
+            "file": suite.source,
+            "sha256": suite.sha256,
+            "seed_offset": seed_offset,
+            "definition": suite.definition,
+        },
+        "versions": versions(),
+        "scenario_files": _file_hashes(suite),
+        "episodes": len(rows),
+        "rows": rows,
+        "digest": digest(rows),
+        "summary": {
+            "by_driver_policy": summarise(grid, ("driver", "policy")),
+            "by_scenario_policy": summarise(grid, ("scenario", "policy")),
+            "by_policy": summarise(grid, ("policy",)),
+        },
+    }
+    if suite.table1 is not None:
+        doc["table1"] = table1(rows)
+    cpu = math.fsum(o["wall_s"] for o in outs)
+    doc["timing"] = {
+        "engine": engine,
+        "workers": n,
+        "episodes": len(rows),
+        "wall_s": wall,
+        "episodes_per_s": len(rows) / wall if wall > 0 else None,
+        "episodes_per_s_per_core": len(rows) / wall / n if wall > 0 else None,
+        "episode_s_total": cpu,
+        "simulated_s": math.fsum(float(r.get("duration") or 0.0) for r in rows),
+    }
+    trajectories = {o["row"]["key"]: o["trajectory"] for o in outs}
+    return Results(doc=doc, trajectories=trajectories, suite=suite)
+
+
+def _csv_value(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (list, dict)):
+        return json.dumps(v)
+    return str(v)
+
+
+def write_results(res: Results, out: str | os.PathLike[str], *, report: bool = True) -> dict[str, Path]:
+    """Writes ``suite.json``, ``suite.csv``, ``trajectories.npz`` and (with `report`)
+    ``report.html`` into `out`; returns their paths by kind."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "json": folder / "suite.json",
+        "csv": folder / "suite.csv",
+        "trajectories": folder / "trajectories.npz",
+    }
+    rows = res.doc["rows"]
+    columns: list[str] = []
+    for r in rows:
+        for k in r:
+            if k not in columns:
+                columns.append(k)
+    with open(paths["csv"], "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        for r in rows:
+            w.writerow([_csv_value(r.get(c)) for c in columns])
+    arrays: dict[str, Any] = {k.replace("/", "__"): v for k, v in res.trajectories.items()}
+    np.savez_compressed(paths["trajectories"], **arrays)
+    if report:
+        from radhar.bench import report as report_mod
+
+        t0 = time.perf_counter()
+        paths["report"] = report_mod.write_report(res, folder / "report.html")
+        res.doc["timing"]["report_s"] = time.perf_counter() - t0
+    paths["json"].write_text(json.dumps(res.doc, indent=1) + "\n")
+    return paths
+
+
+# ---------------------------------------------------------------------------------- printing
+
+
+def _fmt(v: Any, spec: str = "{:.2f}") -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return spec.format(v)
+    return str(v)
+
+
+def print_tables(res: Results, console: Any = None) -> None:
+    """Prints the result tables with rich: Table I, success per driver × policy, the
+    metrics per policy, the timing."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = console or Console()
+    doc = res.doc
+    t1 = doc.get("table1")
+    if t1:
+        n = max(len(c["times"]) for c in t1.values())
+        t = Table(title="Table I: backwards into the elevator (times of the runs [s], × = failed)")
+        t.add_column("condition")
+        for k in range(n):
+            t.add_column(str(k + 1), justify="right")
+        for col in ("avg [s]", "std [s]", "collisions", "successes"):
+            t.add_column(col, justify="right")
+        for cond, c in t1.items():
+            cells = [
+                f"{tt:.1f}" if ok else f"×{tt:.1f}" if tt is not None else "×"
+                for tt, ok in zip(c["times"], c["succeeded"])
+            ]
+            cells += [""] * (n - len(cells))
+            t.add_row(
+                f"{cond}: {c['what']}",
+                *cells,
+                _fmt(c["mean"], "{:.1f}"),
+                _fmt(c["stdev"], "{:.1f}"),
+                str(c["collisions"]),
+                f"{c['successes']}/{c['runs']}",
+            )
+        console.print(t)
+
+    summary = doc["summary"]
+    dp = summary["by_driver_policy"]
+    if dp:
+        policies = list(dict.fromkeys(r["policy"] for r in dp))
+        drivers = list(dict.fromkeys(r["driver"] for r in dp))
+        cell = {(r["driver"], r["policy"]): r for r in dp}
+        t = Table(title="Successes per driver and policy (% of runs; collided runs in brackets)")
+        t.add_column("driver")
+        for p in policies:
+            t.add_column(p, justify="right")
+        for d in drivers:
+            t.add_row(
+                d,
+                *[
+                    f"{100 * cell[d, p]['success_rate']:.0f} ({cell[d, p]['collided']})"
+                    if (d, p) in cell
+                    else "–"
+                    for p in policies
+                ],
+            )
+        console.print(t)
+
+    bp = summary["by_policy"]
+    if bp:
+        shown = [m for m in TABLE_METRICS if any(r.get(m) is not None for r in bp)]
+        t = Table(title="Per policy, over every scenario, driver and seed (means)")
+        t.add_column("policy")
+        t.add_column("runs", justify="right")
+        t.add_column("success", justify="right")
+        for m in shown:
+            head, unit, _ = TABLE_METRICS[m]
+            t.add_column(f"{head} [{unit}]" if unit else head, justify="right")
+        for r in bp:
+            t.add_row(
+                r["policy"],
+                str(r["runs"]),
+                f"{100 * r['success_rate']:.0f} %",
+                *[_fmt(r.get(m), TABLE_METRICS[m][2]) for m in shown],
+            )
+        console.print(t)
+    tm = doc["timing"]
+    console.print(
+        f"{tm['episodes']} episodes in {tm['wall_s']:.1f} s on {tm['workers']} "
+        f"{'workers' if tm['engine'] == 'local' else 'Ray CPUs'}: "
+        f"{tm['episodes_per_s_per_core']:.2f} episodes/s per core, "
+        f"{tm['simulated_s'] / tm['wall_s']:.0f} simulated s per wall s"
+    )
+
+
+# ------------------------------------------------------------------------------------- CLI
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Adds the suite's options to ``p`` (``radhar bench [suite] ...``)."""
+    p.description = (
+        "Run a benchmark suite of navigation assistance (scenarios × drivers × policies × seeds, "
+        "and the paper's elevator experiment) and write suite.json, suite.csv and report.html."
+    )
+    p.add_argument(
+        "--suite",
+        default="default",
+        help=f"built-in suite ({', '.join(suite_names())}) or a suite YAML file (default: default)",
+    )
+    p.add_argument(
+        "--out", type=Path, default=Path("bench-results"), help="results folder (default bench-results)"
+    )
+    p.add_argument(
+        "--engine", choices=("local", "ray"), default="local", help="local processes (default) or Ray"
+    )
+    p.add_argument("--workers", type=int, help="local worker processes (default: one per CPU)")
+    p.add_argument("--ray-address", help="Ray cluster address (default: RAY_ADDRESS, or a local Ray)")
+    p.add_argument("--seeds", type=int, help="override the suite's seeds with 0 .. N-1")
+    p.add_argument("--seed-offset", type=int, default=0, help="add this to every seed (default 0)")
+    p.add_argument("--no-report", action="store_true", help="skip report.html")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print suite.json instead of the tables")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Entry point of ``radhar bench`` (and ``radhar bench suite``)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    if args.workers is not None and args.workers < 1:
+        raise SuiteError("--workers: at least 1")
+    if args.seeds is not None and args.seeds < 1:
+        raise SuiteError("--seeds: at least 1")
+    if args.seed_offset < 0:
+        raise SuiteError("--seed-offset: 0 or more")
+    t0 = time.perf_counter()
+    s = load_suite(args.suite)
+    if args.seeds is not None:
+        s.seeds = list(range(args.seeds))
+        s.definition["seeds"] = s.seeds
+    console = Console(stderr=args.json)
+    n_jobs = len(expand(s))
+    with Progress(
+        TextColumn(f"suite {s.name}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("episodes"),
+        TimeElapsedColumn(),
+        console=console,
+        disable=args.quiet,
+        transient=False,
+    ) as bar:
+        task = bar.add_task("episodes", total=n_jobs)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done)
+
+        res = run_suite(
+            s,
+            engine=args.engine,
+            workers=args.workers,
+            ray_address=args.ray_address,
+            seed_offset=args.seed_offset,
+            progress=progress,
+        )
+    paths = write_results(res, args.out, report=not args.no_report)
+    res.doc["timing"]["total_s"] = time.perf_counter() - t0
+    paths["json"].write_text(json.dumps(res.doc, indent=1) + "\n")
+    if args.json:
+        print(json.dumps(res.doc))
+        return 0
+    print_tables(res, console)
+    console.print(
+        f"results: {', '.join(str(p) for p in paths.values())} ({res.doc['timing']['total_s']:.1f} s in all)"
+    )
+    return 0
