@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from radhar import cli, sim
 from radhar.bench import suite
 

@@ -127,7 +127,7 @@ TABLE1_CONDITIONS: dict[str, dict[str, Any]] = {
 #: (every metric of the core is kept in the rows): name -> (header, unit, format).
 TABLE_METRICS: dict[str, tuple[str, str, str]] = {
     "completion_time": ("time", "s", "{:.1f}"),
-    "collisions": ("coll.", "", "{:.2f}"),
+    "collisions": ("collisions", "", "{:.0f}"),
     "min_clearance": ("clear.", "m", "{:.3f}"),
     "path_length": ("path", "m", "{:.1f}"),
     "effort": ("effort", "N", "{:.2f}"),
@@ -1167,22 +1167,34 @@ def _fmt(v: Any, spec: str = "{:.2f}") -> str:
     return str(v)
 
 
+#: Columns of the printed per-policy tables: outcomes, then what the assistance did.
+_OUTCOME_COLUMNS = ("completion_time", "collisions", "min_clearance", "path_length")
+_ASSIST_COLUMNS = tuple(m for m in TABLE_METRICS if m not in _OUTCOME_COLUMNS)
+
+
 def print_tables(res: Results, console: Any = None) -> None:
     """Prints the result tables with rich: Table I, success per driver × policy, the
-    metrics per policy, the timing."""
+    outcomes and the assistance's metrics per policy, the timing."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
-    console = console or Console()
+    # Wide enough for Table I's ten runs when the output is a file or a pipe.
+    console = console or Console(width=None if sys.stdout.isatty() else 140)
     doc = res.doc
     t1 = doc.get("table1")
     if t1:
         n = max(len(c["times"]) for c in t1.values())
-        t = Table(title="Table I: backwards into the elevator (times of the runs [s], × = failed)")
-        t.add_column("condition")
+        t = Table(
+            title=escape(
+                "Table I: backwards into the elevator, time of each run [s] (× failed: its duration)"
+            ),
+            caption="; ".join(f"{cond}: {c['what']}" for cond, c in t1.items()),
+        )
+        t.add_column("type")
         for k in range(n):
             t.add_column(str(k + 1), justify="right")
-        for col in ("avg [s]", "std [s]", "collisions", "successes"):
+        for col in ("avg", "std", "collisions", "successes"):
             t.add_column(col, justify="right")
         for cond, c in t1.items():
             cells = [
@@ -1191,7 +1203,7 @@ def print_tables(res: Results, console: Any = None) -> None:
             ]
             cells += [""] * (n - len(cells))
             t.add_row(
-                f"{cond}: {c['what']}",
+                cond,
                 *cells,
                 _fmt(c["mean"], "{:.1f}"),
                 _fmt(c["stdev"], "{:.1f}"),
@@ -1206,7 +1218,7 @@ def print_tables(res: Results, console: Any = None) -> None:
         policies = list(dict.fromkeys(r["policy"] for r in dp))
         drivers = list(dict.fromkeys(r["driver"] for r in dp))
         cell = {(r["driver"], r["policy"]): r for r in dp}
-        t = Table(title="Successes per driver and policy (% of runs; collided runs in brackets)")
+        t = Table(title=escape("Success per driver and policy [% of runs] (runs with a collision)"))
         t.add_column("driver")
         for p in policies:
             t.add_column(p, justify="right")
@@ -1223,22 +1235,28 @@ def print_tables(res: Results, console: Any = None) -> None:
         console.print(t)
 
     bp = summary["by_policy"]
-    if bp:
-        shown = [m for m in TABLE_METRICS if any(r.get(m) is not None for r in bp)]
-        t = Table(title="Per policy, over every scenario, driver and seed (means)")
+    for title, columns, lead in (
+        (
+            "Outcomes per policy (means over every scenario, driver and seed; collisions: total)",
+            _OUTCOME_COLUMNS,
+            True,
+        ),
+        ("What the assistance did, per policy (means)", _ASSIST_COLUMNS, False),
+    ):
+        shown = [m for m in columns if any(r.get(m) is not None for r in bp)]
+        if not bp or not shown:
+            continue
+        t = Table(title=title)
         t.add_column("policy")
-        t.add_column("runs", justify="right")
-        t.add_column("success", justify="right")
+        if lead:
+            t.add_column("runs", justify="right")
+            t.add_column("success", justify="right")
         for m in shown:
             head, unit, _ = TABLE_METRICS[m]
-            t.add_column(f"{head} [{unit}]" if unit else head, justify="right")
+            t.add_column(escape(f"{head} [{unit}]") if unit else head, justify="right")
         for r in bp:
-            t.add_row(
-                r["policy"],
-                str(r["runs"]),
-                f"{100 * r['success_rate']:.0f} %",
-                *[_fmt(r.get(m), TABLE_METRICS[m][2]) for m in shown],
-            )
+            first = [str(r["runs"]), f"{100 * r['success_rate']:.0f} %"] if lead else []
+            t.add_row(r["policy"], *first, *[_fmt(r.get(m), TABLE_METRICS[m][2]) for m in shown])
         console.print(t)
     tm = doc["timing"]
     console.print(
@@ -1294,7 +1312,8 @@ def main(args: argparse.Namespace) -> int:
     if args.seeds is not None:
         s.seeds = list(range(args.seeds))
         s.definition["seeds"] = s.seeds
-    console = Console(stderr=args.json)
+    stream = sys.stderr if args.json else sys.stdout
+    console = Console(stderr=args.json, width=None if stream.isatty() else 140)
     n_jobs = len(expand(s))
     with Progress(
         TextColumn(f"suite {s.name}"),
