@@ -276,6 +276,9 @@ fn tick_dict<'py>(
     d.set_item("velocity", o.velocity.to_vec())?;
     d.set_item("joystick", o.joystick.to_vec())?;
     d.set_item("user_command", o.user_command.to_vec())?;
+    d.set_item("aim", o.aim.to_vec())?;
+    d.set_item("hand_force", o.hand_force)?;
+    d.set_item("force", o.guidance_force.to_vec())?;
     d.set_item("command", o.command.to_vec())?;
     d.set_item("intended_plan", o.intended_plan)?;
     d.set_item("status", status)?;
@@ -528,7 +531,9 @@ impl PyEpisode {
     }
 
     /// Metrics so far: success, completion_time, duration, collisions,
-    /// first_collision, min_clearance, path_length, jerk_rms, goals_reached.
+    /// first_collision, min_clearance, path_length, jerk_rms, goals_reached, effort,
+    /// guidance_force, disagreement, interventions, intervention_time,
+    /// intervention_strength, recognition_top1, recognition_mass.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         self.with(|st| {
             let mut m = st.ep.metrics();
@@ -547,6 +552,15 @@ impl PyEpisode {
     /// The occupied cells of the scan-built local grid of the last tick (uint32).
     fn local_cells<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u32>>> {
         self.with(|st| Ok(PyArray1::from_slice(py, st.ep.local_grid().cells())))
+    }
+
+    /// The true pose every 0.1 s from the start and at the end: (n, 4) of t [s],
+    /// x [m], y [m], θ [rad].
+    fn trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.with(|st| {
+            let rows: Vec<Vec<f64>> = st.ep.trajectory().iter().map(|r| r.to_vec()).collect();
+            PyArray2::from_vec2(py, &rows).map_err(|e| PyValueError::new_err(e.to_string()))
+        })
     }
 
     /// Each path's collision-free time as the driver model last saw the scene [s].

@@ -544,6 +544,8 @@ class Episode:
         """The configuration as JSON text."""
     def local_cells(self) -> _U32:
         """Occupied cells of the scan-built local grid of the last tick."""
+    def trajectory(self) -> _F64:
+        """The true pose every 0.1 s from the start and at the end: (n, 4) of t [s], x [m], y [m], θ [rad]."""
     def driver_free_time(self) -> _F32:
         """Each path's collision-free time as the driver model last saw the scene [s]."""
     @property

@@ -79,33 +79,45 @@ impl HapticGuidance {
         map: &JoystickMap,
         reach: f64,
     ) -> Result<Vec<([f64; 2], f64)>, ControlError> {
+        let mut out = Vec::with_capacity(paths.len());
+        self.encode_into(paths, free_time, map, reach, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`HapticGuidance::encode`], into `out` (replaced; its allocation reused, for
+    /// a control loop).
+    pub fn encode_into(
+        &self,
+        paths: &PathSet,
+        free_time: &[f32],
+        map: &JoystickMap,
+        reach: f64,
+        out: &mut Vec<([f64; 2], f64)>,
+    ) -> Result<(), ControlError> {
         self.validate()?;
         check_free_time(paths, free_time)?;
-        Ok(paths
-            .paths()
-            .iter()
-            .zip(free_time)
-            .map(|(p, &tf)| {
-                let tf = tf as f64;
-                let length = if p.v != 0.0 {
-                    p.v.abs() * tf
-                } else {
-                    p.omega.abs() * tf * reach
-                };
-                let fwd = if p.v >= 0.0 {
-                    p.v / map.v_max
-                } else {
-                    p.v / map.v_reverse_max
-                };
-                (
-                    [
-                        fwd.clamp(-1.0, 1.0),
-                        (p.omega / map.omega_max).clamp(-1.0, 1.0),
-                    ],
-                    (length / self.free_length).min(1.0),
-                )
-            })
-            .collect())
+        out.clear();
+        out.extend(paths.paths().iter().zip(free_time).map(|(p, &tf)| {
+            let tf = tf as f64;
+            let length = if p.v != 0.0 {
+                p.v.abs() * tf
+            } else {
+                p.omega.abs() * tf * reach
+            };
+            let fwd = if p.v >= 0.0 {
+                p.v / map.v_max
+            } else {
+                p.v / map.v_reverse_max
+            };
+            (
+                [
+                    fwd.clamp(-1.0, 1.0),
+                    (p.omega / map.omega_max).clamp(-1.0, 1.0),
+                ],
+                (length / self.free_length).min(1.0),
+            )
+        }));
+        Ok(())
     }
 
     /// The guidance force at `deflection` [1] over an encoding (see

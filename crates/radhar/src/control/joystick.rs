@@ -120,6 +120,25 @@ impl Joystick {
         hand: [f64; 2],
         motor: [f64; 2],
     ) -> Result<[f64; 2], ControlError> {
+        let held = Hand {
+            aim: [0.0; 2],
+            feedforward: hand,
+            stiffness: 0.0,
+            damping: 0.0,
+        };
+        self.step_held(dt, &held, motor).map(|s| s.motor)
+    }
+
+    /// Advances `dt` [s] with the driver's hand holding the stick (an impedance about
+    /// its aim, acting every sub-step) and the motor force [N] (clipped per axis).
+    /// Refuses NaN or infinite inputs, and a hand so stiff that the sub-steps would
+    /// be unstable, changing nothing.
+    pub fn step_held(
+        &mut self,
+        dt: f64,
+        hand: &Hand,
+        motor: [f64; 2],
+    ) -> Result<HeldStep, ControlError> {
         if !(dt.is_finite() && dt >= 0.0) {
             return Err(ControlError::BadParameter {
                 what: "dt",
@@ -127,22 +146,33 @@ impl Joystick {
                 why: "finite and ≥ 0 s",
             });
         }
-        for (what, f) in [("hand force", hand), ("motor force", motor)] {
+        for (what, f) in [
+            ("hand force", hand.feedforward),
+            ("motor force", motor),
+            ("hand aim", hand.aim),
+        ] {
             if !f.iter().all(|x| x.is_finite()) {
                 return Err(ControlError::NotFinite { what, value: f });
             }
         }
+        hand.validate(&self.params)?;
         let p = self.params;
         let lim = p.motor_limit;
         let motor = [motor[0].clamp(-lim, lim), motor[1].clamp(-lim, lim)];
         let n = (dt / p.max_step).ceil().max(1.0) as usize;
         let h = dt / n as f64;
+        let aim = [hand.aim[0] * p.travel, hand.aim[1] * p.travel];
+        let mut effort = 0.0;
         for _ in 0..n {
+            let mut f_hand = [0.0; 2];
             for a in 0..2 {
-                let f = hand[a] + motor[a] - p.stiffness * self.pos[a] - p.damping * self.vel[a];
+                f_hand[a] = hand.feedforward[a] + hand.stiffness * (aim[a] - self.pos[a])
+                    - hand.damping * self.vel[a];
+                let f = f_hand[a] + motor[a] - p.stiffness * self.pos[a] - p.damping * self.vel[a];
                 self.vel[a] += f / p.mass * h;
                 self.pos[a] += self.vel[a] * h;
             }
+            effort += f_hand[0].hypot(f_hand[1]);
             // The gate: a circular end stop that takes the outward velocity.
             let r = self.pos[0].hypot(self.pos[1]);
             if r > p.travel {
@@ -154,8 +184,65 @@ impl Joystick {
                 }
             }
         }
-        Ok(motor)
+        Ok(HeldStep {
+            motor,
+            hand_force: effort / n as f64,
+        })
     }
+}
+
+/// The driver's hand on the stick: a feed-forward force plus a spring and damper
+/// about where it aims (the arm's impedance, stiffer when it co-contracts).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hand {
+    /// Where the hand aims the stick [deflection, 1].
+    pub aim: [f64; 2],
+    /// Feed-forward force [N] (e.g. what holds the aim against the centring spring).
+    pub feedforward: [f64; 2],
+    /// Stiffness about the aim [N/m] at the tip.
+    pub stiffness: f64,
+    /// Damping [N·s/m] at the tip.
+    pub damping: f64,
+}
+
+impl Hand {
+    /// The hand that holds `aim` [1] against the stick's centring spring, with this
+    /// stiffness [N/m] and damping [N·s/m] about it.
+    pub fn holding(params: &JoystickParams, aim: [f64; 2], stiffness: f64, damping: f64) -> Self {
+        Self {
+            aim,
+            feedforward: params.holding_force(aim),
+            stiffness,
+            damping,
+        }
+    }
+
+    /// Checks the impedance against the stick: stable sub-steps (as
+    /// [`JoystickParams::validate`], with the hand's spring and damper added).
+    pub fn validate(&self, params: &JoystickParams) -> Result<(), ControlError> {
+        non_negative("hand stiffness", self.stiffness)?;
+        non_negative("hand damping", self.damping)?;
+        let wn = ((params.stiffness + self.stiffness) / params.mass).sqrt();
+        if wn * params.max_step >= 1.0
+            || (params.damping + self.damping) * params.max_step / params.mass >= 1.0
+        {
+            return Err(ControlError::BadParameter {
+                what: "hand stiffness",
+                value: self.stiffness,
+                why: "soft enough for stable 1 ms sub-steps with the stick's mass",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What a held step did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeldStep {
+    /// The motor force applied [N] (after its limit).
+    pub motor: [f64; 2],
+    /// Mean magnitude of the hand's force over the step [N]: the driver's effort.
+    pub hand_force: f64,
 }
 
 /// The map from deflection to the command (v [m/s], ω [rad/s]).
@@ -273,6 +360,38 @@ mod tests {
         assert_eq!(a.deflection(), d, "a refused step changes nothing");
         let m = a.step(1e-3, [0.0; 2], [50.0, -50.0]).unwrap();
         assert_eq!(m, [p.motor_limit, -p.motor_limit]);
+    }
+
+    #[test]
+    fn a_held_stick_yields_to_the_motor_by_the_hands_stiffness() {
+        let p = JoystickParams::default();
+        let mut j = Joystick::new(p).unwrap();
+        let (k, push) = (300.0, [0.0, 1.0]);
+        let hand = Hand::holding(&p, [0.5, 0.0], k, 2.0);
+        let mut last = HeldStep {
+            motor: [0.0; 2],
+            hand_force: 0.0,
+        };
+        for _ in 0..300 {
+            last = j.step_held(1e-2, &hand, push).unwrap();
+        }
+        // Springs in parallel: the motor's 1 N moves the stick 1 / ((100 + 300) N/m).
+        let d = j.deflection();
+        let want = 1.0 / ((p.stiffness + k) * p.travel);
+        assert!((d[0] - 0.5).abs() < 1e-6, "{d:?}");
+        assert!((d[1] - want).abs() < 1e-6, "{d:?} vs {want}");
+        // The hand then pushes back with the spring's share, on top of holding 0.5.
+        let f = (p.holding_force([0.5, 0.0])[0]).hypot(k * want * p.travel);
+        assert!(
+            (last.hand_force - f).abs() < 1e-6,
+            "{} vs {f}",
+            last.hand_force
+        );
+        let stiff = Hand::holding(&p, [0.5, 0.0], 1e6, 0.0);
+        assert!(j.step_held(1e-2, &stiff, push).is_err());
+        let nan = Hand::holding(&p, [f64::NAN, 0.0], k, 0.0);
+        assert!(j.step_held(1e-2, &nan, push).is_err());
+        assert_eq!(j.deflection(), d, "a refused step changes nothing");
     }
 
     #[test]

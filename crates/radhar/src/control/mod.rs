@@ -20,7 +20,7 @@ pub mod limiter;
 pub mod visual;
 
 pub use haptic::{GuidanceForce, HapticGuidance};
-pub use joystick::{Joystick, JoystickMap, JoystickParams};
+pub use joystick::{Hand, HeldStep, Joystick, JoystickMap, JoystickParams};
 pub use limiter::{LimitReason, Limited, SafetyLimiter};
 
 /// Errors of shared control; the control loop gets them as values, never as panics.

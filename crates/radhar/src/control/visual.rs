@@ -48,6 +48,58 @@ pub fn sector_lengths(
     Ok(out)
 }
 
+/// What a screen of sector lengths (from [`sector_lengths`]) says of each path, as a
+/// viewer reads it: the time [s] along the path before its point leaves the free
+/// reach shown for its bearing, the lengths read `scale` [1] times as long as shown,
+/// checked every `step` [s]; the horizon where it never leaves. Sectors that show
+/// nothing (0) limit nothing, and neither does the screen for turns on the spot.
+/// `out` is replaced (its allocation reused).
+pub fn shown_free_time(
+    paths: &PathSet,
+    sectors: &[f64],
+    scale: f64,
+    step: f64,
+    out: &mut Vec<f32>,
+) -> Result<(), ControlError> {
+    if sectors.is_empty() || sectors.len() > MAX_SECTORS {
+        return Err(ControlError::BadParameter {
+            what: "sectors",
+            value: sectors.len() as f64,
+            why: "from 1 to 3600",
+        });
+    }
+    if let Some(bad) = sectors.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+        return Err(ControlError::BadParameter {
+            what: "sector length",
+            value: *bad,
+            why: "finite and ≥ 0 m",
+        });
+    }
+    super::positive("scale", scale)?;
+    super::positive("step", step)?;
+    let n = sectors.len();
+    let width = std::f64::consts::TAU / n as f64;
+    out.clear();
+    out.extend(paths.paths().iter().map(|p| {
+        if p.v == 0.0 {
+            return p.horizon as f32;
+        }
+        let mut t = step;
+        while t <= p.horizon + 1e-9 {
+            let at = p.pose_at(t.min(p.horizon));
+            let reach = at.x.hypot(at.y);
+            let s = (((at.y.atan2(at.x) + std::f64::consts::PI) / width) as usize).min(n - 1);
+            let shown = sectors[s];
+            if shown > 0.0 && reach > shown * scale {
+                return (t - step) as f32;
+            }
+            t += step;
+        }
+        p.horizon as f32
+    }));
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -90,5 +142,28 @@ mod tests {
             Err(ControlError::BadFreeTime { index: 3, .. })
         ));
         assert!(sector_lengths(&paths, &free[1..], 12).is_err());
+
+        // Read back, the screen stops the paths into the wall before it, leaves the
+        // ones behind free, and reading it as longer frees more.
+        let mut read = Vec::new();
+        shown_free_time(&paths, &walled, 1.0, 0.1, &mut read).unwrap();
+        let ahead = paths
+            .paths()
+            .iter()
+            .position(|p| p.v == 1.0 && p.omega == 0.0)
+            .unwrap();
+        assert!(read[ahead] > 0.8 && read[ahead] < 1.45, "{}", read[ahead]);
+        for (k, p) in paths.paths().iter().enumerate() {
+            if p.v < 0.0 && p.omega == 0.0 {
+                assert_eq!(read[k], p.horizon as f32);
+            }
+        }
+        let mut longer = Vec::new();
+        shown_free_time(&paths, &walled, 1.3, 0.1, &mut longer).unwrap();
+        assert!(longer[ahead] > read[ahead]);
+        assert!(read.iter().zip(&longer).all(|(a, b)| a <= b));
+        assert!(shown_free_time(&paths, &[], 1.0, 0.1, &mut read).is_err());
+        assert!(shown_free_time(&paths, &[f64::NAN], 1.0, 0.1, &mut read).is_err());
+        assert!(shown_free_time(&paths, &walled, 0.0, 0.1, &mut read).is_err());
     }
 }

@@ -9,6 +9,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::control::{Hand, JoystickParams};
 use crate::geometry::{Point, Pose2};
 use crate::grid::GridSpec;
 use crate::paths::PathSet;
@@ -75,6 +76,30 @@ pub struct DriverParams {
     pub max_left: f64,
     /// Times the driver lets the left arm hang outside the chair: [t0, t1] [s].
     pub arm_out: Vec<[f64; 2]>,
+    /// On a haptic stick: the hand's stiffness about where it aims [N/m at the tip],
+    /// how little a guidance force moves it.
+    pub hand_stiffness: f64,
+    /// The hand's damping on the stick [N·s/m at the tip].
+    pub hand_damping: f64,
+    /// How far the driver goes along with a guidance force it does not fight [1]: it
+    /// moves its aim by this share of how far the force pushes the stick (0: it
+    /// yields only as its grip gives).
+    pub compliance: f64,
+    /// When the stick is pushed further than this from where the driver aims
+    /// [deflection, 1], the driver disagrees with the guidance and fights it.
+    pub fight_deflection: f64,
+    /// Factor on the hand's stiffness while it fights (co-contraction) [1].
+    pub fight_gain: f64,
+    /// How the driver loses track of where the chair is while it drives where it
+    /// cannot look (backwards, not looking back): the standard deviation its belief
+    /// of the position [m] and heading [rad] drifts by, per √m driven unseen. Where
+    /// it sees its way again, the belief comes back with a time constant of 1 s.
+    pub blind_drift: f64,
+    /// Glances per second at the visual-guidance screen [Hz].
+    pub screen_rate: f64,
+    /// Error of reading lengths off the screen [1]: standard deviation of the log of
+    /// read / shown, drawn per glance.
+    pub screen_noise: f64,
 }
 
 impl Default for DriverParams {
@@ -104,6 +129,21 @@ impl Default for DriverParams {
             joystick_range: 1.0,
             max_left: 1.0,
             arm_out: Vec::new(),
+            // Arm endpoint stiffness holding a posture is a few hundred N/m
+            // (Mussa-Ivaldi, Hogan & Bizzi 1985); a relaxed grip on a small stick is
+            // taken at the low end.
+            hand_stiffness: 200.0,
+            hand_damping: 2.0,
+            compliance: 0.5,
+            fight_deflection: 0.25,
+            // Co-contraction raises arm stiffness two- to several-fold (Gomi & Osu
+            // 1998).
+            fight_gain: 3.0,
+            // Not from a study: chosen so that 2 m driven backwards unseen leaves
+            // about ±7 cm, the order of the elevator's 10 cm on each side.
+            blind_drift: 0.05,
+            screen_rate: 1.0,
+            screen_noise: 0.2,
         }
     }
 }
@@ -146,7 +186,9 @@ impl DriverParams {
                 tremor_hz: 5.0,
                 ..d
             },
+            // Spasticity raises muscle tone: a stiffer hand on the stick.
             "spastic" => Self {
+                hand_stiffness: 400.0,
                 spasm_rate: 0.4,
                 spasm_amplitude: 0.7,
                 hand_omega: 18.0,
@@ -359,6 +401,10 @@ pub struct DriverModel {
     back_off_dir: f64,
     /// The way it last meant to drive (+1 forward, −1 back).
     going: f64,
+    /// It disagrees with the haptic guidance and fights it.
+    fighting: bool,
+    /// Error of where it believes the chair is: [x [m], y [m], θ [rad]], world frame.
+    belief: [f64; 3],
 }
 
 impl DriverModel {
@@ -387,6 +433,8 @@ impl DriverModel {
             back_off_until: -1.0,
             back_off_dir: -1.0,
             going: 1.0,
+            fighting: false,
+            belief: [0.0; 3],
         }
     }
 
@@ -507,6 +555,13 @@ impl DriverModel {
             out[0] += p.tremor_amplitude * (w + self.tremor_phase[0]).sin();
             out[1] += p.tremor_amplitude * (w + self.tremor_phase[1]).sin();
         }
+        self.within_reach(out)
+    }
+
+    /// `aim` [deflection, 1] cut to where the hand can reach.
+    fn within_reach(&self, aim: [f64; 2]) -> [f64; 2] {
+        let p = &self.params;
+        let mut out = aim;
         let mag = out[0].hypot(out[1]);
         let lim = p.joystick_range.min(1.0);
         if mag > lim {
@@ -514,6 +569,64 @@ impl DriverModel {
         }
         out[1] = out[1].min(p.max_left);
         [out[0].clamp(-1.0, 1.0), out[1].clamp(-1.0, 1.0)]
+    }
+
+    /// The hand on a haptic stick at deflection `at` [1] that the motor pushes with
+    /// `motor` [N], when it aims at `aim` [1] (from [`DriverModel::hand`]). Pushed
+    /// further than `fight_deflection` from its aim, the driver fights: its grip
+    /// stiffens by `fight_gain` and it holds its aim. Otherwise it goes along with
+    /// the force by `compliance`.
+    pub fn hold(
+        &mut self,
+        aim: [f64; 2],
+        at: [f64; 2],
+        motor: [f64; 2],
+        stick: &JoystickParams,
+    ) -> Hand {
+        let p = &self.params;
+        self.fighting = (at[0] - aim[0]).hypot(at[1] - aim[1]) > p.fight_deflection;
+        let (k, follow) = if self.fighting {
+            (p.hand_stiffness * p.fight_gain, 0.0)
+        } else {
+            (p.hand_stiffness, p.compliance)
+        };
+        // How far the force alone moves the stick against both springs [1].
+        let give = (stick.stiffness + k) * stick.travel;
+        let aim = self.within_reach([
+            aim[0] + follow * motor[0] / give,
+            aim[1] + follow * motor[1] / give,
+        ]);
+        Hand::holding(stick, aim, k, p.hand_damping)
+    }
+
+    /// Follows the chair's motion at `v` [m/s] over `dt` [s]: driving where it cannot
+    /// look, its belief of the pose drifts ([`DriverParams::blind_drift`]).
+    pub fn track(&mut self, v: f64, dt: f64) {
+        let blind = !self.params.look_back && v < -0.01;
+        if blind && self.params.blind_drift > 0.0 {
+            let s = self.params.blind_drift * (v.abs() * dt).sqrt();
+            for e in &mut self.belief {
+                let n: f64 = StandardNormal.sample(&mut self.rng);
+                *e += s * n;
+            }
+        } else if self.belief != [0.0; 3] {
+            let k = (-dt).exp();
+            self.belief.iter_mut().for_each(|e| *e *= k);
+        }
+    }
+
+    /// Where it believes the chair is, at the true pose `pose`.
+    pub fn believed(&self, pose: Pose2) -> Pose2 {
+        Pose2 {
+            x: pose.x + self.belief[0],
+            y: pose.y + self.belief[1],
+            theta: wrap(pose.theta + self.belief[2]),
+        }
+    }
+
+    /// Whether it is fighting the haptic guidance.
+    pub fn fighting(&self) -> bool {
+        self.fighting
     }
 
     /// Scores every path and returns the best: (index, command [m/s, rad/s]).

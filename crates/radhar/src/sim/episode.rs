@@ -5,11 +5,14 @@ use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 use crate::collision::{CollisionTable, QueryScratch};
-use crate::control::{LimitReason, SafetyLimiter};
+use crate::control::{
+    visual, HapticGuidance, Joystick, JoystickMap, JoystickParams, LimitReason, SafetyLimiter,
+};
 use crate::geometry::{point_segment_distance, Footprint, Point, Pose2};
-use crate::grid::Occupancy;
+use crate::grid::{Occupancy, TimedCell};
 use crate::recognition::{FilterStatus, PlanFilter, TransitionPrior, UserModel};
 
 use super::chair::{wrap, ChairParams, ChairState};
@@ -52,6 +55,63 @@ pub struct EpisodeConfig {
     pub limiter: SafetyLimiter,
     /// Plan-based assistance (policy `plan_assist`).
     pub assist: PlanAssist,
+    /// The haptic stick (policy `haptic`).
+    pub joystick: JoystickParams,
+    /// The haptic guidance's force (policy `haptic`).
+    pub haptic: HapticGuidance,
+    /// The visual-guidance screen (policy `visual`).
+    pub screen: Screen,
+    /// The people around the chair as timed obstacles (every policy but `none`).
+    pub prediction: Prediction,
+}
+
+/// The visual-guidance screen: the free reach around the chair
+/// ([`crate::control::visual::sector_lengths`]), as the driver reads it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Screen {
+    /// Directions drawn around the chair [1].
+    pub sectors: usize,
+    /// Time step at which the reader follows a path against the drawn reach [s].
+    pub step: f64,
+}
+
+impl Default for Screen {
+    /// 72 directions of 5°, paths followed every 0.1 s.
+    fn default() -> Self {
+        Self {
+            sectors: 72,
+            step: 0.1,
+        }
+    }
+}
+
+/// The people around the chair as the collision engine's timed obstacles: each
+/// walking person's disc at its position predicted at constant velocity, one time
+/// window after another. A disc is marked by its rim's cells (a footprint cannot
+/// reach its inside without crossing the rim, the disc being narrower than the chair),
+/// grown by half the walk within its window. Standing people are left to the scans.
+/// The positions and velocities are the simulator's own: a perfect tracker.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Prediction {
+    /// How far ahead people are predicted [s] (0: not at all).
+    pub horizon: f64,
+    /// Length of one window [s].
+    pub window: f64,
+    /// Room added round each person [m].
+    pub margin: f64,
+}
+
+impl Default for Prediction {
+    /// 3 s ahead in windows of 0.4 s, 5 cm of room.
+    fn default() -> Self {
+        Self {
+            horizon: 3.0,
+            window: 0.4,
+            margin: 0.05,
+        }
+    }
 }
 
 /// Plan-based assistance: the driver's command blended with the command of the plan
@@ -60,48 +120,169 @@ pub struct EpisodeConfig {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlanAssist {
-    /// Level of autonomy [1]: 0 = advice only (the driver's command), 1 = the chair
-    /// drives the recognised plan when it is sure of it.
-    pub autonomy: f64,
+    /// Level of autonomy [1] for every driver, when set: 0 = advice only (the
+    /// driver's command), 1 = the chair drives the recognised plan when it is sure of
+    /// it. Unset, the level is the driver's own from `levels`.
+    pub autonomy: Option<f64>,
+    /// Level of autonomy per driver [1], by the driver's name; drivers not named get
+    /// [`DEFAULT_AUTONOMY`]. The defaults give more to those who need more help.
+    pub levels: std::collections::BTreeMap<String, f64>,
     /// The recognition's user model.
     pub user_model: UserModel,
     /// The recognition's transition prior.
     pub prior: TransitionPrior,
 }
 
+/// Level of autonomy of a driver that [`PlanAssist::levels`] does not name [1].
+pub const DEFAULT_AUTONOMY: f64 = 0.5;
+
+impl PlanAssist {
+    /// The level of autonomy for the driver named `driver` [1].
+    pub fn autonomy_for(&self, driver: &str) -> f64 {
+        self.autonomy
+            .or_else(|| self.levels.get(driver).copied())
+            .unwrap_or(DEFAULT_AUTONOMY)
+    }
+}
+
 impl Default for PlanAssist {
     fn default() -> Self {
+        // A chosen starting point per group, not fitted: an expert wants advice,
+        // drivers who cannot steer well or miss what is around them more help.
+        let levels = [
+            ("expert", 0.2),
+            ("starter", 0.6),
+            ("tremor", 0.5),
+            ("spastic", 0.6),
+            ("reduced_range", 0.5),
+            ("no_left_turn", 0.7),
+            ("ignores_people", 0.6),
+            ("inattentive", 0.6),
+            ("no_look_back", 0.4),
+        ];
         Self {
-            autonomy: 0.5,
+            autonomy: None,
+            levels: levels.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
             user_model: UserModel::default(),
             prior: TransitionPrior::default(),
         }
     }
 }
 
-/// Shared-control policies an episode can run (the shared-control issue goes on:
-/// plan-based assistance and guidance are not here yet).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Policy {
-    /// The joystick drives.
-    #[default]
-    None,
-    /// The safety limiter ([`SafetyLimiter`]) on the joystick's command; with stale
-    /// perception it brakes the chair to a stop.
-    SafetyLimiter,
-    /// Plan-based assistance ([`PlanAssist`]), then the safety limiter.
-    PlanAssist,
+/// The shared-control policy of an episode: a combination of components, named in
+/// configurations and logs by their names joined with `+` (`none` for none), e.g.
+/// `haptic+safety_limiter`.
+///
+/// * `safety_limiter`: [`SafetyLimiter`] on the command; with stale perception or an
+///   invalid command it brakes the chair to a stop;
+/// * `plan_assist`: [`PlanAssist`], the command blended toward the recognised plan,
+///   always followed by the safety limiter;
+/// * `haptic`: the joystick is a haptic stick ([`crate::control::Joystick`]) whose
+///   motor pushes with [`HapticGuidance`]; the driver's hand holds it with its own
+///   impedance ([`DriverParams::hand_stiffness`]);
+/// * `visual`: a screen shows the free reach around the chair
+///   ([`crate::control::visual`]); the driver reads it ([`DriverParams::screen_rate`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Policy {
+    /// The safety limiter.
+    pub safety_limiter: bool,
+    /// Plan-based assistance (implies the safety limiter).
+    pub plan_assist: bool,
+    /// Haptic guidance on the joystick.
+    pub haptic: bool,
+    /// Visual guidance on a screen.
+    pub visual: bool,
 }
 
+/// The component names, in the order [`Policy::name`] writes them.
+pub const POLICY_COMPONENTS: [&str; 4] = ["plan_assist", "haptic", "visual", "safety_limiter"];
+
 impl Policy {
-    /// Name, as in configurations and logs.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Policy::None => "none",
-            Policy::SafetyLimiter => "safety_limiter",
-            Policy::PlanAssist => "plan_assist",
+    /// No assistance: the joystick drives.
+    pub const NONE: Self = Self {
+        safety_limiter: false,
+        plan_assist: false,
+        haptic: false,
+        visual: false,
+    };
+    /// The safety limiter alone.
+    pub const SAFETY_LIMITER: Self = Self {
+        safety_limiter: true,
+        ..Self::NONE
+    };
+    /// Plan-based assistance (with the safety limiter).
+    pub const PLAN_ASSIST: Self = Self {
+        plan_assist: true,
+        ..Self::NONE
+    };
+
+    /// Whether the command passes the safety limiter.
+    pub fn limits(&self) -> bool {
+        self.safety_limiter || self.plan_assist
+    }
+
+    fn flags(&self) -> [bool; 4] {
+        [
+            self.plan_assist,
+            self.haptic,
+            self.visual,
+            self.safety_limiter,
+        ]
+    }
+
+    /// Name, as in configurations and logs: the components joined by `+`, or `none`.
+    pub fn name(&self) -> String {
+        let on: Vec<&str> = POLICY_COMPONENTS
+            .iter()
+            .zip(self.flags())
+            .filter(|(_, f)| *f)
+            .map(|(n, _)| *n)
+            .collect();
+        if on.is_empty() {
+            "none".into()
+        } else {
+            on.join("+")
         }
+    }
+
+    /// Parses a name (components in any order, each at most once).
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut p = Self::NONE;
+        if text.trim() == "none" {
+            return Ok(p);
+        }
+        for part in text.split('+').map(str::trim) {
+            let slot = match part {
+                "plan_assist" => &mut p.plan_assist,
+                "haptic" => &mut p.haptic,
+                "visual" => &mut p.visual,
+                "safety_limiter" => &mut p.safety_limiter,
+                _ => {
+                    return Err(format!(
+                        "unknown policy component {part:?} in {text:?} (none, or any of {} joined by +)",
+                        POLICY_COMPONENTS.join(", ")
+                    ))
+                }
+            };
+            if *slot {
+                return Err(format!("policy component {part:?} given twice in {text:?}"));
+            }
+            *slot = true;
+        }
+        Ok(p)
+    }
+}
+
+impl serde::Serialize for Policy {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Policy {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        Policy::parse(&text).map_err(serde::de::Error::custom)
     }
 }
 
@@ -119,9 +300,13 @@ impl Default for EpisodeConfig {
             driver: DriverParams::default(),
             nav_resolution: 0.05,
             nav_clearance: 0.3,
-            policy: Policy::None,
+            policy: Policy::NONE,
             limiter: SafetyLimiter::default(),
             assist: PlanAssist::default(),
+            joystick: JoystickParams::default(),
+            haptic: HapticGuidance::default(),
+            screen: Screen::default(),
+            prediction: Prediction::default(),
         }
     }
 }
@@ -242,6 +427,13 @@ pub struct StepOutput {
     pub joystick: [f64; 2],
     /// The joystick's command [m/s, rad/s].
     pub user_command: [f64; 2],
+    /// Where the driver's hand aims the stick [forward, turn], [−1, 1]: the
+    /// deflection itself unless a haptic motor pushes it.
+    pub aim: [f64; 2],
+    /// The driver's hand force on the stick [N] (mean over the tick).
+    pub hand_force: f64,
+    /// The haptic guidance's motor force [N] (forward, turn); 0 without `haptic`.
+    pub guidance_force: [f64; 2],
     /// The executed command [m/s, rad/s].
     pub command: [f64; 2],
     /// The plan the driver model means (index into the path set; −1 none, or when
@@ -250,7 +442,8 @@ pub struct StepOutput {
     /// Observed posture.
     pub posture: Option<Posture>,
     /// Collision-free time of every path on the scan-built local grid [s], with the
-    /// observed posture's footprint, at the start of the tick.
+    /// observed posture's footprint, at the start of the tick; with a policy, the
+    /// walking people at their predicted positions count too ([`Prediction`]).
     pub free_time: Vec<f32>,
     /// Occupied cells of that local grid.
     pub occupied_cells: usize,
@@ -287,6 +480,47 @@ pub struct Metrics {
     pub jerk_rms: f64,
     /// Goals reached.
     pub goals_reached: usize,
+    /// The driver's effort: mean hand force on the joystick [N] (the force that
+    /// holds the deflection against the centring spring, plus what it takes against
+    /// a haptic motor).
+    pub effort: f64,
+    /// Mean haptic guidance force [N].
+    pub guidance_force: f64,
+    /// Mean distance between the command the driver aims at and the executed one
+    /// [1], each axis as a share of the chair's limit.
+    pub disagreement: f64,
+    /// Times the assistance began to intervene: to change the command by more than
+    /// [`INTERVENTION`] or to push the stick harder than [`INTERVENTION`] × its
+    /// largest force.
+    pub interventions: u32,
+    /// Time spent intervening [s].
+    pub intervention_time: f64,
+    /// Mean strength of the interventions [1]: the larger of the command's change and
+    /// the guidance force as a share of its largest, over the ticks intervening.
+    pub intervention_strength: f64,
+    /// Share of ticks on which the recognition's most likely plan is the one the
+    /// driver means [1]; `None` when the policy recognises nothing.
+    pub recognition_top1: Option<f64>,
+    /// Mean posterior probability of the plan the driver means [1]; `None` likewise.
+    pub recognition_mass: Option<f64>,
+}
+
+/// Threshold of an intervention [1] (see [`Metrics::interventions`]).
+pub const INTERVENTION: f64 = 0.05;
+
+/// Sums behind the per-tick means of [`Metrics`].
+#[derive(Debug, Clone, Copy, Default)]
+struct Sums {
+    ticks: u64,
+    effort: f64,
+    force: f64,
+    disagreement: f64,
+    intervening: bool,
+    intervention_ticks: u64,
+    strength: f64,
+    recognised: u64,
+    top1: u64,
+    mass: f64,
 }
 
 /// A scenario stepped with a driver at a fixed tick.
@@ -322,6 +556,7 @@ pub struct Episode {
     dt: f64,
     rng_scan: ChaCha8Rng,
     rng_odom: ChaCha8Rng,
+    rng_screen: ChaCha8Rng,
     grid: LocalGridBuilder,
     occ: Occupancy,
     scratch: QueryScratch,
@@ -338,9 +573,25 @@ pub struct Episode {
     assist_stopped: bool,
     stale: bool,
     metrics: Metrics,
+    sums: Sums,
     jerk_sum: f64,
     prev_accel: f64,
+    /// The haptic stick, its map to commands and the guidance's encoding.
+    stick: Joystick,
+    stick_map: JoystickMap,
+    encoding: Vec<([f64; 2], f64)>,
+    /// The screen as last drawn [m per sector] and read [s per path].
+    screen: Vec<f64>,
+    screen_free: Vec<f32>,
+    next_glance: f64,
+    /// Timed cells of the people's predicted positions.
+    timed: Vec<TimedCell>,
+    /// (t [s], x [m], y [m], θ [rad]) every [`TRAJECTORY_PERIOD`].
+    trajectory: Vec<[f64; 4]>,
 }
+
+/// The period at which an episode keeps its trajectory [s].
+pub const TRAJECTORY_PERIOD: f64 = 0.1;
 
 impl Episode {
     /// The paper's 1000 paths, the default chair upright and with the left arm out,
@@ -401,13 +652,8 @@ impl Episode {
             .limiter
             .validate()
             .map_err(|e| SimError::Config(format!("limiter.{e}")))?;
-        let filter = if config.policy == Policy::PlanAssist {
-            if !(0.0..=1.0).contains(&config.assist.autonomy) {
-                return Err(SimError::Config(format!(
-                    "assist.autonomy {} must be in [0, 1]",
-                    config.assist.autonomy
-                )));
-            }
+        validate_assistance(&config)?;
+        let filter = if config.policy.plan_assist {
             Some(
                 PlanFilter::new(
                     table.paths(),
@@ -434,7 +680,25 @@ impl Episode {
         };
         let start = scenario.start;
         let n = table.len();
+        let lim = config.chair;
+        let stick = Joystick::new(config.joystick)
+            .map_err(|e| SimError::Config(format!("joystick.{e}")))?;
         let mut ep = Self {
+            stick,
+            stick_map: JoystickMap {
+                dead_zone: 0.0,
+                exponent: 1.0,
+                v_max: lim.v_max,
+                v_reverse_max: lim.v_reverse_max,
+                omega_max: lim.omega_max,
+            },
+            encoding: Vec::with_capacity(n),
+            screen: Vec::new(),
+            screen_free: vec![0.0; n],
+            next_glance: 0.0,
+            timed: Vec::new(),
+            trajectory: vec![[0.0, start.x, start.y, start.theta]],
+            sums: Sums::default(),
             scanners: config.scanners.iter().cloned().map(Scanner::new).collect(),
             people: scenario.people.iter().map(Person::new).collect(),
             driver: DriverModel::new(config.driver.clone(), stream(3)),
@@ -445,6 +709,7 @@ impl Episode {
             dt: 1.0 / config.tick_hz,
             rng_scan: stream(1),
             rng_odom: stream(2),
+            rng_screen: stream(4),
             grid: LocalGridBuilder::new(spec),
             occ: Occupancy::empty(&spec),
             scratch: QueryScratch::default(),
@@ -575,6 +840,17 @@ impl Episode {
         } else {
             0.0
         };
+        let s = &self.sums;
+        let mean = |x: f64, n: u64| if n > 0 { x / n as f64 } else { 0.0 };
+        m.effort = mean(s.effort, s.ticks);
+        m.guidance_force = mean(s.force, s.ticks);
+        m.disagreement = mean(s.disagreement, s.ticks);
+        m.intervention_time = s.intervention_ticks as f64 * self.dt;
+        m.intervention_strength = mean(s.strength, s.intervention_ticks);
+        if self.filter.is_some() {
+            m.recognition_top1 = Some(mean(s.top1 as f64, s.recognised));
+            m.recognition_mass = Some(mean(s.mass, s.recognised));
+        }
         m
     }
 
@@ -657,22 +933,29 @@ impl Episode {
                 .map(|s| s.scan.cloud()),
             &mut self.occ,
         );
+        let assisted = self.config.policy != Policy::NONE;
+        if assisted {
+            self.predict_people();
+        }
         out.free_time.resize(self.table.len(), 0.0);
         self.table
             .query(&self.occ, fp, &mut self.scratch, &mut out.free_time)
             .expect("the grid and the output fit the table");
 
         // The driver.
-        let joystick = match input.joystick {
+        let aim = match input.joystick {
             Some(u) => u,
             None => {
                 if self.driver.decision_due(t) {
+                    if self.config.policy.visual {
+                        self.read_screen(t, &out.free_time);
+                    }
                     self.driver_sees(fp);
                     let goal = self.goal;
                     self.field(goal);
                     let view = DriverView {
                         t,
-                        pose,
+                        pose: self.driver.believed(pose),
                         goal: &self.scenario.goals[goal],
                         field: self.fields[goal].as_ref().expect("built"),
                         paths: self.table.paths(),
@@ -684,20 +967,69 @@ impl Episode {
                 self.driver.hand(t, self.dt)
             }
         };
-        let user = [
-            if joystick[0] >= 0.0 {
-                joystick[0] * lim.v_max
-            } else {
-                joystick[0] * lim.v_reverse_max
-            },
-            joystick[1] * lim.omega_max,
-        ];
+        // The haptic stick: the guidance's motor pushes it, the driver's hand holds
+        // it. Never on old data: with stale perception the motor lets go.
+        let mut motor = [0.0; 2];
+        if self.config.policy.haptic && !stale {
+            let reach = self.footprints[fp].radius();
+            if self
+                .config
+                .haptic
+                .encode_into(
+                    self.table.paths(),
+                    &out.free_time,
+                    &self.stick_map,
+                    reach,
+                    &mut self.encoding,
+                )
+                .is_ok()
+            {
+                let at = match input.joystick {
+                    Some(u) => u,
+                    None => self.stick.deflection(),
+                };
+                motor = self.config.haptic.force(at, &self.encoding).force;
+            }
+        }
+        let (joystick, hand_force) = if self.config.policy.haptic && input.joystick.is_none() {
+            let hand = self
+                .driver
+                .hold(aim, self.stick.deflection(), motor, &self.config.joystick);
+            let step = self
+                .stick
+                .step_held(self.dt, &hand, motor)
+                .expect("hand and motor checked when the episode was made");
+            motor = step.motor;
+            (self.stick.deflection(), step.hand_force)
+        } else {
+            let f = self.config.joystick.holding_force(aim);
+            (aim, f[0].hypot(f[1]))
+        };
+        let to_command = |u: [f64; 2]| {
+            [
+                if u[0] >= 0.0 {
+                    u[0] * lim.v_max
+                } else {
+                    u[0] * lim.v_reverse_max
+                },
+                u[1] * lim.omega_max,
+            ]
+        };
+        let user = to_command(joystick);
+        let meant = to_command(aim);
         let mut command = input.command.unwrap_or(user);
         if let Some(f) = self.filter.as_mut() {
             // Blend toward the recognised plan by how sure the recognition is.
             let sure = match f.update(joystick, &out.free_time, self.dt) {
                 Ok(FilterStatus::Updated) => {
                     let k = f.most_likely();
+                    let intended = self.driver.intended_plan();
+                    if input.joystick.is_none() && intended >= 0 {
+                        let s = &mut self.sums;
+                        s.recognised += 1;
+                        s.top1 += (k as i32 == intended) as u64;
+                        s.mass += f.posterior()[intended as usize];
+                    }
                     Some((k, f.posterior()[k]))
                 }
                 _ => None,
@@ -708,14 +1040,14 @@ impl Episode {
                     plan.v.clamp(-lim.v_reverse_max, lim.v_max),
                     plan.omega.clamp(-lim.omega_max, lim.omega_max),
                 ];
-                let w = self.config.assist.autonomy * p;
+                let w = self.config.assist.autonomy_for(&self.config.driver.name) * p;
                 command = [
                     (1.0 - w) * command[0] + w * target[0],
                     (1.0 - w) * command[1] + w * target[1],
                 ];
             }
         }
-        if self.config.policy != Policy::None {
+        if self.config.policy.limits() {
             // Never on old data: stale perception brakes (the chair's own braking
             // limits take it to a stop); otherwise only what can stop in time.
             let (limited, why) = if stale {
@@ -744,6 +1076,9 @@ impl Episode {
             self.assist_stopped = stopping;
             command = limited;
         }
+
+        self.account(meant, command, hand_force, motor);
+        self.driver.track(self.chair.v, self.dt);
 
         // Drive.
         let chair_params = self.config.chair;
@@ -853,6 +1188,9 @@ impl Episode {
         out.velocity = [self.chair.v, self.chair.omega];
         out.joystick = joystick;
         out.user_command = user;
+        out.aim = aim;
+        out.hand_force = hand_force;
+        out.guidance_force = motor;
         out.command = command;
         out.intended_plan = if input.joystick.is_some() {
             -1
@@ -864,7 +1202,133 @@ impl Episode {
         out.perception_stale = self.stale;
         out.clearance = clearance;
         out.goal = self.goal;
+        let every = ((TRAJECTORY_PERIOD * self.config.tick_hz).round() as u64).max(1);
+        if self.tick.is_multiple_of(every) || self.status.is_terminal() {
+            self.trajectory.push([t1, now.x, now.y, now.theta]);
+        }
         self.status
+    }
+
+    /// Adds a tick to the per-tick means: what the driver meant and what was executed
+    /// [m/s, rad/s], its hand force and the guidance force [N].
+    fn account(&mut self, meant: [f64; 2], executed: [f64; 2], hand: f64, motor: [f64; 2]) {
+        let lim = &self.config.chair;
+        let dv = (meant[0] - executed[0]) / lim.v_max.max(lim.v_reverse_max);
+        let dw = (meant[1] - executed[1]) / lim.omega_max;
+        let change = dv.hypot(dw);
+        let force = motor[0].hypot(motor[1]);
+        let push = if self.config.haptic.max_force > 0.0 {
+            force / self.config.haptic.max_force
+        } else {
+            0.0
+        };
+        let s = &mut self.sums;
+        s.ticks += 1;
+        s.effort += hand;
+        s.force += force;
+        s.disagreement += change;
+        let intervening = change > INTERVENTION || push > INTERVENTION;
+        if intervening {
+            if !s.intervening {
+                self.metrics.interventions += 1;
+            }
+            s.intervention_ticks += 1;
+            s.strength += change.max(push);
+        }
+        s.intervening = intervening;
+    }
+
+    /// The timed cells of the people's predicted positions on the last tick's local
+    /// grid (empty under policy `none`).
+    pub fn predicted_cells(&self) -> &[TimedCell] {
+        &self.timed
+    }
+
+    /// The trajectory of the true pose: (t [s], x [m], y [m], θ [rad]) every
+    /// [`TRAJECTORY_PERIOD`] from the start, and at the end.
+    pub fn trajectory(&self) -> &[[f64; 4]] {
+        &self.trajectory
+    }
+
+    /// Marks the walking people at their predicted positions as timed cells of the
+    /// local grid (see [`Prediction`]).
+    fn predict_people(&mut self) {
+        self.timed.clear();
+        let pr = self.config.prediction;
+        let spec = *self.table.spec();
+        let pose = self.chair.pose;
+        let (sin, cos) = (-pose.theta).sin_cos();
+        let windows = if pr.horizon > 0.0 {
+            (pr.horizon / pr.window).ceil() as usize
+        } else {
+            0
+        };
+        for p in &self.people {
+            let speed = p.vel[0].hypot(p.vel[1]);
+            if speed < 0.05 {
+                continue;
+            }
+            let q = pose.inverse_transform(p.pos);
+            let v = [
+                cos * p.vel[0] - sin * p.vel[1],
+                sin * p.vel[0] + cos * p.vel[1],
+            ];
+            for w in 0..windows {
+                let t0 = w as f64 * pr.window;
+                let t1 = ((w + 1) as f64 * pr.window).min(pr.horizon);
+                let tm = 0.5 * (t0 + t1);
+                let c = [q[0] + v[0] * tm, q[1] + v[1] * tm];
+                let r = p.radius + 0.5 * speed * (t1 - t0) + pr.margin;
+                // Rim points at most half a cell apart.
+                let n =
+                    ((std::f64::consts::TAU * r / (0.5 * spec.resolution)).ceil() as usize).max(8);
+                let mut last = u32::MAX;
+                for k in 0..n {
+                    let (sa, ca) = (std::f64::consts::TAU * k as f64 / n as f64).sin_cos();
+                    if let Some(cell) = spec.cell_of([c[0] + r * ca, c[1] + r * sa]) {
+                        if cell != last {
+                            self.timed.push(TimedCell {
+                                cell,
+                                t0: t0 as f32,
+                                t1: t1 as f32,
+                            });
+                            last = cell;
+                        }
+                    }
+                }
+            }
+        }
+        self.occ
+            .set_timed(&self.timed)
+            .expect("cells of the grid's own spec, ordered windows");
+    }
+
+    /// The driver glances at the screen when due: the free reach the chair's
+    /// perception `free_time` [s] shows, read with an error per glance, turned back
+    /// into each plan's free time ([`visual::shown_free_time`]).
+    fn read_screen(&mut self, t: f64, free_time: &[f32]) {
+        if t + 1e-9 < self.next_glance {
+            return;
+        }
+        self.next_glance = t + 1.0 / self.config.driver.screen_rate;
+        let sc = self.config.screen;
+        let n: f64 = StandardNormal.sample(&mut self.rng_screen);
+        let scale = (self.config.driver.screen_noise * n).exp();
+        let shown =
+            visual::sector_lengths(self.table.paths(), free_time, sc.sectors).and_then(|lengths| {
+                self.screen = lengths;
+                visual::shown_free_time(
+                    self.table.paths(),
+                    &self.screen,
+                    scale,
+                    sc.step,
+                    &mut self.screen_free,
+                )
+            });
+        if shown.is_err() {
+            // Nothing on the screen: the driver has its own eyes only.
+            self.screen_free.iter_mut().for_each(|x| *x = f32::INFINITY);
+        }
     }
 
     /// The driver's own view: rays from its head over what it can see, against the
@@ -917,6 +1381,12 @@ impl Episode {
         self.table
             .query(&self.eye_occ, fp, &mut self.scratch, &mut self.driver_free)
             .expect("the grid and the output fit the table");
+        if self.config.policy.visual {
+            // What it sees, and what the screen shows of where it cannot look.
+            for (f, &shown) in self.driver_free.iter_mut().zip(&self.screen_free) {
+                *f = f.min(shown);
+            }
+        }
     }
 
     /// Clearance [m] of the true footprint to the world and the people, and the
@@ -952,6 +1422,74 @@ impl Episode {
         }
         (clearance, contact)
     }
+}
+
+/// Checks the settings of the assistance and of the driver's reactions to it.
+fn validate_assistance(config: &EpisodeConfig) -> Result<(), SimError> {
+    let bad = |what: &str, v: f64, want: &str| {
+        Err(SimError::Config(format!("{what} {v} must be {want}")))
+    };
+    let a = &config.assist;
+    if let Some(v) = a.autonomy {
+        if !(0.0..=1.0).contains(&v) {
+            return bad("assist.autonomy", v, "in [0, 1]");
+        }
+    }
+    for (name, &v) in &a.levels {
+        if !(0.0..=1.0).contains(&v) {
+            return bad(&format!("assist.levels.{name}"), v, "in [0, 1]");
+        }
+    }
+    config
+        .haptic
+        .validate()
+        .map_err(|e| SimError::Config(format!("haptic.{e}")))?;
+    let d = &config.driver;
+    if !(0.0..=1.0).contains(&d.compliance) {
+        return bad("driver.compliance", d.compliance, "in [0, 1]");
+    }
+    if !(d.fight_gain >= 1.0 && d.fight_gain.is_finite()) {
+        return bad("driver.fight_gain", d.fight_gain, "finite and ≥ 1");
+    }
+    if !(d.fight_deflection.is_finite() && d.fight_deflection >= 0.0) {
+        return bad("driver.fight_deflection", d.fight_deflection, "≥ 0");
+    }
+    if !(d.blind_drift >= 0.0 && d.blind_drift.is_finite()) {
+        return bad("driver.blind_drift", d.blind_drift, "finite and ≥ 0");
+    }
+    if !(d.screen_rate > 0.0 && d.screen_rate.is_finite()) {
+        return bad("driver.screen_rate", d.screen_rate, "positive");
+    }
+    if !(d.screen_noise >= 0.0 && d.screen_noise.is_finite()) {
+        return bad("driver.screen_noise", d.screen_noise, "finite and ≥ 0");
+    }
+    // The stiffest grip (fighting) must keep the stick's sub-steps stable.
+    crate::control::Hand::holding(
+        &config.joystick,
+        [0.0; 2],
+        d.hand_stiffness * d.fight_gain,
+        d.hand_damping,
+    )
+    .validate(&config.joystick)
+    .map_err(|e| SimError::Config(format!("driver.hand_stiffness × fight_gain: {e}")))?;
+    let sc = &config.screen;
+    if !(1..=visual::MAX_SECTORS).contains(&sc.sectors) {
+        return bad("screen.sectors", sc.sectors as f64, "from 1 to 3600");
+    }
+    if !(sc.step > 0.0 && sc.step.is_finite()) {
+        return bad("screen.step", sc.step, "positive");
+    }
+    let pr = &config.prediction;
+    if !(pr.horizon >= 0.0 && pr.horizon <= 60.0) {
+        return bad("prediction.horizon", pr.horizon, "in [0, 60] s");
+    }
+    if !(pr.window >= 0.05 && pr.window.is_finite()) {
+        return bad("prediction.window", pr.window, "at least 0.05 s");
+    }
+    if !(pr.margin >= 0.0 && pr.margin <= 1.0) {
+        return bad("prediction.margin", pr.margin, "in [0, 1] m");
+    }
+    Ok(())
 }
 
 /// Distance [m] from `q` (robot frame) to the footprint; 0 inside.

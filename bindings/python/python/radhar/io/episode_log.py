@@ -35,7 +35,9 @@ must have one entry per path and ``intended_plan`` must index one. A ``tick`` ha
 ``user_command`` and ``command`` ``[v, omega]`` [m/s, rad/s], ``joystick`` ``[forward,
 turn]`` in [-1, 1] (turn > 0 is left), ``intended_plan`` (int, -1 for none), ``status``
 and ``posture`` (str), ``people`` (rows ``[x, y, vx, vy]`` [m, m/s], world frame), and
-optionally (absent or None) ``plans`` [s], ``posterior``, ``force`` ``[fx, fy]`` [N] and
+optionally (absent or None) ``plans`` [s], ``posterior``, ``force`` (the haptic
+guidance's motor force) ``[forward, turn]`` [N], ``aim`` (where the hand aims the
+stick) ``[forward, turn]``, ``hand_force`` [N] and
 ``scans`` (dicts with ``name``, ``t`` [s], ``mount`` ``[x, y, theta]`` in the robot frame,
 ``angle_min`` and ``angle_increment`` [rad], ``range_max`` [m] and ``ranges`` [m]),
 ``perception_stale`` (bool), ``clearance`` [m], ``goal`` (index of the goal driven to)
@@ -470,7 +472,13 @@ def _check_tick(tick: Any, n_paths: int | None, *, decoded: bool) -> dict[str, A
                 if not 0.0 <= p <= 1.0:
                     raise c.fail(f"posterior[{i}]", f"must be a probability in [0, 1], got {p}")
         elif key == "force":
-            out[key] = c.vector(value, key, 2, "fx, fy")
+            out[key] = c.vector(value, key, 2, "forward, turn")
+        elif key == "aim":
+            out[key] = c.vector(value, key, 2, "forward, turn")
+        elif key == "hand_force":
+            out[key] = c.real(value, key)
+            if out[key] < 0:
+                raise c.fail(key, f"must be >= 0, got {out[key]}")
         elif key == "perception_stale":
             if not isinstance(value, bool):
                 raise c.fail(key, f"must be true or false, got {_show(value)}")

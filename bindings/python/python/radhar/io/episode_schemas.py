@@ -204,7 +204,9 @@ TICK: Schema = {
                 "description": "Probability of each path",
             }
         ),
-        "force": _maybe(_vector(2, "Joystick force: fx, fy [N]")),
+        "force": _maybe(_vector(2, "Haptic guidance's motor force on the joystick: forward, turn [N]")),
+        "aim": _maybe(_vector(2, "Where the driver's hand aims the joystick: forward, turn in [-1, 1]")),
+        "hand_force": _maybe(_number("The driver's hand force on the joystick [N]")),
         "scans": _maybe({"type": "array", "items": SCAN}),
         "perception_stale": _maybe({"type": "boolean", "description": "A scanner is overdue"}),
         "clearance": _maybe(_number("Clearance of the true footprint to the world and people [m]")),

@@ -1,0 +1,250 @@
+//! The shared-control policies in closed-loop episodes: names, the haptic stick held
+//! by the driver's hand, the visual-guidance screen, people as timed obstacles, the
+//! autonomy per driver, and the metrics and trajectory an episode keeps.
+
+use std::path::PathBuf;
+use std::sync::{Arc, OnceLock};
+
+use radhar::collision::{CollisionTable, QueryScratch};
+use radhar::sim::{
+    DriverParams, Episode, EpisodeConfig, PlanAssist, Policy, Scenario, StepInput, StepOutput,
+    TRAJECTORY_PERIOD,
+};
+
+fn scenario(name: &str) -> Scenario {
+    let file: PathBuf = [
+        env!("CARGO_MANIFEST_DIR"),
+        "../../bindings/python/python/radhar/scenarios",
+        &format!("{name}.yaml"),
+    ]
+    .iter()
+    .collect();
+    Scenario::load(&file).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn table() -> Arc<CollisionTable> {
+    static T: OnceLock<Arc<CollisionTable>> = OnceLock::new();
+    T.get_or_init(|| Arc::new(Episode::default_table().unwrap()))
+        .clone()
+}
+
+fn config(policy: &str, driver: &str) -> EpisodeConfig {
+    EpisodeConfig {
+        policy: Policy::parse(policy).unwrap(),
+        driver: DriverParams::group(driver).unwrap(),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn policy_names_combine_components_and_refuse_unknown_ones() {
+    for name in [
+        "none",
+        "safety_limiter",
+        "plan_assist",
+        "haptic",
+        "visual",
+        "haptic+safety_limiter",
+        "plan_assist+haptic+visual+safety_limiter",
+    ] {
+        assert_eq!(Policy::parse(name).unwrap().name(), name);
+    }
+    let p = Policy::parse("safety_limiter + haptic").unwrap();
+    assert_eq!(p.name(), "haptic+safety_limiter");
+    assert!(p.limits() && p.haptic && !p.visual);
+    assert!(
+        Policy::PLAN_ASSIST.limits(),
+        "plan assist always ends in the limiter"
+    );
+    let e = Policy::parse("haptic+telepathy").unwrap_err();
+    assert!(e.contains("telepathy"), "{e}");
+    assert!(Policy::parse("haptic+haptic")
+        .unwrap_err()
+        .contains("twice"));
+    let json: EpisodeConfig = serde_json::from_str(r#"{"policy": "visual+haptic"}"#).unwrap();
+    assert_eq!(json.policy.name(), "haptic+visual");
+    assert!(serde_json::from_str::<EpisodeConfig>(r#"{"policy": "autopilot"}"#).is_err());
+}
+
+#[test]
+fn the_haptic_motor_moves_the_stick_off_the_aim_and_the_hand_holds_it() {
+    let mut ep = Episode::new(&scenario("doorway"), config("haptic", "expert"), table()).unwrap();
+    let mut out = StepOutput::default();
+    let (mut pushed, mut off) = (0, 0.0f64);
+    let p = ep.config().joystick;
+    while !ep.step(&StepInput::default(), &mut out).is_terminal() {
+        let f = out.guidance_force[0].hypot(out.guidance_force[1]);
+        assert!(f <= ep.config().haptic.max_force + 1e-9);
+        assert!(out.hand_force.is_finite() && out.hand_force >= 0.0);
+        if f > 0.2 {
+            pushed += 1;
+            let d = (out.joystick[0] - out.aim[0]).hypot(out.joystick[1] - out.aim[1]);
+            off = off.max(d);
+        }
+    }
+    assert!(pushed > 50, "the guidance pushed on {pushed} ticks");
+    // 2.5 N against the centring spring and the hand's grip moves the stick at most
+    // (1 + compliance) · F / ((k_stick + k_hand) · travel), plus the stick's dynamics.
+    let d = &ep.config().driver;
+    let bound = (1.0 + d.compliance) * 2.5 / ((p.stiffness + d.hand_stiffness) * p.travel);
+    assert!(
+        off > 0.02 && off < 1.5 * bound,
+        "off aim by {off} (bound {bound})"
+    );
+    let m = ep.metrics();
+    assert!(m.guidance_force > 0.0 && m.interventions >= 1 && m.disagreement > 0.0);
+    assert!(m.recognition_top1.is_none());
+    // Without the motor the hand only holds the stick where it aims.
+    let mut plain = Episode::new(&scenario("doorway"), config("none", "expert"), table()).unwrap();
+    while !plain.step(&StepInput::default(), &mut out).is_terminal() {
+        assert_eq!(out.joystick, out.aim);
+        assert_eq!(out.guidance_force, [0.0, 0.0]);
+    }
+    let m = plain.metrics();
+    assert!(m.effort > 0.0 && m.disagreement == 0.0 && m.interventions == 0);
+}
+
+#[test]
+fn the_screen_shows_the_driver_what_is_behind_it() {
+    // Backing into the elevator without looking back: the driver sees nothing behind
+    // the chair, the screen shows the door posts.
+    let mut blind = DriverParams::group("no_look_back").unwrap();
+    blind.screen_noise = 0.0;
+    let make = |policy: &str| {
+        let c = EpisodeConfig {
+            driver: blind.clone(),
+            ..config(policy, "expert")
+        };
+        Episode::new(&scenario("elevator"), c, table()).unwrap()
+    };
+    let (mut seen, mut shown) = (make("none"), make("visual"));
+    let mut out = StepOutput::default();
+    seen.step(&StepInput::default(), &mut out);
+    shown.step(&StepInput::default(), &mut out);
+    let (a, b) = (seen.driver_free_time(), shown.driver_free_time());
+    assert!(
+        a.iter().zip(b).all(|(x, y)| y <= x),
+        "the screen only adds obstacles"
+    );
+    let paths = table().paths().clone();
+    let shorter = paths
+        .paths()
+        .iter()
+        .enumerate()
+        .filter(|(k, p)| p.v < 0.0 && b[*k] < a[*k] - 0.5)
+        .count();
+    assert!(
+        shorter > 10,
+        "{shorter} reverse paths shortened by the screen"
+    );
+}
+
+#[test]
+fn walking_people_block_the_paths_they_are_predicted_on() {
+    let mut ep = Episode::new(
+        &scenario("corridor"),
+        config("safety_limiter", "expert"),
+        table(),
+    )
+    .unwrap();
+    let mut out = StepOutput::default();
+    let mut scratch = QueryScratch::default();
+    let (mut ticks, mut shortened) = (0, 0);
+    let horizon = ep.config().prediction.horizon as f32;
+    while !ep.step(&StepInput::default(), &mut out).is_terminal() && ep.time() < 20.0 {
+        let timed = ep.predicted_cells();
+        if timed.is_empty() {
+            continue;
+        }
+        ticks += 1;
+        assert!(timed
+            .iter()
+            .all(|c| c.t0 >= 0.0 && c.t1 > c.t0 && c.t1 <= horizon));
+        // The same grid without the predictions: never shorter, sometimes longer.
+        let mut plain = ep.local_grid().clone();
+        plain.set_timed(&[]).unwrap();
+        let mut free = vec![0.0f32; ep.table().len()];
+        ep.table()
+            .query(&plain, 0, &mut scratch, &mut free)
+            .unwrap();
+        assert!(out.free_time.iter().zip(&free).all(|(a, b)| a <= b));
+        if out.free_time.iter().zip(&free).any(|(a, b)| *a < b - 0.2) {
+            shortened += 1;
+        }
+    }
+    assert!(ticks > 100, "people predicted on {ticks} ticks");
+    assert!(
+        shortened > 20,
+        "paths shortened by predictions on {shortened} ticks"
+    );
+    // Policy none checks the scans only.
+    let mut none = Episode::new(&scenario("corridor"), config("none", "expert"), table()).unwrap();
+    for _ in 0..500 {
+        none.step(&StepInput::default(), &mut out);
+        assert!(none.predicted_cells().is_empty());
+    }
+}
+
+#[test]
+fn autonomy_is_set_per_driver_and_recognition_is_scored() {
+    let a = PlanAssist::default();
+    assert!(a.autonomy_for("expert") < a.autonomy_for("no_left_turn"));
+    assert_eq!(a.autonomy_for("someone new"), radhar::sim::DEFAULT_AUTONOMY);
+    let all = PlanAssist {
+        autonomy: Some(0.9),
+        ..PlanAssist::default()
+    };
+    assert_eq!(all.autonomy_for("expert"), 0.9);
+    let mut c = config("plan_assist", "expert");
+    c.assist.levels.insert("expert".into(), 1.5);
+    assert!(Episode::new(&scenario("doorway"), c, table()).is_err());
+
+    let mut ep = Episode::new(
+        &scenario("doorway"),
+        config("plan_assist", "expert"),
+        table(),
+    )
+    .unwrap();
+    let mut out = StepOutput::default();
+    while !ep.step(&StepInput::default(), &mut out).is_terminal() {}
+    let m = ep.metrics();
+    let (top1, mass) = (m.recognition_top1.unwrap(), m.recognition_mass.unwrap());
+    assert!(
+        top1 > 0.0 && top1 <= 1.0 && mass > 0.0 && mass <= 1.0,
+        "{m:?}"
+    );
+}
+
+#[test]
+fn the_trajectory_is_kept_every_tenth_of_a_second() {
+    let mut ep = Episode::new(&scenario("doorway"), config("none", "expert"), table()).unwrap();
+    let mut out = StepOutput::default();
+    while !ep.step(&StepInput::default(), &mut out).is_terminal() {}
+    let tr = ep.trajectory();
+    let s = &scenario("doorway").start;
+    assert_eq!(tr[0], [0.0, s.x, s.y, s.theta]);
+    for w in tr.windows(2).take(tr.len() - 2) {
+        assert!((w[1][0] - w[0][0] - TRAJECTORY_PERIOD).abs() < 1e-9);
+    }
+    let end = tr[tr.len() - 1];
+    assert_eq!(end, [out.t, out.pose.x, out.pose.y, out.pose.theta]);
+}
+
+#[test]
+fn bad_reaction_settings_are_refused_by_name() {
+    let bad = |f: fn(&mut EpisodeConfig), what: &str| {
+        let mut c = config("haptic", "expert");
+        f(&mut c);
+        let e = Episode::new(&scenario("doorway"), c, table())
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains(what), "{e}");
+    };
+    bad(|c| c.driver.compliance = 1.5, "driver.compliance");
+    bad(|c| c.driver.hand_stiffness = 1e6, "hand_stiffness");
+    bad(|c| c.driver.screen_rate = 0.0, "driver.screen_rate");
+    bad(|c| c.driver.blind_drift = f64::NAN, "driver.blind_drift");
+    bad(|c| c.haptic.spread = 0.0, "haptic.");
+    bad(|c| c.screen.sectors = 0, "screen.sectors");
+    bad(|c| c.prediction.window = 0.0, "prediction.window");
+}
