@@ -234,3 +234,33 @@ def test_visual_guidance_in_the_corridor(table: radhar.CollisionTable) -> None:
         radhar.visual_guidance(table.paths, free, 0)
     with pytest.raises(radhar.ControlError, match="sectors"):
         radhar.visual_guidance(table.paths, free, 10**12)
+
+
+def test_haptic_and_visual_policies_from_python(table: radhar.CollisionTable) -> None:
+    records: list[dict] = []
+    result = sim.run_episode(
+        "elevator",
+        driver={"look_back": False},
+        seed=2,
+        table=table,
+        config={"policy": "haptic+safety_limiter"},
+        on_tick=records.append,
+    )
+    forces = np.array([r["force"] for r in records])
+    assert np.hypot(forces[:, 0], forces[:, 1]).max() > 0.2
+    # The motor moves the stick off where the hand aims; the hand's force is logged.
+    off = np.array([np.subtract(r["joystick"], r["aim"]) for r in records])
+    assert np.abs(off).max() > 0.02
+    assert all(r["hand_force"] >= 0 for r in records)
+    m = result["metrics"]
+    assert m["guidance_force"] > 0 and m["interventions"] >= 1 and m["effort"] > 0
+    assert m["recognition_top1"] is None
+    ep = sim.make_episode("elevator", driver="no_look_back", table=table, config={"policy": "visual"})
+    ep.run()
+    tr = ep.trajectory()
+    assert tr.shape[1] == 4 and tr[0, 0] == 0.0 and tr[-1, 0] == pytest.approx(ep.time)
+    assert np.allclose(np.diff(tr[:-1, 0]), 0.1)
+    with pytest.raises(radhar.ConfigError, match="policy"):
+        sim.make_episode("elevator", table=table, config={"policy": "haptic+autopilot"})
+    with pytest.raises(radhar.ConfigError, match="driver.compliance"):
+        sim.make_episode("elevator", driver={"compliance": 2.0}, table=table, config={"policy": "haptic"})

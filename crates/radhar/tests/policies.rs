@@ -248,3 +248,30 @@ fn bad_reaction_settings_are_refused_by_name() {
     bad(|c| c.screen.sectors = 0, "screen.sectors");
     bad(|c| c.prediction.window = 0.0, "prediction.window");
 }
+
+#[test]
+fn every_policy_together_is_deterministic_bit_for_bit() {
+    let run = || {
+        let mut c = config("plan_assist+haptic+visual+safety_limiter", "no_look_back");
+        c.seed = 7;
+        let mut ep = Episode::new(&scenario("corridor"), c, table()).unwrap();
+        let mut out = StepOutput::default();
+        let mut ticks = Vec::new();
+        while !ep.step(&StepInput::default(), &mut out).is_terminal() && ep.time() < 15.0 {
+            ticks.push((
+                out.joystick,
+                out.command,
+                out.guidance_force,
+                out.hand_force,
+            ));
+        }
+        (
+            ticks,
+            ep.trajectory().to_vec(),
+            format!("{:?}", ep.metrics()),
+        )
+    };
+    let (a, b) = (run(), run());
+    assert!(a.0.len() > 100);
+    assert_eq!(a, b);
+}
