@@ -1,6 +1,8 @@
 # The default suite of `radhar bench`: every built-in scenario, every driver group and
-# every assistance policy, a few seeds each, and the paper's elevator experiment
-# (Table I: 10 runs of each of its three conditions).
+# every assistance policy, one seed each (so that the whole benchmark, Table I and the
+# report included, finishes within 5 minutes on 2 cores; `radhar bench --seeds N` runs
+# more), and the paper's elevator experiment (Table I: 10 runs of each of its three
+# conditions).
 radhar_suite: 1
 name: default
 description: >
@@ -9,7 +11,7 @@ description: >
 scenarios: all
 drivers: all
 policies: [none, safety_limiter, plan_assist, haptic, visual, haptic+safety_limiter]
-seeds: 3
+seeds: 1
 table1: {scenario: elevator, runs: 10}
 report:
   moments:
