@@ -275,3 +275,61 @@ fn every_policy_together_is_deterministic_bit_for_bit() {
     assert!(a.0.len() > 100);
     assert_eq!(a, b);
 }
+
+#[test]
+fn a_broken_joystick_signal_under_a_policy_brakes_the_chair_and_says_why() {
+    for policy in ["safety_limiter", "haptic", "visual"] {
+        let mut ep = Episode::new(&scenario("doorway"), config(policy, "expert"), table()).unwrap();
+        let mut out = StepOutput::default();
+        let push = StepInput {
+            joystick: Some([1.0, 0.0]),
+            command: None,
+        };
+        for _ in 0..150 {
+            ep.step(&push, &mut out);
+        }
+        let v0 = ep.chair().v;
+        assert!(v0 > 0.5, "{policy}: driving at {v0}");
+        let mut stops = Vec::new();
+        let mut speeds = Vec::new();
+        for k in 0..200 {
+            let bad = [f64::NAN, 0.0];
+            let input = StepInput {
+                joystick: Some(if k % 2 == 0 { bad } else { [3.0, 0.0] }),
+                command: None,
+            };
+            let st = ep.step(&input, &mut out);
+            assert!(!matches!(st, radhar::sim::Status::InvalidInput));
+            stops.extend(
+                out.events
+                    .iter()
+                    .filter(|e| e.kind == "assistance_stop")
+                    .cloned(),
+            );
+            speeds.push(ep.chair().v);
+            if st.is_terminal() {
+                break;
+            }
+        }
+        assert_eq!(stops.len(), 1, "{policy}: {stops:?}");
+        assert_eq!(stops[0].detail, "invalid joystick signal");
+        // It slows tick by tick within the chair's braking, to a stop.
+        let decel = ep.config().chair.decel;
+        let dt = 1.0 / ep.config().tick_hz;
+        assert!(speeds
+            .windows(2)
+            .all(|w| w[1] <= w[0] + 1e-9 && w[0] - w[1] <= decel * dt + 1e-9));
+        // (The motors' first-order response takes the last mm/s away exponentially.)
+        assert!(speeds.last().unwrap().abs() < 1e-3, "{policy}: {speeds:?}");
+    }
+    // Without a policy the signal is refused, as before.
+    let mut ep = Episode::new(&scenario("doorway"), config("none", "expert"), table()).unwrap();
+    let input = StepInput {
+        joystick: Some([f64::NAN, 0.0]),
+        command: None,
+    };
+    assert_eq!(
+        ep.step(&input, &mut StepOutput::default()),
+        radhar::sim::Status::InvalidInput
+    );
+}

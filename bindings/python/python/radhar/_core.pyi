@@ -524,8 +524,10 @@ class Episode:
         command: tuple[float, float] | None = None,
         plans: bool = False,
     ) -> dict[str, Any]:
-        """One tick; returns the tick record. Non-finite or out-of-range input raises
-        ValueError and integrates nothing."""
+        """One tick; returns the tick record. A non-finite or out-of-range command, or
+        joystick under policy ``none``, raises ValueError and integrates nothing; under
+        any other policy a broken joystick signal brakes the chair to a stop (an
+        ``assistance_stop`` event says why)."""
     def run(self, max_time: float | None = None) -> str:
         """Runs the driver model to the end or `max_time` [s]; returns the status."""
     def time_run(self, seconds: float) -> tuple[float, float]:

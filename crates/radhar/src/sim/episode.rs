@@ -870,7 +870,10 @@ impl Episode {
                     .all(|(x, b)| x.is_finite() && x.abs() <= b + 1e-9)
             })
         };
-        if !valid(&input.joystick, [1.0, 1.0])
+        // A broken joystick signal under a policy does not stop the clock: the
+        // assistance brakes the chair and says why. Without one it is refused.
+        let bad_joystick = !valid(&input.joystick, [1.0, 1.0]);
+        if (bad_joystick && self.config.policy == Policy::NONE)
             || !valid(
                 &input.command,
                 [lim.v_max.max(lim.v_reverse_max), lim.omega_max],
@@ -878,6 +881,11 @@ impl Episode {
         {
             return Status::InvalidInput;
         }
+        let outside = if bad_joystick {
+            Some([0.0, 0.0])
+        } else {
+            input.joystick
+        };
         let t = self.time();
         let pose = self.chair.pose;
         let posture = if self.config.driver.arm_out_at(t) && self.footprints.len() > 1 {
@@ -943,7 +951,7 @@ impl Episode {
             .expect("the grid and the output fit the table");
 
         // The driver.
-        let aim = match input.joystick {
+        let aim = match outside {
             Some(u) => u,
             None => {
                 if self.driver.decision_due(t) {
@@ -984,14 +992,14 @@ impl Episode {
                 )
                 .is_ok()
             {
-                let at = match input.joystick {
+                let at = match outside {
                     Some(u) => u,
                     None => self.stick.deflection(),
                 };
                 motor = self.config.haptic.force(at, &self.encoding).force;
             }
         }
-        let (joystick, hand_force) = if self.config.policy.haptic && input.joystick.is_none() {
+        let (joystick, hand_force) = if self.config.policy.haptic && outside.is_none() {
             let hand = self
                 .driver
                 .hold(aim, self.stick.deflection(), motor, &self.config.joystick);
@@ -1024,7 +1032,7 @@ impl Episode {
                 Ok(FilterStatus::Updated) => {
                     let k = f.most_likely();
                     let intended = self.driver.intended_plan();
-                    if input.joystick.is_none() && intended >= 0 {
+                    if outside.is_none() && intended >= 0 {
                         let s = &mut self.sums;
                         s.recognised += 1;
                         s.top1 += (k as i32 == intended) as u64;
@@ -1047,10 +1055,13 @@ impl Episode {
                 ];
             }
         }
-        if self.config.policy.limits() {
-            // Never on old data: stale perception brakes (the chair's own braking
-            // limits take it to a stop); otherwise only what can stop in time.
-            let (limited, why) = if stale {
+        if self.config.policy.limits() || bad_joystick {
+            // Never on old or invalid data: a broken joystick signal or stale
+            // perception brakes (the chair's own braking limits take it to a stop);
+            // otherwise only what can stop in time.
+            let (limited, why) = if bad_joystick {
+                ([0.0, 0.0], "invalid joystick signal")
+            } else if stale {
                 ([0.0, 0.0], "stale perception")
             } else {
                 match self
@@ -1063,7 +1074,8 @@ impl Episode {
                     Err(_) => ([0.0, 0.0], "invalid command"),
                 }
             };
-            let stopping = !why.is_empty() && (command[0] != 0.0 || command[1] != 0.0);
+            let stopping =
+                !why.is_empty() && (bad_joystick || command[0] != 0.0 || command[1] != 0.0);
             if stopping && !self.assist_stopped {
                 out.events.push(Event {
                     t,
@@ -1192,7 +1204,7 @@ impl Episode {
         out.hand_force = hand_force;
         out.guidance_force = motor;
         out.command = command;
-        out.intended_plan = if input.joystick.is_some() {
+        out.intended_plan = if outside.is_some() {
             -1
         } else {
             self.driver.intended_plan()
