@@ -399,7 +399,9 @@ impl PyEpisode {
     /// hand; `command` (v [m/s], omega [rad/s]) replaces the joystick's command (a
     /// control policy). Returns the tick record (the episode log's format, plus
     /// `events`); with `plans`, every path's collision-free time [s]. A non-finite or
-    /// out-of-range input raises ValueError and integrates nothing.
+    /// out-of-range command, or joystick under policy `none`, raises ValueError and
+    /// integrates nothing; under another policy a broken joystick signal brakes the
+    /// chair (an `assistance_stop` event says why).
     #[pyo3(signature = (joystick = None, command = None, plans = false))]
     fn step<'py>(
         &self,
@@ -409,7 +411,8 @@ impl PyEpisode {
         plans: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let input = StepInput {
-            joystick: pair("joystick", joystick)?,
+            // The core judges the joystick: under a policy a broken signal brakes.
+            joystick: joystick.map(|(a, b)| [a, b]),
             command: pair("command", command)?,
         };
         self.with(|st| {

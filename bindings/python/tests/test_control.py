@@ -264,3 +264,20 @@ def test_haptic_and_visual_policies_from_python(table: radhar.CollisionTable) ->
         sim.make_episode("elevator", table=table, config={"policy": "haptic+autopilot"})
     with pytest.raises(radhar.ConfigError, match="driver.compliance"):
         sim.make_episode("elevator", driver={"compliance": 2.0}, table=table, config={"policy": "haptic"})
+
+
+def test_a_nan_joystick_brakes_under_a_policy_and_is_refused_without(table: radhar.CollisionTable) -> None:
+    ep = sim.make_episode("doorway", table=table, config={"policy": "safety_limiter"})
+    for _ in range(100):
+        ep.step(joystick=(1.0, 0.0))
+    assert ep.step()["velocity"][0] > 0.3
+    events = []
+    for _ in range(300):
+        rec = ep.step(joystick=(float("nan"), 0.0))
+        events += [e for e in rec["events"] if e["kind"] == "assistance_stop"]
+    assert [e["detail"] for e in events] == ["invalid joystick signal"]
+    assert abs(rec["velocity"][0]) < 1e-3
+    plain = sim.make_episode("doorway", table=table)
+    with pytest.raises(ValueError, match="nothing was integrated"):
+        plain.step(joystick=(float("nan"), 0.0))
+    assert plain.time == 0.0
