@@ -88,10 +88,15 @@ impl Default for Screen {
 
 /// The people around the chair as the collision engine's timed obstacles: each
 /// walking person's disc at its position predicted at constant velocity, one time
-/// window after another. A disc is marked by its rim's cells (a footprint cannot
-/// reach its inside without crossing the rim, the disc being narrower than the chair),
-/// grown by half the walk within its window. Standing people are left to the scans.
-/// The positions and velocities are the simulator's own: a perfect tracker.
+/// window after another, grown by half the walk within its window. Standing people
+/// are left to the scans. The positions and velocities are the simulator's own: a
+/// perfect tracker.
+///
+/// A disc is marked by cells on its rim only, `spacing` apart, on the disc grown by
+/// half the spacing: a footprint cannot reach the inside without crossing the rim
+/// (the disc is narrower than the chair), and a corner of 90° or wider cannot cross
+/// the grown rim between two marks without covering one. Every marked cell costs the
+/// query a pass over the paths that cross it, hence the sparse rim.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Prediction {
@@ -101,15 +106,20 @@ pub struct Prediction {
     pub window: f64,
     /// Room added round each person [m].
     pub margin: f64,
+    /// Distance between the marked cells on a disc's rim [m].
+    pub spacing: f64,
 }
 
 impl Default for Prediction {
-    /// 3 s ahead in windows of 0.4 s, 5 cm of room.
+    /// 2 s ahead (constant velocity is a fair guess of a walker for about that
+    /// long; each second more halves the simulator's speed in the corridor) in
+    /// windows of 0.5 s, 5 cm of room, marks 10 cm apart.
     fn default() -> Self {
         Self {
-            horizon: 3.0,
-            window: 0.4,
+            horizon: 2.0,
+            window: 0.5,
             margin: 0.05,
+            spacing: 0.1,
         }
     }
 }
@@ -1275,6 +1285,13 @@ impl Episode {
         } else {
             0
         };
+        let lim = &self.config.chair;
+        let reach_speed = lim.v_max.max(lim.v_reverse_max);
+        let body = self
+            .footprints
+            .iter()
+            .map(Footprint::radius)
+            .fold(0.0, f64::max);
         for p in &self.people {
             let speed = p.vel[0].hypot(p.vel[1]);
             if speed < 0.05 {
@@ -1290,10 +1307,12 @@ impl Episode {
                 let t1 = ((w + 1) as f64 * pr.window).min(pr.horizon);
                 let tm = 0.5 * (t0 + t1);
                 let c = [q[0] + v[0] * tm, q[1] + v[1] * tm];
-                let r = p.radius + 0.5 * speed * (t1 - t0) + pr.margin;
-                // Rim points at most half a cell apart.
-                let n =
-                    ((std::f64::consts::TAU * r / (0.5 * spec.resolution)).ceil() as usize).max(8);
+                let r = p.radius + 0.5 * speed * (t1 - t0) + pr.margin + 0.5 * pr.spacing;
+                // Out of the chair's reach within the window: nothing to mark.
+                if c[0].hypot(c[1]) - r > reach_speed * t1 + body {
+                    continue;
+                }
+                let n = ((std::f64::consts::TAU * r / pr.spacing).ceil() as usize).max(8);
                 let mut last = u32::MAX;
                 for k in 0..n {
                     let (sa, ca) = (std::f64::consts::TAU * k as f64 / n as f64).sin_cos();
@@ -1500,6 +1519,9 @@ fn validate_assistance(config: &EpisodeConfig) -> Result<(), SimError> {
     }
     if !(pr.margin >= 0.0 && pr.margin <= 1.0) {
         return bad("prediction.margin", pr.margin, "in [0, 1] m");
+    }
+    if !(pr.spacing >= 0.005 && pr.spacing <= 0.2) {
+        return bad("prediction.spacing", pr.spacing, "in [0.005, 0.2] m");
     }
     Ok(())
 }
