@@ -547,6 +547,14 @@ impl PyEpisode {
         })
     }
 
+    /// Switches the shared-control policy from the next tick on (e.g.
+    /// "haptic+safety_limiter"); an unknown name raises ConfigError.
+    fn set_policy(&self, policy: &str) -> PyResult<()> {
+        let p = radhar::sim::Policy::parse(policy)
+            .map_err(|e| err::<ConfigError>(format!("policy: {e}")))?;
+        self.with(|st| st.ep.set_policy(p).map_err(sim_err))
+    }
+
     /// The configuration as JSON text.
     fn config(&self) -> PyResult<String> {
         self.with(|st| Ok(serde_json::to_string(st.ep.config()).expect("serialisable")))

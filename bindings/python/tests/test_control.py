@@ -281,3 +281,18 @@ def test_a_nan_joystick_brakes_under_a_policy_and_is_refused_without(table: radh
     with pytest.raises(ValueError, match="nothing was integrated"):
         plain.step(joystick=(float("nan"), 0.0))
     assert plain.time == 0.0
+
+
+def test_the_policy_can_be_switched_while_driving(table: radhar.CollisionTable) -> None:
+    ep = sim.make_episode("doorway", table=table)
+    for _ in range(50):
+        ep.step()
+    assert json.loads(ep.config())["policy"] == "none"
+    ep.set_policy("plan_assist+haptic")
+    forces = [ep.step()["force"] for _ in range(100)]
+    assert json.loads(ep.config())["policy"] == "plan_assist+haptic"
+    assert max(np.hypot(*f) for f in forces) > 0.0
+    ep.run()
+    assert ep.metrics()["recognition_top1"] is not None
+    with pytest.raises(radhar.ConfigError, match="policy"):
+        ep.set_policy("autopilot")

@@ -542,6 +542,8 @@ class Episode:
     @property
     def status(self) -> str: ...
     def metrics(self) -> dict[str, Any]: ...
+    def set_policy(self, policy: str) -> None:
+        """Switches the shared-control policy from the next tick on (e.g. "haptic+safety_limiter")."""
     def config(self) -> str:
         """The configuration as JSON text."""
     def local_cells(self) -> _U32:

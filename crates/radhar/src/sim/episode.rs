@@ -757,6 +757,29 @@ impl Episode {
         Ok(ep)
     }
 
+    /// Switches the shared-control policy from the next tick on (a person trying
+    /// the assistances while driving). The plan filter starts afresh when
+    /// `plan_assist` comes on; the haptic stick keeps its state.
+    pub fn set_policy(&mut self, policy: Policy) -> Result<(), SimError> {
+        if policy.plan_assist && self.filter.is_none() {
+            self.filter = Some(
+                PlanFilter::new(
+                    self.table.paths(),
+                    self.config.assist.user_model.clone(),
+                    self.config.assist.prior.clone(),
+                )
+                .map_err(|e| SimError::Config(format!("assist: {e}")))?,
+            );
+        } else if !policy.plan_assist {
+            self.filter = None;
+        }
+        if !policy.limits() {
+            self.assist_stopped = false;
+        }
+        self.config.policy = policy;
+        Ok(())
+    }
+
     /// A fresh episode of the same scenario, configuration, table and world.
     pub fn restarted(&self) -> Self {
         Self::with_world(
