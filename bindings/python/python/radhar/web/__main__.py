@@ -1,0 +1,7 @@
+"""``python -m radhar.web [options]``: the same as ``radhar sim [options]``."""
+
+import sys
+
+from radhar.web import main
+
+sys.exit(main())
