@@ -22,6 +22,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import itertools
+import json
 import logging
 import signal
 import sys
@@ -114,6 +115,16 @@ class _Page:
             log.warning("page %s: dropped message: %s", self.sid, reason)
         else:
             self.suppressed += 1
+
+
+async def _send(page: _Page, msg: dict[str, Any]) -> None:
+    """Sends one message as strict JSON (a NaN here is a bug: logged, the message skipped)."""
+    try:
+        text = json.dumps(msg, allow_nan=False, separators=(",", ":"))
+    except ValueError as e:
+        log.error("page %s: %s message not sent: %s", page.sid, msg.get("type"), e)
+        return
+    await page.ws.send_str(text)
 
 
 class SimServer:
@@ -340,14 +351,14 @@ class SimServer:
                 last = now
                 if now >= next_push:
                     for msg in page.outbox:
-                        await ws.send_json(msg)
+                        await _send(page, msg)
                     page.outbox.clear()
                     if not session.map_sent:
-                        await ws.send_json(session.map_message())
+                        await _send(page, session.map_message())
                         session.map_sent = True
                     state = session.state()
                     if state is not None:
-                        await ws.send_json(state)
+                        await _send(page, state)
                     busy = session.running and (isinstance(session, DriveSession) or session.playing)
                     period = 1.0 / (PUSH_HZ if busy else IDLE_PUSH_HZ)
                     next_push = max(next_push + period, now + 0.2 * period)

@@ -18,7 +18,8 @@ turn]`` in [-1, 1], ``force`` ``[forward, turn]`` [N] (haptic guidance; zero wit
 horizon, base64 of uint8, 255 = free to the horizon), ``posterior`` (each path's
 probability relative to the most likely one, base64 of uint8), ``recognised`` (index
 of the most likely path, -1 for none) and ``recognised_p``, ``reach`` (free reach [m]
-per visual-guidance sector, sector 0 straight ahead, counter-clockwise), ``scans``
+per visual-guidance sector: sector s of n covers the bearings [-pi + s 2pi/n, -pi +
+(s+1) 2pi/n) [rad], 0 straight ahead, positive to the left), ``scans``
 (the scans taken since the last state: ``ranges`` base64 of uint16 [mm], 0 = no
 return) and ``events`` since the last state, ``metrics`` (now and then).
 """
@@ -350,8 +351,7 @@ class DriveSession:
             "seed": self.seed,
             "tick_hz": float(self.config["tick_hz"]),
             "radhar_version": radhar.__version__,
-            "driver": "person",
-            "source": "radhar sim",
+            "driver": {"kind": "person", "source": "radhar sim"},
             "policy": self.policy,
             "paths": self.paths.array.tolist(),
             "chair": self.config["chair"],

@@ -201,12 +201,12 @@
       }
       groups[level].push(k);
     }
-    wctx.lineWidth = 1.2 * px;
+    wctx.lineWidth = (shade === "posterior" ? 2 : 1.2) * px;
     for (let b = 0; b < buckets; b++) {
       if (!groups[b].length) continue;
       const f = (b + 0.5) / buckets;
       wctx.strokeStyle = shade === "posterior"
-        ? `rgba(142,68,173,${(0.08 + 0.9 * f).toFixed(3)})`
+        ? `rgba(142,68,173,${(0.2 + 0.8 * f).toFixed(3)})`
         : `hsla(${(120 * f).toFixed(0)},75%,42%,0.35)`;
       wctx.beginPath();
       for (const k of groups[b]) { arc(wctx, st.pose, k, (free[k] / 255) * paths[k][2]); R.drawnPaths++; }
@@ -268,7 +268,8 @@
       const n = st.reach.length;
       c.beginPath();
       for (let k = 0; k <= n; k++) {
-        const phi = ((k % n) * 2 * Math.PI) / n, r = (Math.min(st.reach[k % n], full) / full) * rmax;
+        // Sector s covers the bearings [-pi + s 2pi/n, -pi + (s+1) 2pi/n) (0 ahead, left positive).
+        const phi = -Math.PI + (((k % n) + 0.5) * 2 * Math.PI) / n, r = (Math.min(st.reach[k % n], full) / full) * rmax;
         const x = cx - r * Math.sin(phi), y = cy - r * Math.cos(phi); // ahead = up, left = left
         k ? c.lineTo(x, y) : c.moveTo(x, y);
       }
