@@ -33,7 +33,9 @@ import json
 import logging
 import math
 import os
+import queue
 import re
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -216,6 +218,48 @@ class Catalogue:
         return None
 
 
+class _Recorder:
+    """An episode log written by a thread of its own, so that the checks and the
+    compression of every tick (a few ms each) do not hold up the real-time loop."""
+
+    def __init__(self, writer: Any, path: Path) -> None:
+        self.writer = writer
+        self.path = path
+        self.queue: queue.Queue[tuple[dict[str, Any], list[dict[str, Any]]] | None] = queue.Queue()
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._work, name=f"radhar-record-{path.name}", daemon=True)
+        self.thread.start()
+
+    def put(self, tick: dict[str, Any], events: list[dict[str, Any]]) -> None:
+        """Queues one tick record (without ``events``) and its events."""
+        if self.error is None:
+            self.queue.put((tick, events))
+
+    def _work(self) -> None:
+        while True:
+            item = self.queue.get()
+            if item is None:
+                break
+            if self.error is not None:
+                continue
+            tick, events = item
+            try:
+                self.writer.write_tick(tick)
+                for e in events:
+                    self.writer.write_event(e)
+            except (ValueError, OSError) as e:
+                self.error = e
+                log.error("recording to %s stopped: %s", self.path, e)
+
+    def close(self) -> None:
+        """Writes what is queued, closes the file; raises what went wrong while writing."""
+        self.queue.put(None)
+        self.thread.join()
+        self.writer.close()
+        if self.error is not None:
+            raise OSError(f"{self.path}: recording failed: {self.error}") from self.error
+
+
 class DriveSession:
     """A person driving one episode: the latest joystick, the filter, the recording.
 
@@ -315,15 +359,14 @@ class DriveSession:
             del self.scans[:-12]
         self.events.extend(rec["events"])
         if self.writer is not None:
-            tick = {k: v for k, v in rec.items() if k != "events"}
-            tick["posterior"] = post
-            self.writer.write_tick(tick)
-            for e in rec["events"]:
-                self.writer.write_event(e)
+            self.writer.put({k: v for k, v in rec.items() if k != "events"}, rec["events"])
             self.recorded_ticks += 1
         if rec["status"] != "running":
             log.info("session %s: episode %s at t = %.2f s", self.session_id, rec["status"], rec["t"])
-            self.close_recording()
+            try:
+                self.close_recording()
+            except OSError as e:
+                log.error("session %s: %s", self.session_id, e)
 
     # ---------------------------------------------------------------- recording
 
@@ -356,20 +399,23 @@ class DriveSession:
             "paths": self.paths.array.tolist(),
             "chair": self.config["chair"],
         }
-        self.writer = EpisodeLogWriter(path, meta)
+        self.writer = _Recorder(EpisodeLogWriter(path, meta), path)
         self.record_path = path
         self.recorded_ticks = 0
         log.info("session %s: recording to %s", self.session_id, path)
         return path
 
     def close_recording(self) -> None:
-        """Closes the log being written, if any."""
+        """Closes the log being written, if any (after writing every tick queued).
+
+        :raises OSError: the log could not be written (a full disk, ...).
+        """
         if self.writer is not None:
-            self.writer.close()
+            writer, self.writer = self.writer, None
+            writer.close()
             log.info(
                 "session %s: wrote %d ticks to %s", self.session_id, self.recorded_ticks, self.record_path
             )
-            self.writer = None
 
     def recording_message(self) -> dict[str, Any]:
         return {
