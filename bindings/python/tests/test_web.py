@@ -453,3 +453,66 @@ def test_a_person_drives_in_the_browser(server: Server, tmp_path: Path) -> None:
         finally:
             browser.close()
     assert server.alive()
+
+
+# ------------------------------------------------------------------------------ replay
+
+
+def _tick(t: float, x: float) -> dict[str, Any]:
+    return {
+        "t": t,
+        "pose": [x, 0.0, 0.0],
+        "odom": [x, 0.0, 0.0],
+        "velocity": [0.5, 0.0],
+        "joystick": [0.5, 0.0],
+        "user_command": [0.5, 0.0],
+        "command": [0.5, 0.0],
+        "intended_plan": -1,
+        "status": "running",
+        "posture": "upright",
+        "people": [],
+    }
+
+
+def test_logs_and_benchmark_episodes_replay_against_the_clock(tmp_path: Path) -> None:
+    import numpy as np
+    from radhar.io.episode_log import EpisodeLogWriter
+    from radhar.web.session import Catalogue, ReplaySession
+
+    given = tmp_path / "given.mcap"
+    with EpisodeLogWriter(given, {"scenario": "corridor", "seed": 0, "tick_hz": 10.0}) as w:
+        for k in range(11):
+            w.write_tick(_tick(0.1 * k, 0.05 * k))
+        w.write_event({"t": 0.5, "kind": "goal", "x": 0.25, "y": 0.0, "speed": 0.5, "detail": "halfway"})
+    bench = tmp_path / "bench"
+    bench.mkdir()
+    key = "grid/-/doorway/expert/none/0"
+    (bench / "suite.json").write_text(json.dumps({"rows": [{"key": key, "scenario": "doorway"}]}))
+    traj = np.array([[0.1 * k, 0.1 * k, 0.0, 0.0] for k in range(20)])
+    arrays: dict[str, Any] = {key.replace("/", "__"): traj}
+    np.savez_compressed(bench / "trajectories.npz", **arrays)
+    (tmp_path / "drives").mkdir()
+    (tmp_path / "drives" / "notes.txt").write_text("not offered")
+    cat = Catalogue(logs_dir=tmp_path / "drives", replay=[given], bench_dirs=[bench])
+    assert cat.log_names() == ["given.mcap", f"bench:{key}"]
+    assert cat.log_path("notes.txt") is None and cat.log_path("../given.mcap") is None
+
+    r = ReplaySession.open(cat, "given.mcap", speed=2.0)
+    assert r.map_message()["scenario"] == "corridor"
+    first = r.state()
+    assert first is not None and first["t"] == 0.0 and first["mode"] == "replay"
+    r.advance(0.31)  # 0.31 s of wall time at 2x: 0.62 s of the drive, the tick at 0.6 s
+    mid = r.state()
+    assert mid is not None and mid["t"] == pytest.approx(0.6) and mid["pose"][0] == pytest.approx(0.3)
+    assert [e["kind"] for e in mid["events"]] == ["goal"]
+    r.control("pause", None)
+    r.advance(5.0)
+    assert r.state()["t"] == mid["t"]  # type: ignore[index]
+    r.control("play", 10.0)
+    r.advance(5.0)
+    assert r.state()["t"] == 1.0 and not r.playing  # type: ignore[index]
+
+    b = ReplaySession.open(cat, f"bench:{key}")
+    assert b.map_message()["scenario"] == "doorway" and b.map_message()["occupancy"] is not None
+    b.advance(1.0)
+    assert abs(b.state()["pose"][0] - 1.0) < 1e-9  # type: ignore[index]

@@ -149,6 +149,10 @@ def run_sim(args: argparse.Namespace) -> int:
     builtin = args.scenario
     from radhar import sim
 
+    if builtin not in sim.scenario_names() and not os.path.isfile(builtin):
+        raise ValueError(
+            f"unknown scenario {builtin!r}: give one of {', '.join(sim.scenario_names())} or a scenario file"
+        )
     extra = [] if builtin in sim.scenario_names() else [builtin]
     catalogue = Catalogue(extra, logs_dir=args.logs, replay=args.replay, bench_dirs=args.bench)
     names = catalogue.scenario_names()
@@ -195,7 +199,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     except OSError as e:
-        print(f"radhar sim: error: {e}", file=sys.stderr)
+        text = f"{os.fspath(e.filename)}: {e.strerror}" if e.filename is not None and e.strerror else str(e)
+        print(f"radhar sim: error: {text}", file=sys.stderr)
         return 1
     except ValueError as e:
         print(f"radhar sim: error: {e}", file=sys.stderr)
