@@ -306,6 +306,17 @@ def test_several_pages_drive_their_own_episodes(server: Server) -> None:
             still = await _states(b, 1)
             while still[-1]["t"] < 0.8:  # what b's episode did meanwhile, in its own time
                 still += await _states(b, 1)
+            # b switches scenario and policy: a new episode of its own, a joystick under the new policy.
+            await b.send_json({"type": "scenario", "scenario": "doorway"})
+            m = await _until(b, "map")
+            assert m["scenario"] == "doorway" and m["mode"] == "drive" and m["occupancy"]
+            await b.send_json({"type": "policy", "policy": "plan_assist+safety_limiter"})
+            switched = await _drive(b, 0.5, 0.5)
+            assert (
+                switched[-1]["scenario"] == "doorway"
+                and switched[-1]["policy"] == "plan_assist+safety_limiter"
+            )
+            assert switched[-1]["t"] < 1.0
             return moving, still
 
     moving, still = asyncio.run(go())
@@ -426,6 +437,18 @@ def test_a_person_drives_in_the_browser(server: Server, tmp_path: Path) -> None:
             assert state["mode"] == "drive" and state["status"] == "running"
             assert int(page.get_attribute("body", "data-drawn-paths") or 0) > 0
             assert page.evaluate("window.radhar.frames") > 5
+            # The touch joystick: drag up on its display and the deflection follows; let go, it centres.
+            box = page.locator("#stick").bounding_box()
+            assert box is not None
+            cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+            page.mouse.move(cx, cy)
+            page.mouse.down()
+            page.mouse.move(cx, cy - box["height"] / 3, steps=4)
+            page.wait_for_function(
+                "window.radhar.joystick[0] > 0.3 && Math.abs(window.radhar.joystick[1]) < 0.1"
+            )
+            page.mouse.up()
+            page.wait_for_function("window.radhar.joystick[0] === 0")
             # Posterior shading draws paths too, and the policy switches from the page.
             page.select_option("#shade", "posterior")
             page.locator("#policy input[value=visual]").check()

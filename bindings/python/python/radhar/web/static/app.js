@@ -350,6 +350,19 @@
     g.vibrationActuator.playEffect("dual-rumble", { duration: 120, strongMagnitude: s, weakMagnitude: w }).catch(() => {});
   }
 
+  // Touch screen (or mouse): drag on the joystick display; let go and it springs back to the centre.
+  let touch = null;
+  function fromPointer(e) {
+    const r = stick.getBoundingClientRect(), rad = (r.height / 2) - 10 * (r.height / stick.height);
+    let t = -(e.clientX - (r.left + r.width / 2)) / rad, f = -(e.clientY - (r.top + r.height / 2)) / rad;
+    const n = Math.hypot(f, t);
+    if (n > 1) { f /= n; t /= n; }
+    return [f, t];
+  }
+  stick.addEventListener("pointerdown", (e) => { stick.setPointerCapture(e.pointerId); touch = fromPointer(e); e.preventDefault(); });
+  stick.addEventListener("pointermove", (e) => { if (touch) touch = fromPointer(e); });
+  for (const ev of ["pointerup", "pointercancel", "lostpointercapture"]) stick.addEventListener(ev, () => { touch = null; });
+
   const clamp = (x) => Math.max(-1, Math.min(1, x));
   function ramp(x, target, dt) {
     const rate = Math.abs(target) > Math.abs(x) && Math.sign(target) !== -Math.sign(x) ? 2.0 : 4.0; // [1/s]
@@ -364,6 +377,7 @@
     let [f, t] = R.joystick;
     const g = gamepad();
     if (keys.has("stop") || (g && g.buttons[1] && g.buttons[1].pressed)) { f = 0; t = 0; }
+    else if (touch) { [f, t] = touch; }
     else if (keys.size) {
       const tf = gain * ((keys.has("up") ? 1 : 0) - (keys.has("down") ? 1 : 0));
       const tt = gain * ((keys.has("left") ? 1 : 0) - (keys.has("right") ? 1 : 0));
@@ -386,7 +400,12 @@
   $("pause").addEventListener("click", () => send({ type: "replay_control", action: R.state && R.state.playing ? "pause" : "play" }));
   $("speed").addEventListener("change", (e) => send({ type: "replay_control", action: "play", speed: parseFloat(e.target.value) }));
   $("drive").addEventListener("click", () => send({ type: "drive" }));
-  for (const b of document.querySelectorAll("button")) b.addEventListener("keydown", (e) => { if (e.code === "Space") e.preventDefault(); });
+  // Controls give the keyboard back to driving once used (space must not press a button again).
+  document.querySelector("header").addEventListener("click", (e) => {
+    const el = e.target;
+    if (el.tagName === "BUTTON" || (el.tagName === "INPUT" && el.type === "checkbox")) el.blur();
+  });
+  for (const b of document.querySelectorAll("button, input[type=checkbox]")) b.addEventListener("keydown", (e) => { if (e.code === "Space") e.preventDefault(); });
 
   connect();
   setInterval(input, 33);
