@@ -15,7 +15,7 @@
   const stick = $("stick"), sctx = stick.getContext("2d");
 
   let ws = null, paths = null, footprints = {}, maxForce = 2.5;
-  let mapImage = null, scans = {}, trail = [], events = [];
+  let mapImage = null, scans = {}, trail = [], events = [], lastMetrics = {};
   let viewWidth = 10, fitMap = false, dirty = true;
 
   // ------------------------------------------------------------------ decoding
@@ -64,7 +64,7 @@
     },
     logs(m) { fillSelect($("logs"), m.logs, $("logs").value); },
     map(m) {
-      R.map = m; trail = []; scans = {}; events = []; renderEvents();
+      R.map = m; trail = []; scans = {}; events = []; lastMetrics = {}; renderEvents();
       mapImage = m.occupancy ? mapCanvas(m) : null;
       if (m.mode === "drive") { $("scenario").value = m.scenario; setPolicyBoxes(m.policy); }
       dirty = true;
@@ -81,7 +81,8 @@
       m.freeBytes = m.free ? bytes(m.free) : null;
       m.postBytes = m.posterior ? bytes(m.posterior) : null;
       if (m.events && m.events.length) { events.push(...m.events); renderEvents(); }
-      if (m.metrics) renderMetrics(m);
+      if (m.metrics) lastMetrics = m.metrics;
+      if (m.metrics || R.statesReceived % 5 === 0) renderMetrics(m);
       document.body.dataset.pose = p.map((x) => x.toFixed(3)).join(",");
       const rec = $("record");
       rec.classList.toggle("on", !!m.recording); rec.textContent = m.recording ? "stop recording" : "record";
@@ -298,9 +299,10 @@
   }
 
   function renderMetrics(st) {
-    const m = st.metrics, rows = [
+    const m = lastMetrics, rows = [
       ["t [s]", st.t.toFixed(2)], ["speed [m/s]", st.velocity[0].toFixed(2)],
       ["clearance [m]", st.clearance.toFixed(2)], ["recognised p", st.recognised_p !== undefined ? st.recognised_p.toFixed(2) : "–"],
+      ["guidance force [N]", Math.hypot(st.force[0], st.force[1]).toFixed(2)],
     ];
     for (const [k, v] of Object.entries(m)) rows.push([k, v === null ? "–" : typeof v === "number" ? (+v.toFixed(3)).toString() : String(v)]);
     $("metrics").replaceChildren(...rows.map(([k, v]) => {
