@@ -274,13 +274,18 @@ def test_hostile_messages_are_dropped_logged_and_the_page_stays_connected(server
         "[" * 3000,
     ]
 
+    sid: list[str] = []
+
     async def go() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         async with aiohttp.ClientSession() as s, s.ws_connect(server.url + "ws") as ws:
             hello = await _until(ws, "hello")
+            sid.append(hello["session"])
             assert "corridor" in hello["scenarios"] and len(hello["paths"]) == 1000
             for text in hostile:
                 await ws.send_str(text)
             await ws.send_bytes(b"\x00\xff" * 100)
+            for k in range(600):  # a flood: dropped, and the log stays short
+                await ws.send_str(f'{{"type": "joystick", "forward": {k + 2}, "turn": 0}}')
             before = await _states(ws, 2)
             moved = await _drive(ws, 1.0, 1.0)
             assert not ws.closed
@@ -292,7 +297,12 @@ def test_hostile_messages_are_dropped_logged_and_the_page_stays_connected(server
     assert server.alive()
     time.sleep(0.2)
     log = server.log()
-    assert log.count("dropped message") >= len(hostile) + 1, log
+    ours = [
+        line for line in log.splitlines() if line.startswith(f"radhar sim: WARNING page {sid[0]}: dropped")
+    ]
+    assert len(ours) == 20, log  # the first 20 (LOG_BURST) of the 615 dropped: each reason, then counted
+    assert any("in [-1, 1], got 2" in line for line in ours)
+    assert f"page {sid[0]} closed (615 messages dropped" in log
     assert "Traceback" not in log
 
 

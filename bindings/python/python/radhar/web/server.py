@@ -28,6 +28,7 @@ import signal
 import sys
 import time
 import webbrowser
+from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import Any, Union
 from urllib.parse import urlsplit
@@ -115,6 +116,23 @@ class _Page:
             log.warning("page %s: dropped message: %s", self.sid, reason)
         else:
             self.suppressed += 1
+
+
+class _OfferedLogs(Collection[str]):
+    """The catalogue's log names as a collection whose ``in`` does not list the folder
+    (every page message is checked against it, 30 joystick messages a second)."""
+
+    def __init__(self, catalogue: Catalogue) -> None:
+        self.catalogue = catalogue
+
+    def __contains__(self, name: object) -> bool:
+        return isinstance(name, str) and self.catalogue.offers_log(name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.catalogue.log_names())
+
+    def __len__(self) -> int:
+        return len(self.catalogue.log_names())
 
 
 async def _send(page: _Page, msg: dict[str, Any]) -> None:
@@ -262,7 +280,7 @@ class SimServer:
         session = page.session
         try:
             msg = parse_message(
-                data, scenarios=self.catalogue.scenario_names(), logs=self.catalogue.log_names()
+                data, scenarios=self.catalogue.scenario_files, logs=_OfferedLogs(self.catalogue)
             )
         except MessageError as e:
             page.drop(str(e))

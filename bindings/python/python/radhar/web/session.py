@@ -207,6 +207,10 @@ class Catalogue:
                     names.append(p.name)
         return names + list(self.bench)
 
+    def offers_log(self, name: str) -> bool:
+        """Whether `name` is one of :meth:`log_names` (without listing the folder)."""
+        return name in self.bench or self.log_path(name) is not None
+
     def log_path(self, name: str) -> Path | None:
         """The file of a log name offered by :meth:`log_names` (None for others)."""
         if name in self.replay_files:
