@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -260,6 +261,7 @@ def test_ray_cluster_gives_the_same_numbers(tmp_path: Path, monkeypatch: pytest.
     if not ray_bin.exists():
         pytest.skip(f"no ray command beside {sys.executable}")
     port = _free_port()
+    temp = Path("/tmp") / f"ray-radhar-{port}"  # short: Ray's socket paths must fit
     head = subprocess.Popen(
         [
             str(ray_bin),
@@ -275,7 +277,7 @@ def test_ray_cluster_gives_the_same_numbers(tmp_path: Path, monkeypatch: pytest.
             "--include-dashboard=false",
             "--disable-usage-stats",
             "--temp-dir",
-            str(Path("/tmp") / f"ray-radhar-{port}"),
+            str(temp),
         ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -303,12 +305,15 @@ def test_ray_cluster_gives_the_same_numbers(tmp_path: Path, monkeypatch: pytest.
     finally:
         if ray.is_initialized():
             ray.shutdown()
-        os.killpg(head.pid, signal.SIGTERM)  # the head and the processes it started
+        # The head and the processes it started (its own session): Ctrl-C stops them all
+        # in a second or two (SIGTERM takes half a minute), SIGKILL if they hang.
+        os.killpg(head.pid, signal.SIGINT)
         try:
-            head.wait(30)
+            head.wait(20)
         except subprocess.TimeoutExpired:
             os.killpg(head.pid, signal.SIGKILL)
             head.wait()
+        shutil.rmtree(temp, ignore_errors=True)
 
 
 # ------------------------------------------------------------------------- results and CLI

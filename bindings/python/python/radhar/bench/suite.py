@@ -881,12 +881,17 @@ def _run_ray(
     started = False
     if not ray.is_initialized():
         kwargs: dict[str, Any] = {"log_to_driver": False, "logging_level": "ERROR"}
+        where = (
+            f"reach the Ray cluster at {address}"
+            if address
+            else "start a local Ray (or reach the one RAY_ADDRESS names)"
+        )
+        # No address and no RAY_ADDRESS: a fresh local Ray, never a stale cluster file's.
+        target = address or os.environ.get("RAY_ADDRESS") or "local"
         try:
-            ray.init(address=address, **kwargs)
+            ray.init(address=target, **kwargs)
         except ConnectionError as e:
-            raise SuiteError(
-                f"--engine ray: cannot reach the Ray cluster at {address or 'auto'}: {e}"
-            ) from None
+            raise SuiteError(f"--engine ray: cannot {where}: {' '.join(str(e).split())}") from None
         started = True
     try:
         cpus = int(ray.cluster_resources().get("CPU", 1))
