@@ -244,6 +244,18 @@ def test_only_its_own_files_are_served(server: Server) -> None:
     assert server.alive()
 
 
+def test_a_request_for_another_host_name_is_refused(server: Server) -> None:
+    """DNS rebinding: a page of another site whose name resolves to 127.0.0.1."""
+    conn = http.client.HTTPConnection(server.host, server.port, timeout=10)
+    conn.putrequest("GET", "/", skip_host=True)
+    conn.putheader("Host", f"attacker.invalid:{server.port}")
+    conn.endheaders()
+    r = conn.getresponse()
+    assert r.status == 403 and b"app.js" not in r.read()
+    conn.close()
+    assert get(server, "/")[0] == 200
+
+
 def test_a_websocket_from_another_site_is_refused(server: Server) -> None:
     async def go() -> int:
         async with aiohttp.ClientSession() as s:

@@ -6,8 +6,9 @@
   traversal, no listing).
 * ``GET /ws`` opens the page's WebSocket (refused, 403, when the ``Origin`` header names
   another site than the one serving the page, so that no other web page can drive or
-  record through it). Each page gets its own :class:`~radhar.web.session.DriveSession`
-  (its own episode) stepped at the episode's tick (100 Hz) by an asyncio task, and
+  record through it). While the server listens on a loopback address, every request
+  whose ``Host`` is not a loopback name is refused (403), against DNS rebinding.
+* Each page gets its own :class:`~radhar.web.session.DriveSession` (its own episode) stepped at the episode's tick (100 Hz) by an asyncio task, and
   ``state`` messages at :data:`PUSH_HZ`. Several pages run side by side, up to
   ``max_pages``.
 * Every page message passes :func:`radhar.web.protocol.parse_message` before anything
@@ -76,6 +77,18 @@ _HEADERS = {
 }
 
 Session = Union[DriveSession, ReplaySession]
+
+#: Host names of this machine's loopback addresses.
+_LOOPBACK_NAMES = frozenset({"127.0.0.1", "localhost", "::1"})
+
+
+def _host_name(host: str) -> str:
+    """The name of a ``Host`` header value or an address, without the port and brackets."""
+    if host.startswith("["):
+        return host[1:].split("]", 1)[0]
+    if host.count(":") == 1:
+        return host.split(":", 1)[0].lower()
+    return host.lower()
 
 
 class _Page:
@@ -175,6 +188,8 @@ class SimServer:
         self.max_pages = max_pages
         self.table = table or sim.default_table()
         self.pages: dict[str, _Page] = {}
+        #: Answer only requests for a loopback host name (set by :meth:`serve` for a loopback address).
+        self.loopback_only = False
         self._ids = itertools.count(1)
         self.static = {name: (STATIC_DIR / name).read_bytes() for name in STATIC_FILES}
         self.app = self._make_app()
@@ -183,6 +198,10 @@ class SimServer:
         @web.middleware
         async def headers(request: web.Request, handler: Any) -> web.StreamResponse:
             try:
+                if self.loopback_only and _host_name(request.host) not in _LOOPBACK_NAMES:
+                    # Another name for this machine's address: a DNS-rebinding page, not ours.
+                    log.warning("refused a request for host %r (serving loopback only)", request.host[:100])
+                    raise web.HTTPForbidden(text="this server answers for 127.0.0.1 and localhost only")
                 response: web.StreamResponse = await handler(request)
             except web.HTTPException as e:
                 e.headers.update(_HEADERS)
@@ -406,6 +425,7 @@ class SimServer:
 
         :param ready: called with the address (``http://host:port/``) once listening.
         """
+        self.loopback_only = _host_name(host) in _LOOPBACK_NAMES
         runner = web.AppRunner(self.app, access_log=None, handle_signals=False)
         await runner.setup()
         try:
