@@ -8,9 +8,9 @@
   another site than the one serving the page, so that no other web page can drive or
   record through it). While the server listens on a loopback address, every request
   whose ``Host`` is not a loopback name is refused (403), against DNS rebinding.
-* Each page gets its own :class:`~radhar.web.session.DriveSession` (its own episode) stepped at the episode's tick (100 Hz) by an asyncio task, and
-  ``state`` messages at :data:`PUSH_HZ`. Several pages run side by side, up to
-  ``max_pages``.
+* Each page gets its own :class:`~radhar.web.session.DriveSession` (its own episode),
+  stepped at the episode's tick (100 Hz) by an asyncio task, and ``state`` messages at
+  :data:`PUSH_HZ`. Several pages run side by side, up to ``max_pages``.
 * Every page message passes :func:`radhar.web.protocol.parse_message` before anything
   acts on it; a bad one is dropped and logged (logger ``radhar.web``, at most
   :data:`LOG_BURST` lines per page per :data:`LOG_WINDOW` seconds, the rest counted),
