@@ -140,6 +140,12 @@ def test_expand_order_and_custom_entries(tmp_path: Path) -> None:
             "table1.runs",
             "",
         ),
+        (
+            "scenarios: [elevator]\ndrivers: [expert]\npolicies: [none]\nconfig: {haptic: {max_force: -1}}\n",
+            "config: ",
+            "max_force",
+        ),
+        ("scenarios: [elevator]\ndrivers: [expert]\npolicies: [none]\n  x: [\n", "line 6, column 3", "YAML"),
     ],
 )
 def test_bad_suite_names_file_and_field(tmp_path: Path, body: str, field: str, words: str) -> None:

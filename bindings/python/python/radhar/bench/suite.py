@@ -63,6 +63,7 @@ import json
 import math
 import os
 import platform
+import re
 import statistics
 import sys
 import time
@@ -256,8 +257,13 @@ def load_suite(suite: str | os.PathLike[str]) -> Suite:
     raw = path.read_bytes()
     try:
         doc = yaml.safe_load(raw.decode("utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as e:
-        raise SuiteError(f"{path}: not a YAML file: {' '.join(str(e).split())}") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = "" if mark is None else f" line {mark.line + 1}, column {mark.column + 1}:"
+        problem = getattr(e, "problem", None) or " ".join(str(e).split())
+        raise SuiteError(f"{path}:{where} not valid YAML: {problem}") from None
+    except UnicodeDecodeError as e:
+        raise SuiteError(f"{path}: not UTF-8 text: {e}") from None
     s = parse_suite(doc, source=str(path), folder=path.parent)
     s.sha256 = hashlib.sha256(raw).hexdigest()
     return s
@@ -442,7 +448,10 @@ def _validate_episode(
             seed=0,
         )
     except ValueError as e:
-        raise SuiteError(f"{where}: {' '.join(str(e).split())}") from None
+        # The core reads the configuration as JSON text: its position in that text
+        # means nothing to the suite's author.
+        message = re.sub(r" at line \d+ column \d+$", "", " ".join(str(e).split()))
+        raise SuiteError(f"{where}: {message}") from None
 
 
 def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None) -> Suite:
@@ -560,6 +569,7 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
     # per policy (and per Table I condition), on the first scenario.
     first = scenarios[0]
     expert = DriverSpec(name="expert", params=sim.driver_params("expert"))
+    _validate_episode(first, expert, PolicySpec("none", {}), config, _where(source, "config"))
     for k, d in enumerate(drivers):
         if d.params is not None:
             _validate_episode(first, d, policies[0], config, _where(source, f"drivers[{k}]"))
