@@ -70,6 +70,13 @@ def _fix(values: Any, digits: int = 4) -> list[float]:
     return out
 
 
+def free_times(plans: Any, horizons: np.ndarray) -> np.ndarray:
+    """Collision-free times [s] as float32 for the core, a non-finite one (no contact
+    within the horizon, as logs may hold it) read as the path's horizon."""
+    ft = np.asarray(plans, dtype=np.float32)
+    return np.where(np.isfinite(ft), ft, horizons.astype(np.float32))
+
+
 def free_fractions(free_time: Any, horizons: np.ndarray) -> str:
     """Collision-free times [s] as fractions of the horizons, base64 of uint8 (NaN = free)."""
     ft = np.asarray(free_time, dtype=np.float64)
@@ -355,7 +362,7 @@ class DriveSession:
         rec = self.ep.step(joystick=self.joystick, plans=True)
         self.record = rec
         plans = np.asarray(rec["plans"], dtype=np.float32)
-        self.filter.update(tuple(rec["joystick"]), np.nan_to_num(plans, nan=0.0), self.dt)
+        self.filter.update(tuple(rec["joystick"]), free_times(plans, self.horizons), self.dt)
         post = self.filter.posterior
         self.posterior = post
         if "scans" in rec:
@@ -446,7 +453,7 @@ class DriveSession:
             return None
         plans = np.asarray(rec["plans"], dtype=np.float32)
         post, best, best_p = relative_posterior(self.posterior if self.posterior is not None else [])
-        reach = radhar.visual_guidance(self.paths, np.nan_to_num(plans, nan=0.0), self.sectors)
+        reach = radhar.visual_guidance(self.paths, free_times(plans, self.horizons), self.sectors)
         doc: dict[str, Any] = {
             "type": "state",
             "mode": "drive",
@@ -641,7 +648,9 @@ class ReplaySession:
                     ft = np.asarray(plans, dtype=np.float32)
                     if ft.shape == self.horizons.shape:
                         doc["free"] = free_fractions(ft, self.horizons)
-                        reach = radhar.visual_guidance(self.paths, np.nan_to_num(ft, nan=0.0), self.sectors)
+                        reach = radhar.visual_guidance(
+                            self.paths, free_times(ft, self.horizons), self.sectors
+                        )
                         doc["reach"] = _fix(reach, 3)
                         post = self.ticks[j].get("posterior")
                         if post is not None and len(post) == len(ft):
