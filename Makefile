@@ -12,11 +12,15 @@ export RADHAR_DATA ?= $(abspath ../shared/data)
 CASES ?= 20000
 SEED  ?= 2012
 BENCH_OUT ?= bench-results
+# The browser test of radhar sim runs Debian's chromium (a test tool's own download fails).
+CHROMIUM ?= /usr/bin/chromium
+APT_GET  ?= apt-get
+SCENARIO ?=
 
 RUST_SOURCES := $(shell find crates bindings/python/src -name '*.rs') Cargo.toml Cargo.lock \
                 crates/radhar/Cargo.toml bindings/python/Cargo.toml bindings/python/pyproject.toml
 
-.PHONY: help setup develop test lint test-rust test-python test-random bench bench-rust peers clean
+.PHONY: help setup develop test lint test-rust test-python test-random bench bench-rust peers browser sim clean
 
 help: ## Show this help
 	@echo "radhar: semi-autonomous wheelchair navigation"
@@ -48,8 +52,21 @@ lint: $(VENV)/.tools ## cargo fmt --check, clippy -D warnings, ruff, stub check
 test-rust: ## cargo test of the core (unit, randomized, doc tests)
 	cargo test -p radhar --quiet
 
-test-python: develop ## pytest of the Python package
-	$(BIN)/pytest -q bindings/python/tests
+test-python: develop browser ## pytest of the Python package (the browser test in headless chromium)
+	RADHAR_CHROMIUM=$(CHROMIUM) $(BIN)/pytest -q bindings/python/tests
+
+browser: ## Install Debian's chromium for the browser test of radhar sim (RADHAR_NO_BROWSER=1 skips it)
+	@if [ "$${RADHAR_NO_BROWSER:-}" = 1 ] || [ -x "$(CHROMIUM)" ]; then exit 0; fi; \
+	if [ "$$(id -u)" = 0 ] && command -v $(APT_GET) >/dev/null; then \
+	  echo "radhar: installing Debian's chromium for the browser test"; \
+	  ($(APT_GET) update -qq && DEBIAN_FRONTEND=noninteractive $(APT_GET) install -y -qq chromium >/dev/null) \
+	    || { echo "radhar: apt-get could not install chromium; the browser test needs it (RADHAR_NO_BROWSER=1 skips it)" >&2; exit 1; }; \
+	else \
+	  echo "radhar: $(CHROMIUM) is missing and apt-get is not available (or not as root): install chromium, or set RADHAR_NO_BROWSER=1 to skip the browser test" >&2; exit 1; \
+	fi
+
+sim: develop ## Drive the simulated chair yourself in the browser (radhar sim; SCENARIO=doorway)
+	$(BIN)/radhar sim $(SCENARIO)
 
 test-random: ## The randomized tests (table vs reference, safety limiter, haptic overrule) with CASES and SEED
 	RADHAR_TEST_CASES=$(CASES) RADHAR_TEST_SEED=$(SEED) cargo test -p radhar --release --test collision_reference --test limiter_safety --test haptic_overrule -- --nocapture

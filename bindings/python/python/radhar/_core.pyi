@@ -660,4 +660,6 @@ class HapticGuidance:
         """The parameters as JSON text."""
 
 def visual_guidance(paths: PathSet, free_time: npt.NDArray[np.float32], sectors: int = 36) -> _F64:
-    """Free reach [m] in `sectors` equal directions around the chair (0 = ahead)."""
+    """Free reach [m] in `sectors` equal directions around the chair: entry s covers the
+    bearings [-π + s·2π/n, -π + (s+1)·2π/n) [rad] (0 = ahead, positive to the left), so
+    straight ahead is the middle entry; 0 where no path goes that way."""

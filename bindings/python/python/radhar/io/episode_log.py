@@ -471,9 +471,7 @@ def _check_tick(tick: Any, n_paths: int | None, *, decoded: bool) -> dict[str, A
             for i, p in enumerate(out[key]):
                 if not 0.0 <= p <= 1.0:
                     raise c.fail(f"posterior[{i}]", f"must be a probability in [0, 1], got {p}")
-        elif key == "force":
-            out[key] = c.vector(value, key, 2, "forward, turn")
-        elif key == "aim":
+        elif key in ("force", "aim"):
             out[key] = c.vector(value, key, 2, "forward, turn")
         elif key == "hand_force":
             out[key] = c.real(value, key)
