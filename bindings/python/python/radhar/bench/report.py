@@ -260,6 +260,21 @@ def _outcomes_section(res: Any) -> str:
     )
     fig.colorbar(im, ax=b, shrink=0.8)
     out = ["<h2>Outcomes per driver and policy</h2>", _png(fig)]
+    sp = summary.get("by_scenario_policy", [])
+    if sp:
+        scenarios = list(dict.fromkeys(r["scenario"] for r in sp))
+        by = {(r["scenario"], r["policy"]): r for r in sp}
+        rate = np.full((len(scenarios), len(policies)), np.nan)
+        for i, sc in enumerate(scenarios):
+            for j, p in enumerate(policies):
+                if (sc, p) in by:
+                    rate[i, j] = 100 * float(by[sc, p]["success_rate"])
+        fig, ax = plt.subplots(figsize=(7, 0.45 * len(scenarios) + 2.2), constrained_layout=True)
+        im = _heat(
+            ax, rate, scenarios, policies, "success per scenario [% of runs]", "{:.0f}", "RdYlGn", 100.0
+        )
+        fig.colorbar(im, ax=ax, shrink=0.8)
+        out.append(_png(fig))
 
     bp = summary["by_policy"]
     shown = [m for m in TABLE_METRICS if any(r.get(m) is not None for r in bp)]

@@ -1050,9 +1050,14 @@ def _map_image(map_yaml: Path) -> Path | None:
 
 
 def versions() -> dict[str, str]:
-    """Versions of what produced the numbers: radhar, Python, numpy, the platform."""
+    """Versions of what produced the numbers: radhar, the sha256 of its native core (a
+    rebuilt core from the same version shows), Python, numpy, the platform."""
+    from radhar import _core
+
+    core = Path(_core.__file__ or "")
     return {
         "radhar": radhar.__version__,
+        "core_sha256": hashlib.sha256(core.read_bytes()).hexdigest() if core.is_file() else "",
         "python": platform.python_version(),
         "numpy": np.__version__,
         "platform": platform.platform(),
