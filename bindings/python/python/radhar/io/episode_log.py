@@ -331,6 +331,18 @@ class _Checker:
         return [self.real(v, f"{field}[{i}]") for i, v in enumerate(items)]
 
     def reals(self, value: Any, field: str, *, finite: bool = True) -> list[float]:
+        # Fast path for what the core hands over (1000 plans a tick): a float array,
+        # or a list of plain floats, checked at once; anything else item by item,
+        # so that the error still names the entry.
+        if isinstance(value, np.ndarray) and value.ndim == 1 and value.dtype.kind == "f":
+            arr = value.astype(np.float64)
+        elif isinstance(value, list) and all(type(v) is float for v in value):
+            arr = np.array(value, dtype=np.float64)
+        else:
+            arr = None
+        if arr is not None and (not finite or bool(np.isfinite(arr).all())):
+            out: list[float] = arr.tolist()
+            return out
         items = self.sequence(value, field)
         return [self.real(v, f"{field}[{i}]", finite=finite) for i, v in enumerate(items)]
 
