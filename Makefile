@@ -43,11 +43,12 @@ develop: $(VENV)/.built ## Build the Rust core and install the Python package in
 
 test: develop lint test-rust test-python ## Set everything up, then run every check (CI runs this)
 
-lint: $(VENV)/.tools ## cargo fmt --check, clippy -D warnings, ruff, stub check
+lint: develop ## cargo fmt --check, clippy -D warnings, ruff, the stubs against the built module
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets --quiet -- -D warnings
 	$(BIN)/ruff check bindings/python
 	$(BIN)/ruff format --check bindings/python
+	$(PY) -m mypy.stubtest radhar._core
 
 test-rust: ## cargo test of the core (unit, randomized, doc tests)
 	cargo test -p radhar --quiet
