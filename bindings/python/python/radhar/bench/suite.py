@@ -41,7 +41,17 @@ Results (:func:`write_results`): ``suite.json`` (the configuration, versions, th
 sha256 of every scenario file, one row per episode, summaries per driver × policy,
 scenario × policy and policy, Table I, and ``timing``), ``suite.csv`` (one row per
 episode), ``trajectories.npz`` (each episode's (t [s], x [m], y [m], theta [rad]) at
-10 Hz, by row key) and ``report.html`` (:mod:`radhar.bench.report`).
+10 Hz, named by the row's key with ``/`` written ``__``) and ``report.html``
+(:mod:`radhar.bench.report`).
+
+Row fields: ``key``, ``part`` (``grid`` or ``table1``), ``condition`` (Table I's
+``type1`` ...), ``scenario``, ``driver``, ``policy``, ``seed``, ``status``, then every
+metric of :meth:`radhar.Episode.metrics` as the core gives it: success, completion
+time [s], duration [s], collisions, minimum clearance [m], path length [m], effort
+(mean hand force [N]), disagreement [1], interventions, intervention time [s] and
+strength [1], guidance force [N], recognition top-1 and mass [1] (null without
+recognition), ... The bit-for-bit part is ``rows``, ``digest``, ``summary`` and
+``table1``; ``timing`` holds the wall-clock figures.
 
 Example::
 
