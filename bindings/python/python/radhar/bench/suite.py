@@ -814,6 +814,8 @@ def run_job(job: Job) -> dict[str, Any]:
         if hasattr(obj, "reset"):
             obj.reset(job.seed)
         status, traj = _step_loop(ep, obj.act, job.max_time)
+        if hasattr(ep, "trajectory"):  # the core's own 10 Hz record, as for its drivers
+            traj = np.asarray(ep.trajectory(), dtype=np.float64).reshape(-1, 4)
     elif hasattr(ep, "trajectory"):
         status = ep.run(job.max_time)
         traj = np.asarray(ep.trajectory(), dtype=np.float64).reshape(-1, 4)
