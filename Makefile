@@ -80,7 +80,8 @@ peers: ## Install the benchmark's peer (MRPT, Debian's libmrpt-nav-dev) if possi
 	  else echo "radhar: libmrpt-nav-dev is not installed; the benchmark runs without its peer"; fi; \
 	fi
 
-bench: develop peers ## Set everything up, then run the main jobs: radhar bench collision, sim, recognition, tick
+bench: develop peers ## Set everything up, then run the main job (radhar bench: the benchmark of assistance), then bench collision, sim, recognition, tick
+	$(BIN)/radhar bench --out $(BENCH_OUT)
 	$(BIN)/radhar bench collision --out $(BENCH_OUT)
 	$(BIN)/radhar bench sim --out $(BENCH_OUT)
 	$(BIN)/radhar bench recognition --out $(BENCH_OUT)

@@ -382,9 +382,9 @@ def test_version_and_help(capsys: pytest.CaptureFixture[str]) -> None:
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
-        ([], "give a command: collide, map, scenario, run, log, learn, bench"),
+        ([], "give a command: collide, map, scenario, run, log, learn, bench, sim"),
         (["map"], "give a command: check"),
-        (["bench"], "give a command: collision"),
+        (["bench", "--suite", "nope"], "nope"),
         (["fly"], "invalid choice"),
         (["collide", "--points", "p.csv"], "--paths"),
         (

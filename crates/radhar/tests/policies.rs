@@ -333,3 +333,40 @@ fn a_broken_joystick_signal_under_a_policy_brakes_the_chair_and_says_why() {
         radhar::sim::Status::InvalidInput
     );
 }
+
+#[test]
+fn a_driver_held_by_the_limiter_tries_other_ways_then_backs_off() {
+    // The expert drives its front corner to a few cm of the doorway's post, where the
+    // limiter lets no forward curve through: it gives up curve after curve, then
+    // backs off and comes again.
+    let mut ep = Episode::new(
+        &scenario("doorway"),
+        config("safety_limiter", "expert"),
+        table(),
+    )
+    .unwrap();
+    let mut out = StepOutput::default();
+    let (mut held_from, mut plans_while_held) = (None, Vec::new());
+    let mut backed_off_at = None;
+    while !ep.step(&StepInput::default(), &mut out).is_terminal() && ep.time() < 20.0 {
+        let pushing = out.user_command[0].abs() > 0.1;
+        if pushing && out.command == [0.0, 0.0] {
+            held_from.get_or_insert(out.t);
+            if plans_while_held.last() != Some(&out.intended_plan) {
+                plans_while_held.push(out.intended_plan);
+            }
+        }
+        if held_from.is_some() && out.velocity[0] < -0.1 {
+            backed_off_at = Some(out.t);
+            break;
+        }
+    }
+    let held = held_from.expect("the limiter held the chair at the post");
+    assert!(plans_while_held.len() >= 3, "{plans_while_held:?}");
+    let back = backed_off_at.expect("it backed off");
+    let p = &ep.config().driver;
+    assert!(
+        back - held >= 3.0 * p.held_patience - 0.5,
+        "held at {held}, backed at {back}"
+    );
+}

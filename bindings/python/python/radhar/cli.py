@@ -10,6 +10,7 @@
     radhar learn CALIBRATION.mcap --out MODEL.json | radhar learn --evaluate MODEL.json DRIVE.mcap
     radhar bench [--suite NAME|SUITE.yaml] [--out DIR] [--engine local|ray] [options]
     radhar bench collision|sim|recognition|tick|suite [options]
+    radhar sim [SCENARIO] [--policy NAME] [--port N] [--no-browser] [--replay FILE.mcap]
 
 Every error the user can cause prints one line ``radhar: error: <message>`` on stderr
 and exits non-zero, never with a traceback:
@@ -411,7 +412,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"radhar {radhar.__version__}")
     commands = parser.add_subparsers(title="commands", metavar="COMMAND")
     parser.set_defaults(
-        handler=_missing_command(parser, ["collide", "map", "scenario", "run", "log", "learn", "bench"])
+        handler=_missing_command(parser, ["collide", "map", "scenario", "run", "log", "learn", "bench", "sim"])
     )
 
     p = commands.add_parser(
@@ -519,6 +520,11 @@ def build_parser() -> argparse.ArgumentParser:
         # everything after its name goes to it.
         q = benches.add_parser(name, help=help_text, add_help=False)
         q.set_defaults(handler=_bench(name), takes_rest=True)
+
+    # radhar sim: drive the chair yourself in the browser (the server is imported when it runs).
+    from radhar import web
+
+    web.add_cli(commands)
     return parser
 
 

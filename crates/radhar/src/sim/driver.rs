@@ -95,6 +95,13 @@ pub struct DriverParams {
     /// of the position [m] and heading [rad] drifts by, per √m driven unseen. Where
     /// it sees its way again, the belief comes back with a time constant of 1 s.
     pub blind_drift: f64,
+    /// How long the driver pushes while the assistance holds the chair still before
+    /// it gives up that way [s]: it then takes the curve it meant (and those within
+    /// 0.2 1/m of it, the same way round) as refused for `refusal_memory`; after
+    /// three refusals it backs off the other way for 2.5 s, as a stuck driver does.
+    pub held_patience: f64,
+    /// How long a refused curve stays refused [s].
+    pub refusal_memory: f64,
     /// Glances per second at the visual-guidance screen [Hz].
     pub screen_rate: f64,
     /// Error of reading lengths off the screen [1]: standard deviation of the log of
@@ -142,6 +149,10 @@ impl Default for DriverParams {
             // Not from a study: chosen so that 2 m driven backwards unseen leaves
             // about ±7 cm, the order of the elevator's 10 cm on each side.
             blind_drift: 0.05,
+            // Not from a study: a second and a half of pushing against a chair that
+            // will not go, then another way for a few seconds.
+            held_patience: 1.5,
+            refusal_memory: 4.0,
             screen_rate: 1.0,
             screen_noise: 0.2,
         }
@@ -371,6 +382,10 @@ const NO_LEFT_SLACK: f64 = 0.3;
 /// Largest left deflection [1] below which a driver's left turns are weak: it goes
 /// round to the right, and backs off when wedged.
 pub const WEAK_LEFT: f64 = 0.5;
+/// Refusals in a row after which a held driver backs off.
+const REFUSALS_BEFORE_BACKING_OFF: usize = 3;
+/// Curves within this of a refused one [1/m] count as refused too.
+const REFUSED_CURVATURE: f64 = 0.2;
 /// Time without getting 10 cm nearer the goal after which a driver feels stuck [s].
 const STUCK_TIME: f64 = 3.0;
 /// How long a stuck driver backs off before trying its way again [s].
@@ -405,6 +420,10 @@ pub struct DriverModel {
     fighting: bool,
     /// Error of where it believes the chair is: [x [m], y [m], θ [rad]], world frame.
     belief: [f64; 3],
+    /// Since when the assistance has held the chair against its push [s].
+    held_since: Option<f64>,
+    /// Plans whose curves it takes as refused, and until when [s].
+    refused: Vec<(i32, f64)>,
 }
 
 impl DriverModel {
@@ -435,6 +454,8 @@ impl DriverModel {
             going: 1.0,
             fighting: false,
             belief: [0.0; 3],
+            held_since: None,
+            refused: Vec::new(),
         }
     }
 
@@ -624,9 +645,52 @@ impl DriverModel {
         }
     }
 
+    /// Feels whether the assistance holds the chair still against its push at `t`
+    /// [s]; held for `held_patience`, it gives up the curve it means (see
+    /// [`DriverParams::held_patience`]).
+    pub fn feel_held(&mut self, t: f64, held: bool) {
+        if !held {
+            self.held_since = None;
+            return;
+        }
+        let since = *self.held_since.get_or_insert(t);
+        if t - since >= self.params.held_patience && self.plan >= 0 {
+            self.refused.retain(|&(_, until)| until > t);
+            self.refused
+                .push((self.plan, t + self.params.refusal_memory));
+            if self.refused.len() >= REFUSALS_BEFORE_BACKING_OFF {
+                // Way after way refused: back off the other way, then try again.
+                self.back_off_until = t + BACK_OFF_TIME;
+                self.back_off_dir = -self.going;
+                self.refused.clear();
+            }
+            self.held_since = Some(t);
+            // Decide again now rather than push on.
+            self.next_decision = t;
+        }
+    }
+
     /// Whether it is fighting the haptic guidance.
     pub fn fighting(&self) -> bool {
         self.fighting
+    }
+
+    /// Whether the curve of (v [m/s], ω [rad/s]) is one the assistance refused.
+    fn refuses(&self, view: &DriverView<'_>, v: f64, w: f64) -> bool {
+        self.refused.iter().any(|&(k, until)| {
+            if until <= view.t {
+                return false;
+            }
+            let r = view.paths.paths()[k as usize];
+            if (r.v == 0.0) != (v == 0.0) || r.v * v < 0.0 {
+                return false;
+            }
+            if v == 0.0 {
+                r.omega * w > 0.0
+            } else {
+                (r.omega / r.v - w / v).abs() < REFUSED_CURVATURE
+            }
+        })
     }
 
     /// Scores every path and returns the best: (index, command [m/s, rad/s]).
@@ -656,7 +720,7 @@ impl DriverModel {
         let mut held_score = None;
         for (k, path) in view.paths.paths().iter().enumerate() {
             let (v, w) = (path.v, path.omega);
-            if (backward && v > 0.0) || (forward_only && v < 0.0) {
+            if (backward && v > 0.0) || (forward_only && v < 0.0 && !backing_off) {
                 continue;
             }
             if w > left_reach + 0.05 {
@@ -664,6 +728,9 @@ impl DriverModel {
                 continue;
             }
             if backing_off && v * self.back_off_dir < 0.0 {
+                continue;
+            }
+            if self.refuses(view, v, w) {
                 continue;
             }
             let tf = view.free_time[k] as f64;

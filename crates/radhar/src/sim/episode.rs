@@ -1124,6 +1124,15 @@ impl Episode {
 
         self.account(meant, command, hand_force, motor);
         self.driver.track(self.chair.v, self.dt);
+        if outside.is_none() {
+            // The driver feels the chair held still against its push.
+            let share = |c: [f64; 2]| (c[0] / lim.v_max).hypot(c[1] / lim.omega_max);
+            let held = self.config.policy.limits()
+                && share(meant) > 0.1
+                && share(command) < 0.02
+                && self.chair.v.abs() < 0.02;
+            self.driver.feel_held(t, held);
+        }
 
         // Drive.
         let chair_params = self.config.chair;
@@ -1507,6 +1516,12 @@ fn validate_assistance(config: &EpisodeConfig) -> Result<(), SimError> {
     }
     if !(d.fight_deflection.is_finite() && d.fight_deflection >= 0.0) {
         return bad("driver.fight_deflection", d.fight_deflection, "≥ 0");
+    }
+    if !(d.held_patience > 0.0 && d.held_patience.is_finite()) {
+        return bad("driver.held_patience", d.held_patience, "positive");
+    }
+    if !(d.refusal_memory >= 0.0 && d.refusal_memory.is_finite()) {
+        return bad("driver.refusal_memory", d.refusal_memory, "finite and ≥ 0");
     }
     if !(d.blind_drift >= 0.0 && d.blind_drift.is_finite()) {
         return bad("driver.blind_drift", d.blind_drift, "finite and ≥ 0");

@@ -1,5 +1,5 @@
 # The default suite of `radhar bench`: every built-in scenario, every driver group and
-# every assistance policy, one seed each (so that the whole benchmark, Table I and the
+# every assistance policy, two seeds each (so that the whole benchmark, Table I and the
 # report included, finishes within 5 minutes on 2 cores; `radhar bench --seeds N` runs
 # more), and the paper's elevator experiment (Table I: 10 runs of each of its three
 # conditions).
@@ -11,7 +11,7 @@ description: >
 scenarios: all
 drivers: all
 policies: [none, safety_limiter, plan_assist, haptic, visual, haptic+safety_limiter]
-seeds: 1
+seeds: 2
 table1: {scenario: elevator, runs: 10}
 report:
   moments:
