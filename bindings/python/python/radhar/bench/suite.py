@@ -151,9 +151,6 @@ TABLE_METRICS: dict[str, tuple[str, str, str]] = {
     "recognition_mass": ("rec. mass", "", "{:.3f}"),
 }
 
-#: Trajectory sample period [s] when it is recorded in Python.
-TRAJECTORY_DT = 0.1
-
 _SUITE_KEYS = {
     "radhar_suite",
     "name",
@@ -772,27 +769,17 @@ def _clean(value: Any) -> Any:
     return value
 
 
-def _step_loop(
-    ep: radhar.Episode, act: Callable[[Any], Any] | None, max_time: float | None
-) -> tuple[str, np.ndarray]:
-    """Steps `ep` in Python to its end (or `max_time` [s]); with `act`, a Python driver
-    moves the joystick. Returns the status and the trajectory at 10 Hz."""
+def _step_loop(ep: radhar.Episode, act: Callable[[Any], Any], max_time: float | None) -> str:
+    """Steps `ep` in Python to its end (or `max_time` [s]) with a Python driver moving
+    the joystick; returns the status."""
     hz = float(json.loads(ep.config())["tick_hz"])
-    every = max(1, round(hz * TRAJECTORY_DT))
-    poses: list[list[float]] = []
     record: dict[str, Any] | None = None
-    status, ticks = "running", 0
+    status = "running"
     while status == "running" and (max_time is None or ep.time < max_time - 0.5 / hz):
-        if act is not None:
-            stick = (0.0, 0.0) if record is None else act(record)
-            record = ep.step(joystick=(float(stick[0]), float(stick[1])), plans=True)
-        else:
-            record = ep.step()
-        ticks += 1
+        stick = (0.0, 0.0) if record is None else act(record)
+        record = ep.step(joystick=(float(stick[0]), float(stick[1])), plans=True)
         status = record["status"]
-        if ticks % every == 0 or status != "running":
-            poses.append([float(record["t"]), *map(float, record["pose"])])
-    return ep.status, np.asarray(poses, dtype=np.float64).reshape(-1, 4)
+    return ep.status
 
 
 def run_job(job: Job) -> dict[str, Any]:
@@ -813,14 +800,11 @@ def run_job(job: Job) -> dict[str, Any]:
         obj = _load_class(job.driver_class)(**json.loads(job.driver_args))
         if hasattr(obj, "reset"):
             obj.reset(job.seed)
-        status, traj = _step_loop(ep, obj.act, job.max_time)
-        if hasattr(ep, "trajectory"):  # the core's own 10 Hz record, as for its drivers
-            traj = np.asarray(ep.trajectory(), dtype=np.float64).reshape(-1, 4)
-    elif hasattr(ep, "trajectory"):
-        status = ep.run(job.max_time)
-        traj = np.asarray(ep.trajectory(), dtype=np.float64).reshape(-1, 4)
+        status = _step_loop(ep, obj.act, job.max_time)
     else:
-        status, traj = _step_loop(ep, None, job.max_time)
+        status = ep.run(job.max_time)
+    # The core's own 10 Hz record of the true pose, whoever drove.
+    traj = np.asarray(ep.trajectory(), dtype=np.float64).reshape(-1, 4)
     row: dict[str, Any] = {
         "key": job.key,
         "part": job.part,
