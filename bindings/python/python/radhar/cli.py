@@ -412,7 +412,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"radhar {radhar.__version__}")
     commands = parser.add_subparsers(title="commands", metavar="COMMAND")
     parser.set_defaults(
-        handler=_missing_command(parser, ["collide", "map", "scenario", "run", "log", "learn", "bench", "sim"])
+        handler=_missing_command(
+            parser, ["collide", "map", "scenario", "run", "log", "learn", "bench", "sim"]
+        )
     )
 
     p = commands.add_parser(
