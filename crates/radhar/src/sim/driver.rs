@@ -867,4 +867,46 @@ mod tests {
             "it still pushes left as far as it can: {most}"
         );
     }
+
+    #[test]
+    fn a_hand_goes_along_with_a_gentle_pull_and_fights_a_strong_push() {
+        let stick = JoystickParams::default();
+        let mk = |compliance: f64| {
+            let p = DriverParams {
+                compliance,
+                ..DriverParams::default()
+            };
+            DriverModel::new(p, rand::SeedableRng::seed_from_u64(1))
+        };
+        let aim = [0.5, 0.0];
+        let pull = [0.0, 1.0];
+        // Near its aim: the grip is the relaxed one and the aim moves with the pull by
+        // the compliance's share of what the pull alone does to the stick.
+        let (mut stiff, mut soft) = (mk(0.0), mk(1.0));
+        let a = stiff.hold(aim, [0.5, 0.05], pull, &stick);
+        let b = soft.hold(aim, [0.5, 0.05], pull, &stick);
+        assert!(!stiff.fighting() && !soft.fighting());
+        assert_eq!(a.aim, aim);
+        assert_eq!(a.stiffness, DriverParams::default().hand_stiffness);
+        let give = 1.0 / ((stick.stiffness + a.stiffness) * stick.travel);
+        assert!((b.aim[1] - give).abs() < 1e-12, "{:?}", b.aim);
+        // Pushed far off its aim: it co-contracts and holds its aim.
+        let c = soft.hold(aim, [0.5, 0.4], pull, &stick);
+        assert!(soft.fighting());
+        assert_eq!(c.aim, aim);
+        assert_eq!(
+            c.stiffness,
+            a.stiffness * DriverParams::default().fight_gain
+        );
+        // A hand that cannot turn left does not follow a pull to the left beyond its reach.
+        let mut weak = DriverModel::new(
+            DriverParams {
+                compliance: 1.0,
+                ..DriverParams::group("no_left_turn").unwrap()
+            },
+            rand::SeedableRng::seed_from_u64(1),
+        );
+        let d = weak.hold([0.5, 0.25], [0.5, 0.3], [0.0, 3.0], &stick);
+        assert!(d.aim[1] <= 0.25 + 1e-12, "{:?}", d.aim);
+    }
 }
