@@ -869,6 +869,32 @@ mod tests {
     }
 
     #[test]
+    fn backing_up_unseen_the_belief_drifts_and_comes_back_when_seen() {
+        let pose = Pose2::new(1.0, 2.0, 0.5);
+        let blind = DriverParams::group("no_look_back").unwrap();
+        let mut d = DriverModel::new(blind, rand::SeedableRng::seed_from_u64(5));
+        let mut looks =
+            DriverModel::new(DriverParams::default(), rand::SeedableRng::seed_from_u64(5));
+        // 2 m backwards at 0.5 m/s.
+        for _ in 0..400 {
+            d.track(-0.5, 0.01);
+            looks.track(-0.5, 0.01);
+        }
+        assert_eq!(looks.believed(pose), pose, "a driver who looks back knows");
+        let off = |m: &DriverModel| {
+            let b = m.believed(pose);
+            (b.x - pose.x).hypot(b.y - pose.y)
+        };
+        let drift = off(&d);
+        assert!(drift > 0.005 && drift < 0.3, "{drift}");
+        // Forward, seeing its way: the belief comes back (time constant 1 s).
+        for _ in 0..300 {
+            d.track(0.5, 0.01);
+        }
+        assert!(off(&d) < 0.06 * drift, "{} of {drift}", off(&d));
+    }
+
+    #[test]
     fn a_hand_goes_along_with_a_gentle_pull_and_fights_a_strong_push() {
         let stick = JoystickParams::default();
         let mk = |compliance: f64| {
