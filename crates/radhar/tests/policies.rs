@@ -2,31 +2,14 @@
 //! by the driver's hand, the visual-guidance screen, people as timed obstacles, the
 //! autonomy per driver, and the metrics and trajectory an episode keeps.
 
-use std::path::PathBuf;
-use std::sync::{Arc, OnceLock};
+mod common;
+use common::{scenario, table};
 
-use radhar::collision::{CollisionTable, QueryScratch};
+use radhar::collision::QueryScratch;
 use radhar::sim::{
-    DriverParams, Episode, EpisodeConfig, PlanAssist, Policy, Scenario, StepInput, StepOutput,
+    DriverParams, Episode, EpisodeConfig, PlanAssist, Policy, StepInput, StepOutput,
     TRAJECTORY_PERIOD,
 };
-
-fn scenario(name: &str) -> Scenario {
-    let file: PathBuf = [
-        env!("CARGO_MANIFEST_DIR"),
-        "../../bindings/python/python/radhar/scenarios",
-        &format!("{name}.yaml"),
-    ]
-    .iter()
-    .collect();
-    Scenario::load(&file).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn table() -> Arc<CollisionTable> {
-    static T: OnceLock<Arc<CollisionTable>> = OnceLock::new();
-    T.get_or_init(|| Arc::new(Episode::default_table().unwrap()))
-        .clone()
-}
 
 fn config(policy: &str, driver: &str) -> EpisodeConfig {
     EpisodeConfig {

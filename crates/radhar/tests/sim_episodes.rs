@@ -1,30 +1,12 @@
 //! Closed-loop episodes on the built-in scenarios: determinism bit for bit, refused
 //! input, stale perception, posture and collision counting.
 
-use std::path::PathBuf;
-use std::sync::{Arc, OnceLock};
+mod common;
+use common::{scenario, table};
 
-use radhar::collision::CollisionTable;
 use radhar::sim::{
     DriverParams, Episode, EpisodeConfig, ScannerParams, Scenario, Status, StepInput, StepOutput,
 };
-
-fn scenario(name: &str) -> Scenario {
-    let file: PathBuf = [
-        env!("CARGO_MANIFEST_DIR"),
-        "../../bindings/python/python/radhar/scenarios",
-        &format!("{name}.yaml"),
-    ]
-    .iter()
-    .collect();
-    Scenario::load(&file).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn table() -> Arc<CollisionTable> {
-    static T: OnceLock<Arc<CollisionTable>> = OnceLock::new();
-    T.get_or_init(|| Arc::new(Episode::default_table().unwrap()))
-        .clone()
-}
 
 fn run(s: &Scenario, config: EpisodeConfig, max_ticks: usize) -> (Vec<StepOutput>, Episode) {
     let mut ep = Episode::new(s, config, table()).unwrap();

@@ -35,7 +35,6 @@ Requires ``gymnasium>=1.0,<2``.
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 import os
@@ -48,6 +47,7 @@ import numpy as np
 from gymnasium import spaces
 
 import radhar
+from radhar.sim import merge_config
 
 __all__ = ["ENV_ID", "WheelchairEnv", "builtin_scenarios", "shared_collision_table"]
 
@@ -97,17 +97,6 @@ def _load_scenario(scenario: str | os.PathLike | radhar.Scenario) -> radhar.Scen
         f"scenario {str(scenario)!r} is neither a file nor a built-in scenario "
         f"(built-in: {', '.join(builtin_scenarios())})"
     )
-
-
-def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
-    """`base` with `overrides` merged in: nested dicts merge key by key, anything else replaces."""
-    out = dict(base)
-    for key, value in overrides.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
 
 
 def _wrap(angle: float) -> float:
@@ -176,7 +165,7 @@ class WheelchairEnv(gymnasium.Env):
         self.success_bonus = float(success_bonus)
         self.time_cost = float(time_cost)
 
-        self._config = _merge(json.loads(radhar._core.default_config()), overrides)
+        self._config = merge_config(json.loads(radhar._core.default_config()), overrides)
         self._table = shared_collision_table()
         self._world = radhar.World(self.scenario, float(self._config["world_resolution"]))
         self._goals = [

@@ -45,6 +45,7 @@ __all__ = [
     "driver_params",
     "load_scenario",
     "make_episode",
+    "merge_config",
     "run_episode",
     "scenario_names",
 ]
@@ -92,13 +93,15 @@ def driver_params(group: str) -> dict[str, Any]:
     return params
 
 
-def _merge(base: dict[str, Any], over: Mapping[str, Any], where: str = "") -> dict[str, Any]:
-    out = copy.deepcopy(base)
+def merge_config(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """`base` with `over` merged in, as episode configurations are overridden: nested
+    mappings merge key by key, anything else replaces; neither input is changed."""
+    out = copy.deepcopy(dict(base))
     for key, value in over.items():
         if isinstance(value, Mapping) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value, f"{where}{key}.")
+            out[key] = merge_config(out[key], value)
         else:
-            out[key] = value
+            out[key] = copy.deepcopy(value)
     return out
 
 
@@ -131,11 +134,11 @@ def make_episode(
     over the expert's), `config` overrides merged over :func:`default_config`."""
     cfg = default_config()
     if config:
-        cfg = _merge(cfg, config)
+        cfg = merge_config(cfg, config)
     if isinstance(driver, str):
         cfg["driver"] = driver_params(driver)
     else:
-        cfg["driver"] = _merge(driver_params("expert"), driver)
+        cfg["driver"] = merge_config(driver_params("expert"), driver)
     cfg["seed"] = int(seed)
     return radhar.Episode(
         load_scenario(scenario), table or default_table(), config=json.dumps(cfg), world=world

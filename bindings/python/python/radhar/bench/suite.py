@@ -64,7 +64,6 @@ Example::
 from __future__ import annotations
 
 import argparse
-import copy
 import csv
 import hashlib
 import importlib
@@ -297,16 +296,6 @@ def _mapping(value: Any, source: str, where: str) -> dict[str, Any]:
     return dict(value)
 
 
-def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(dict(base))
-    for key, value in over.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
-
-
 def _check_config_keys(over: Mapping[str, Any], base: Mapping[str, Any], source: str, where: str) -> None:
     """Every key of `over` must be a key of `base` (recursively, where `base` has a
     mapping with fixed keys); names the first unknown one."""
@@ -396,7 +385,7 @@ def _driver(item: Any, source: str, where: str, folder: Path | None) -> DriverSp
                 f"{_where(source, f'{where}.params.{key}')}: unknown driver parameter; "
                 f"known: {', '.join(sorted(base))}"
             )
-    params = _merge(base, over)
+    params = sim.merge_config(base, over)
     params["name"] = name
     return DriverSpec(name=name, params=params, group=group)
 
@@ -446,7 +435,7 @@ def _validate_episode(
 ) -> None:
     """Builds one episode of the combination, so that the core refuses a bad policy or
     parameter value now, with the suite's field in the message, not in a worker."""
-    cfg = _merge(config, policy.config)
+    cfg = sim.merge_config(config, policy.config)
     try:
         sim.make_episode(
             str(scen.file),
@@ -670,7 +659,7 @@ def _job(
         driver_class=driver.cls,
         driver_args=json.dumps(dict(driver.args), sort_keys=True),
         policy=policy.name,
-        config=json.dumps(_merge(config, policy.config), sort_keys=True),
+        config=json.dumps(sim.merge_config(config, policy.config), sort_keys=True),
         seed=int(seed),
         max_time=max_time,
     )
@@ -692,7 +681,7 @@ def expand(suite: Suite, seed_offset: int = 0) -> list[Job]:
     if suite.table1 is not None:
         scen = suite.table1["scenario"]
         for cond, c in TABLE1_CONDITIONS.items():
-            params = _merge(sim.driver_params(c["driver"]), c["params"])
+            params = sim.merge_config(sim.driver_params(c["driver"]), c["params"])
             d = DriverSpec(name=c["driver"], params=params, group=c["driver"])
             p = PolicySpec(name=c["policy"], config={"policy": c["policy"]})
             for s in suite.table1["seeds"]:
@@ -792,7 +781,7 @@ def run_job(job: Job) -> dict[str, Any]:
     t0 = time.perf_counter()
     table = sim.default_table()
     config = json.loads(job.config)
-    resolution = float(_merge(sim.default_config(), config).get("world_resolution", 0.02))
+    resolution = float(sim.merge_config(sim.default_config(), config).get("world_resolution", 0.02))
     scen, world = _scenario_and_world(job.scenario_file, resolution)
     params = json.loads(job.driver_params) if job.driver_params is not None else "expert"
     ep = sim.make_episode(scen, driver=params, seed=job.seed, config=config, table=table, world=world)
