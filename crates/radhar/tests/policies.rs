@@ -160,6 +160,11 @@ fn walking_people_block_the_paths_they_are_predicted_on() {
         shortened > 20,
         "paths shortened by predictions on {shortened} ticks"
     );
+    // Switched off while people are predicted: none are left over.
+    assert!(!ep.predicted_cells().is_empty() || ep.status().is_terminal());
+    ep.set_policy(Policy::NONE).unwrap();
+    ep.step(&StepInput::default(), &mut out);
+    assert!(ep.predicted_cells().is_empty() && ep.local_grid().timed().is_empty());
     // Policy none checks the scans only.
     let mut none = Episode::new(&scenario("corridor"), config("none", "expert"), table()).unwrap();
     for _ in 0..500 {

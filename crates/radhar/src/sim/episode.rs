@@ -974,9 +974,14 @@ impl Episode {
                 .map(|s| s.scan.cloud()),
             &mut self.occ,
         );
-        let assisted = self.config.policy != Policy::NONE;
-        if assisted {
+        if self.config.policy != Policy::NONE {
             self.predict_people();
+        } else if !self.timed.is_empty() {
+            // The policy was switched off: no prediction left over from it.
+            self.timed.clear();
+            self.occ
+                .set_timed(&[])
+                .expect("no cells, no windows to refuse");
         }
         out.free_time.resize(self.table.len(), 0.0);
         self.table
