@@ -358,3 +358,36 @@ fn a_driver_held_by_the_limiter_tries_other_ways_then_backs_off() {
         "held at {held}, backed at {back}"
     );
 }
+
+#[test]
+fn the_scoring_filter_scores_every_policy_and_does_not_act() {
+    for policy in ["none", "haptic", "plan_assist"] {
+        let run = |hz: f64| {
+            let c = EpisodeConfig {
+                score_recognition_hz: hz,
+                ..config(policy, "tremor")
+            };
+            let mut ep = Episode::new(&scenario("doorway"), c, table()).unwrap();
+            let mut out = StepOutput::default();
+            while !ep.step(&StepInput::default(), &mut out).is_terminal() && ep.time() < 12.0 {}
+            (ep.trajectory().to_vec(), ep.metrics())
+        };
+        let (plain, m0) = run(0.0);
+        let (scored, m1) = run(10.0);
+        assert_eq!(plain, scored, "{policy}: the scorer changed the drive");
+        assert_eq!(m0.recognition_top1.is_some(), policy == "plan_assist");
+        let (top1, mass) = (m1.recognition_top1.unwrap(), m1.recognition_mass.unwrap());
+        assert!(
+            (0.0..=1.0).contains(&top1) && mass > 0.0 && mass <= 1.0,
+            "{policy}: {m1:?}"
+        );
+    }
+    let c = EpisodeConfig {
+        score_recognition_hz: 1000.0,
+        ..EpisodeConfig::default()
+    };
+    let e = Episode::new(&scenario("doorway"), c, table())
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("score_recognition_hz"), "{e}");
+}

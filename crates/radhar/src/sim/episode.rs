@@ -63,6 +63,10 @@ pub struct EpisodeConfig {
     pub screen: Screen,
     /// The people around the chair as timed obstacles (every policy but `none`).
     pub prediction: Prediction,
+    /// Rate at which a plan filter that does not act scores the recognition of the
+    /// driver's plan under any policy [Hz] (0: off; then only `plan_assist`'s own
+    /// filter is scored). It uses `assist`'s user model and prior.
+    pub score_recognition_hz: f64,
 }
 
 /// The visual-guidance screen: the free reach around the chair
@@ -317,6 +321,7 @@ impl Default for EpisodeConfig {
             haptic: HapticGuidance::default(),
             screen: Screen::default(),
             prediction: Prediction::default(),
+            score_recognition_hz: 0.0,
         }
     }
 }
@@ -508,10 +513,11 @@ pub struct Metrics {
     /// Mean strength of the interventions [1]: the larger of the command's change and
     /// the guidance force as a share of its largest, over the ticks intervening.
     pub intervention_strength: f64,
-    /// Share of ticks on which the recognition's most likely plan is the one the
-    /// driver means [1]; `None` when the policy recognises nothing.
+    /// Share of updates on which the recognition's most likely plan is the one the
+    /// driver means [1]: of the scoring filter when `score_recognition_hz` is set,
+    /// else of `plan_assist`'s own; `None` when nothing recognises.
     pub recognition_top1: Option<f64>,
-    /// Mean posterior probability of the plan the driver means [1]; `None` likewise.
+    /// Mean posterior probability of the plan the driver means [1], likewise.
     pub recognition_mass: Option<f64>,
 }
 
@@ -531,6 +537,16 @@ struct Sums {
     recognised: u64,
     top1: u64,
     mass: f64,
+}
+
+impl Sums {
+    /// Scores one recognition update: its most likely plan `best`, the posterior
+    /// probability `p` [1] of the plan the driver means, `intended`.
+    fn score(&mut self, best: usize, p: f64, intended: i32) {
+        self.recognised += 1;
+        self.top1 += (best as i32 == intended) as u64;
+        self.mass += p;
+    }
 }
 
 /// A scenario stepped with a driver at a fixed tick.
@@ -561,6 +577,8 @@ pub struct Episode {
     fields: Vec<Option<NavigationField>>,
     /// The plan filter of policy `plan_assist`.
     filter: Option<PlanFilter>,
+    /// The scoring filter, which does not act, and its period [ticks].
+    scorer: Option<(PlanFilter, u64)>,
     goal: usize,
     tick: u64,
     dt: f64,
@@ -675,6 +693,23 @@ impl Episode {
         } else {
             None
         };
+        let r = config.score_recognition_hz;
+        if !(r >= 0.0 && r <= config.tick_hz) {
+            return Err(SimError::Config(format!(
+                "score_recognition_hz {r} must be in [0, tick_hz]"
+            )));
+        }
+        let scorer = if r > 0.0 {
+            let f = PlanFilter::new(
+                table.paths(),
+                config.assist.user_model.clone(),
+                config.assist.prior.clone(),
+            )
+            .map_err(|e| SimError::Config(format!("assist: {e}")))?;
+            Some((f, ((config.tick_hz / r).round() as u64).max(1)))
+        } else {
+            None
+        };
         let footprints = table.footprints().to_vec();
         let pieces = footprints.iter().map(Footprint::convex_pieces).collect();
         let outlines = footprints
@@ -714,6 +749,7 @@ impl Episode {
             driver: DriverModel::new(config.driver.clone(), stream(3)),
             fields: vec![None; scenario.goals.len()],
             filter,
+            scorer,
             goal: 0,
             tick: 0,
             dt: 1.0 / config.tick_hz,
@@ -880,7 +916,7 @@ impl Episode {
         m.disagreement = mean(s.disagreement, s.ticks);
         m.intervention_time = s.intervention_ticks as f64 * self.dt;
         m.intervention_strength = mean(s.strength, s.intervention_ticks);
-        if self.filter.is_some() {
+        if self.filter.is_some() || self.scorer.is_some() {
             m.recognition_top1 = Some(mean(s.top1 as f64, s.recognised));
             m.recognition_mass = Some(mean(s.mass, s.recognised));
         }
@@ -1064,17 +1100,27 @@ impl Episode {
         let user = to_command(joystick);
         let meant = to_command(aim);
         let mut command = input.command.unwrap_or(user);
+        if let Some((f, every)) = self.scorer.as_mut() {
+            if self.tick.is_multiple_of(*every) {
+                let dt = *every as f64 * self.dt;
+                let intended = self.driver.intended_plan();
+                if let Ok(FilterStatus::Updated) = f.update(joystick, &out.free_time, dt) {
+                    if outside.is_none() && intended >= 0 {
+                        let p = f.posterior()[intended as usize];
+                        self.sums.score(f.most_likely(), p, intended);
+                    }
+                }
+            }
+        }
         if let Some(f) = self.filter.as_mut() {
             // Blend toward the recognised plan by how sure the recognition is.
             let sure = match f.update(joystick, &out.free_time, self.dt) {
                 Ok(FilterStatus::Updated) => {
                     let k = f.most_likely();
                     let intended = self.driver.intended_plan();
-                    if outside.is_none() && intended >= 0 {
-                        let s = &mut self.sums;
-                        s.recognised += 1;
-                        s.top1 += (k as i32 == intended) as u64;
-                        s.mass += f.posterior()[intended as usize];
+                    if self.scorer.is_none() && outside.is_none() && intended >= 0 {
+                        self.sums
+                            .score(k, f.posterior()[intended as usize], intended);
                     }
                     Some((k, f.posterior()[k]))
                 }

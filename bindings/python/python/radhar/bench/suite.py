@@ -24,6 +24,7 @@ Suite file (``radhar_suite: 1``; relative paths resolve against the suite's fold
       - {name: gentle_haptic, config: {policy: haptic, haptic: {max_force: 1.5}}}
     seeds: 3                             # 0, 1, 2; or a list [0, 5, 7]
     config: {}                           # episode configuration over radhar.sim.default_config()
+                                         # (and SUITE_CONFIG: recognition scored at 10 Hz)
     max_time: null                       # cut every episode at this simulated time [s]
     table1: {scenario: elevator, runs: 10}   # the paper's Table I (or true)
     report:
@@ -132,6 +133,11 @@ TABLE1_CONDITIONS: dict[str, dict[str, Any]] = {
         "policy": "haptic",
     },
 }
+
+#: Episode configuration under every suite's own ``config``: the plan recognition is
+#: scored at 10 Hz (twice the paper's decision rate) under every policy, by a filter
+#: that does not act.
+SUITE_CONFIG: dict[str, Any] = {"score_recognition_hz": 10.0}
 
 #: Metrics shown in the printed tables and summarised, in this order, where present
 #: (every metric of the core is kept in the rows): name -> (header, unit, format).
@@ -488,7 +494,9 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
     seeds = _seeds(doc.get("seeds", 1), source, "seeds")
 
     base_config = sim.default_config()
-    config = _mapping(doc.get("config"), source, "config")
+    # Every episode's recognition is scored (by a filter that does not act), unless
+    # the suite says otherwise.
+    config = sim.merge_config(SUITE_CONFIG, _mapping(doc.get("config"), source, "config"))
     _check_config_keys(config, base_config, source, "config")
     for k, p in enumerate(policies):
         _check_config_keys(p.config, base_config, source, f"policies[{k}].config")
