@@ -58,12 +58,13 @@ test-python: develop browser ## pytest of the Python package (the browser test i
 
 browser: ## Install Debian's chromium for the browser test of radhar sim (RADHAR_NO_BROWSER=1 skips it)
 	@if [ "$${RADHAR_NO_BROWSER:-}" = 1 ] || [ -x "$(CHROMIUM)" ]; then exit 0; fi; \
-	if [ "$$(id -u)" = 0 ] && command -v $(APT_GET) >/dev/null; then \
+	if [ "$$(id -u)" = 0 ]; then apt="$(APT_GET)"; elif command -v sudo >/dev/null; then apt="sudo -n $(APT_GET)"; else apt=""; fi; \
+	if [ -n "$$apt" ] && command -v $(APT_GET) >/dev/null; then \
 	  echo "radhar: installing Debian's chromium for the browser test"; \
-	  ($(APT_GET) update -qq && DEBIAN_FRONTEND=noninteractive $(APT_GET) install -y -qq chromium >/dev/null) \
+	  ($$apt update -qq && DEBIAN_FRONTEND=noninteractive $$apt install -y -qq chromium >/dev/null) \
 	    || { echo "radhar: apt-get could not install chromium; the browser test needs it (RADHAR_NO_BROWSER=1 skips it)" >&2; exit 1; }; \
 	else \
-	  echo "radhar: $(CHROMIUM) is missing and apt-get is not available (or not as root): install chromium, or set RADHAR_NO_BROWSER=1 to skip the browser test" >&2; exit 1; \
+	  echo "radhar: $(CHROMIUM) is missing and apt-get is not available (not root, no sudo): install chromium, or set RADHAR_NO_BROWSER=1 to skip the browser test" >&2; exit 1; \
 	fi
 
 sim: develop ## Drive the simulated chair yourself in the browser (radhar sim; SCENARIO=doorway)
