@@ -104,16 +104,9 @@ impl HapticGuidance {
             } else {
                 p.omega.abs() * tf * reach
             };
-            let fwd = if p.v >= 0.0 {
-                p.v / map.v_max
-            } else {
-                p.v / map.v_reverse_max
-            };
+            let d = p.deflection([map.v_max, map.v_reverse_max, map.omega_max]);
             (
-                [
-                    fwd.clamp(-1.0, 1.0),
-                    (p.omega / map.omega_max).clamp(-1.0, 1.0),
-                ],
+                [d[0].clamp(-1.0, 1.0), d[1].clamp(-1.0, 1.0)],
                 (length / self.free_length).min(1.0),
             )
         }));

@@ -72,6 +72,20 @@ impl CircularPath {
     pub fn length_at(&self, t: f64) -> f64 {
         self.v.abs() * t
     }
+
+    /// The joystick deflection [1] that commands this path, for a chair whose full
+    /// deflection gives `limits` = [forward speed, backward speed, turn rate]
+    /// [m/s, m/s, rad/s]: (v / forward or v / backward, ω / turn rate), not clipped.
+    #[inline]
+    pub fn deflection(&self, limits: [f64; 3]) -> [f64; 2] {
+        let [vf, vb, wm] = limits;
+        let fwd = if self.v >= 0.0 {
+            self.v / vf
+        } else {
+            self.v / vb
+        };
+        [fwd, self.omega / wm]
+    }
 }
 
 /// A validated, non-empty list of circular paths.

@@ -344,36 +344,25 @@ mod tests {
         for (x, y) in a.iter().zip(&b) {
             assert!((x - y).abs() < 1e-12, "{x} vs {y}");
         }
-        let lagless = UserModel {
-            kind: match table.kind.clone() {
+        // The same table with another lag [s].
+        let with_delay = |m: &UserModel, d: f64| UserModel {
+            kind: match m.kind.clone() {
                 UserModelKind::Table {
                     bins, mean, std, ..
                 } => UserModelKind::Table {
                     bins,
                     mean,
                     std,
-                    delay: 0.0,
+                    delay: d,
                 },
                 k => k,
             },
-            ..table.clone()
+            ..m.clone()
         };
+        let lagless = with_delay(&table, 0.0);
         lagless.log_likelihood(u, prev, 0.01, &paths, &free, &mut b);
         assert!(a.iter().zip(&b).any(|(x, y)| (x - y).abs() > 0.1));
-        let bad = UserModel {
-            kind: match table.kind {
-                UserModelKind::Table {
-                    bins, mean, std, ..
-                } => UserModelKind::Table {
-                    bins,
-                    mean,
-                    std,
-                    delay: -1.0,
-                },
-                k => k,
-            },
-            ..lagless
-        };
+        let bad = with_delay(&table, -1.0);
         assert!(bad.validate(&paths).is_err());
     }
 

@@ -179,12 +179,8 @@ impl UserModel {
             } => {
                 let x = lead(*delay);
                 for (o, p) in out.iter_mut().zip(paths.paths()) {
-                    let fwd = if p.v >= 0.0 {
-                        p.v / v_max
-                    } else {
-                        p.v / v_reverse_max
-                    };
-                    let m = [fwd.clamp(-1.0, 1.0), (p.omega / omega_max).clamp(-1.0, 1.0)];
+                    let d = p.deflection([*v_max, *v_reverse_max, *omega_max]);
+                    let m = [d[0].clamp(-1.0, 1.0), d[1].clamp(-1.0, 1.0)];
                     *o = (keep * gauss(x, m, *sigma) + floor).ln();
                 }
             }
@@ -268,14 +264,10 @@ impl TransitionPrior {
 
     /// Each plan's command as normalised deflections.
     pub(super) fn commands(&self, paths: &PathSet) -> Vec<[f64; 2]> {
-        let [vf, vb, wm] = self.limits;
         paths
             .paths()
             .iter()
-            .map(|p| {
-                let fwd = if p.v >= 0.0 { p.v / vf } else { p.v / vb };
-                [fwd, p.omega / wm]
-            })
+            .map(|p| p.deflection(self.limits))
             .collect()
     }
 }
