@@ -567,6 +567,8 @@ pub struct Episode {
     world: Arc<World>,
     table: Arc<CollisionTable>,
     footprints: Vec<Footprint>,
+    /// Each footprint's reach from the robot origin [m] (`Footprint::radius`).
+    radii: Vec<f64>,
     pieces: Vec<Vec<Vec<Point>>>,
     outlines: Vec<Vec<Point>>,
     chair: ChairState,
@@ -711,6 +713,7 @@ impl Episode {
             None
         };
         let footprints = table.footprints().to_vec();
+        let radii = footprints.iter().map(Footprint::radius).collect();
         let pieces = footprints.iter().map(Footprint::convex_pieces).collect();
         let outlines = footprints
             .iter()
@@ -786,6 +789,7 @@ impl Episode {
             world,
             table,
             footprints,
+            radii,
             pieces,
             outlines,
         };
@@ -1053,7 +1057,7 @@ impl Episode {
         // it. Never on old data: with stale perception the motor lets go.
         let mut motor = [0.0; 2];
         if self.config.policy.haptic && !stale {
-            let reach = self.footprints[fp].radius();
+            let reach = self.radii[fp];
             if self
                 .config
                 .haptic
@@ -1370,11 +1374,7 @@ impl Episode {
         };
         let lim = &self.config.chair;
         let reach_speed = lim.v_max.max(lim.v_reverse_max);
-        let body = self
-            .footprints
-            .iter()
-            .map(Footprint::radius)
-            .fold(0.0, f64::max);
+        let body = self.radii.iter().copied().fold(0.0, f64::max);
         for p in &self.people {
             let speed = p.vel[0].hypot(p.vel[1]);
             if speed < 0.05 {
