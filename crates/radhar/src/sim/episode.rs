@@ -151,6 +151,12 @@ pub struct PlanAssist {
 pub const DEFAULT_AUTONOMY: f64 = 0.5;
 
 impl PlanAssist {
+    /// A plan filter over `paths` with this user model and prior.
+    pub fn filter(&self, paths: &crate::paths::PathSet) -> Result<PlanFilter, SimError> {
+        PlanFilter::new(paths, self.user_model.clone(), self.prior.clone())
+            .map_err(|e| SimError::Config(format!("assist: {e}")))
+    }
+
     /// The level of autonomy for the driver named `driver` [1].
     pub fn autonomy_for(&self, driver: &str) -> f64 {
         self.autonomy
@@ -684,14 +690,7 @@ impl Episode {
             .map_err(|e| SimError::Config(format!("limiter.{e}")))?;
         validate_assistance(&config)?;
         let filter = if config.policy.plan_assist {
-            Some(
-                PlanFilter::new(
-                    table.paths(),
-                    config.assist.user_model.clone(),
-                    config.assist.prior.clone(),
-                )
-                .map_err(|e| SimError::Config(format!("assist: {e}")))?,
-            )
+            Some(config.assist.filter(table.paths())?)
         } else {
             None
         };
@@ -702,12 +701,7 @@ impl Episode {
             )));
         }
         let scorer = if r > 0.0 {
-            let f = PlanFilter::new(
-                table.paths(),
-                config.assist.user_model.clone(),
-                config.assist.prior.clone(),
-            )
-            .map_err(|e| SimError::Config(format!("assist: {e}")))?;
+            let f = config.assist.filter(table.paths())?;
             Some((f, ((config.tick_hz / r).round() as u64).max(1)))
         } else {
             None
@@ -802,14 +796,7 @@ impl Episode {
     /// `plan_assist` comes on; the haptic stick keeps its state.
     pub fn set_policy(&mut self, policy: Policy) -> Result<(), SimError> {
         if policy.plan_assist && self.filter.is_none() {
-            self.filter = Some(
-                PlanFilter::new(
-                    self.table.paths(),
-                    self.config.assist.user_model.clone(),
-                    self.config.assist.prior.clone(),
-                )
-                .map_err(|e| SimError::Config(format!("assist: {e}")))?,
-            );
+            self.filter = Some(self.config.assist.filter(self.table.paths())?);
         } else if !policy.plan_assist {
             self.filter = None;
         }
