@@ -94,17 +94,19 @@ impl CollisionTable {
         let steps = as_steps(&mut scratch.blocks);
         steps[..np].copy_from_slice(&layer.visible);
         let blocked_now = blocked_at_start(layer, occ.cells()) || {
-            let cells = if layer.prune_interior && occ.cells().len() >= PRUNE_MIN {
-                boundary_cells(
-                    &self.spec,
-                    occ.cells(),
-                    &mut scratch.bits,
-                    &mut scratch.boundary,
-                );
-                &scratch.boundary[..]
-            } else {
-                occ.cells()
-            };
+            let cells =
+                if layer.prune_interior && occ.cells().len() >= PRUNE_MIN && clustered(occ.cells())
+                {
+                    boundary_cells(
+                        &self.spec,
+                        occ.cells(),
+                        &mut scratch.bits,
+                        &mut scratch.boundary,
+                    );
+                    &scratch.boundary[..]
+                } else {
+                    occ.cells()
+                };
             static_kernel(layer, cells, &mut scratch.blocks);
             false
         };
@@ -211,6 +213,18 @@ impl CollisionTable {
 /// Fewest occupied cells for which dropping interior cells pays (measured: below
 /// this the pass costs more than it saves on thin walls).
 const PRUNE_MIN: usize = 4096;
+
+/// Whether enough of the occupied cells (sorted) have their +x neighbour occupied
+/// too for [`boundary_cells`] to pay.
+///
+/// An interior cell has both x neighbours occupied, so such pairs bound the cells the
+/// pruning can drop. It costs about half the kernel's time per cell, so it pays only
+/// when most cells are interior; on 20,000 scattered cells (12 % of the grid, almost
+/// none interior) it added a quarter to the query.
+fn clustered(cells: &[u32]) -> bool {
+    let pairs = cells.windows(2).filter(|w| w[1] == w[0] + 1).count();
+    2 * pairs >= cells.len()
+}
 
 /// The occupied cells (sorted) that have a free or off-grid edge neighbour, sorted,
 /// into `out`.
@@ -396,60 +410,67 @@ mod avx512 {
     unsafe fn kernel<const PREFETCH: bool>(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
         let t = blocks.as_mut_ptr() as *mut i16;
         let data = layer.data.as_ptr();
+        let offsets = layer.offsets.as_ptr();
         let n = cells.len();
-        for i in 0..n {
-            if PREFETCH && i + PREFETCH_OFFSETS < n {
-                let c = cells[i + PREFETCH_OFFSETS] as usize;
-                _mm_prefetch::<_MM_HINT_T0>(layer.offsets.as_ptr().wrapping_add(c) as *const i8);
-            }
-            if PREFETCH && i + PREFETCH_RECORDS < n {
-                let c = cells[i + PREFETCH_RECORDS] as usize;
-                let rec = data.wrapping_add(layer.offsets[c] as usize) as *const i8;
-                _mm_prefetch::<_MM_HINT_T0>(rec);
-                _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
-            }
-            let c = cells[i];
-            let (a, b) = (
-                layer.offsets[c as usize] as usize,
-                layer.offsets[c as usize + 1] as usize,
-            );
-            if a == b {
-                continue;
-            }
-            debug_assert!(b - a >= 6);
-            // SAFETY (whole block): the record, its headers and bytes lie inside
-            // `data`, and every lane of a window's mask names a path inside `steps`
-            // (the layer's soundness, checked at build or load). Masked loads and
-            // stores touch only those lanes.
-            unsafe {
+        // SAFETY (whole loop): every cell of `cells` is on the grid (the occupancy's
+        // spec is the table's), so `offsets[c + 1]` exists. A record, its headers and
+        // bytes lie inside `data`, which is padded by `PAD` zero bytes, so that the
+        // 8-byte header loads and the 32-byte step load never leave it. Every lane
+        // of a window's mask names a path inside `blocks` (the layer's soundness,
+        // checked at build or load); masked stores touch only those lanes.
+        unsafe {
+            for i in 0..n {
+                if PREFETCH && i + PREFETCH_OFFSETS < n {
+                    let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
+                    _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
+                }
+                if PREFETCH && i + PREFETCH_RECORDS < n {
+                    let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
+                    let rec = data.add(*offsets.add(c) as usize) as *const i8;
+                    _mm_prefetch::<_MM_HINT_T0>(rec);
+                    _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
+                }
+                let c = *cells.get_unchecked(i) as usize;
+                let (a, b) = (*offsets.add(c) as usize, *offsets.add(c + 1) as usize);
+                if a == b {
+                    continue;
+                }
+                debug_assert!(b - a >= 6);
                 let rec = data.add(a);
-                let rd16 = |p: *const u8| u16::from_le_bytes([*p, *p.add(1)]);
-                let base = _mm512_set1_epi16(rd16(rec) as i16);
-                let nwin = rd16(rec.add(2)) as usize;
-                let nwide = rd16(rec.add(4)) as usize;
+                // [base: u16][windows: u16][wide: u16], little-endian, in one load.
+                let head = u64::from_le((rec as *const u64).read_unaligned());
+                let base = _mm512_set1_epi16(head as u16 as i16);
+                let nwin = (head >> 16) as u16 as usize;
+                let nwide = (head >> 32) as u16 as usize;
                 let hdr = rec.add(6);
                 let wide = hdr.add(6 * nwin);
                 let mut p = wide.add(4 * nwide);
                 for w in 0..nwin {
-                    let h = hdr.add(6 * w);
-                    let first = rd16(h) as usize;
-                    let k: __mmask32 =
-                        u32::from_le_bytes([*h.add(2), *h.add(3), *h.add(4), *h.add(5)]);
-                    // A whole aligned block: its store forwards to the next load.
+                    // [first: u16][mask: u32] in one load.
+                    let h = u64::from_le((hdr.add(6 * w) as *const u64).read_unaligned());
+                    let first = h as u16 as usize;
+                    let k: __mmask32 = (h >> 16) as u32;
+                    // A whole aligned block of 32 paths.
                     let dst = t.add(first) as *mut __m512i;
                     let cur = _mm512_load_si512(dst);
                     // Unmasked load (the data is padded past its end), register expand.
                     let d8 = _mm256_maskz_expand_epi8(k, _mm256_loadu_si256(p as *const __m256i));
                     p = p.add(k.count_ones() as usize);
                     let val = _mm512_add_epi16(_mm512_cvtepu8_epi16(d8), base);
-                    _mm512_store_si512(dst, _mm512_mask_min_epi16(cur, k, cur, val));
+                    let mut v = _mm512_mask_min_epi16(cur, k, cur, val);
+                    // The store must be whole: it then forwards to the next cell's
+                    // load of this block, where a masked store stalls that load
+                    // until it reaches the cache (the corridor query is 1.25× slower
+                    // so). The empty asm hides from LLVM that the lanes outside the
+                    // mask are unchanged, or it would emit the masked store.
+                    std::arch::asm!("/* {v} */", v = inout(zmm_reg) v,
+                        options(pure, nomem, nostack, preserves_flags));
+                    _mm512_store_si512(dst, v);
                 }
                 for e in 0..nwide {
-                    let q = wide.add(4 * e);
-                    let k = rd16(q) as usize;
-                    let s = rd16(q.add(2)) as i16;
-                    let d = t.add(k);
-                    *d = (*d).min(s);
+                    let q = u32::from_le((wide.add(4 * e) as *const u32).read_unaligned());
+                    let d = t.add(q as u16 as usize);
+                    *d = (*d).min((q >> 16) as u16 as i16);
                 }
             }
         }
@@ -459,6 +480,17 @@ mod avx512 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Runs of x neighbours count as clustered; scattered cells and vertical lines do
+    /// not.
+    #[test]
+    fn clustered_counts_x_neighbours() {
+        assert!(clustered(&[3, 4, 5, 6, 10]));
+        assert!(!clustered(&[3, 5, 7, 9]));
+        assert!(!clustered(&(0..100).map(|k| k * 490).collect::<Vec<_>>()));
+        assert!(clustered(&(0..1000).collect::<Vec<_>>()));
+        assert!(clustered(&[]));
+    }
     use crate::geometry::Footprint;
     use crate::paths::PathSet;
 
@@ -500,6 +532,8 @@ mod tests {
             cells.sort_unstable();
             cells.dedup();
             assert!(cells.len() >= PRUNE_MIN, "{} cells", cells.len());
+            // The query below prunes these cells, or this test would test nothing.
+            assert!(clustered(&cells), "scene {scene} is not clustered");
             let occ = Occupancy::from_cells(&spec, &cells).unwrap();
             let mut pruned = vec![0f32; t.len()];
             t.query(&occ, 0, &mut QueryScratch::default(), &mut pruned)
