@@ -234,35 +234,50 @@ impl World {
     /// with AVX-512, the jumps through free space go sixteen rays at a time.
     pub fn raycast_many(&self, p: Point, dirs: &[Point], max_range: f64, out: &mut [f64]) {
         const LANES: usize = 16;
+        // Rays walked together: the vector walk refills a finished lane from them.
+        const BATCH: usize = 4 * LANES;
         let g = self.ray_grid(p, max_range);
         #[cfg(target_arch = "x86_64")]
         let simd = std::arch::is_x86_feature_detected!("avx512f");
-        for (dirs, out) in dirs.chunks(LANES).zip(out.chunks_mut(LANES)) {
-            let mut rays = [Ray::default(); LANES];
+        #[cfg(target_arch = "x86_64")]
+        let simd_walk = simd && std::arch::is_x86_feature_detected!("avx512dq");
+        for (dirs, out) in dirs.chunks(BATCH).zip(out.chunks_mut(BATCH)) {
+            let mut rays = [Ray::default(); BATCH];
+            let rays = &mut rays[..dirs.len()];
             for (ray, d) in rays.iter_mut().zip(dirs) {
                 *ray = Ray::new(*d);
             }
             // The long jumps through free space, sixteen rays in one register; the
-            // walks near obstacles then go on one ray at a time, interleaved.
+            // walks near obstacles then go on eight rays at a time in a register,
+            // or one ray at a time, interleaved.
             #[cfg(target_arch = "x86_64")]
-            if simd && dirs.len() == LANES {
-                // SAFETY: the CPU has AVX-512F (checked above); `jumps` reads
-                // `skip` only at indices of cells inside the raster.
-                let t = unsafe { avx512::jumps(&g, &rays) };
-                for (ray, &t) in rays.iter_mut().zip(&t) {
-                    ray.t = t as f64;
+            if simd {
+                for group in rays.chunks_exact_mut(LANES) {
+                    let group: &mut [Ray; LANES] = group.try_into().expect("16 rays");
+                    // SAFETY: the CPU has AVX-512F (checked above); `jumps` reads
+                    // `skip` only at indices of cells inside the raster.
+                    let t = unsafe { avx512::jumps(&g, group) };
+                    for (ray, &t) in group.iter_mut().zip(&t) {
+                        ray.t = t as f64;
+                    }
                 }
             }
-            let mut active = dirs.len();
+            #[cfg(target_arch = "x86_64")]
+            if simd_walk {
+                // SAFETY: the CPU has AVX-512F and DQ (checked above); the walk
+                // reads `skip` only at cells inside the raster.
+                unsafe { avx512::walk(&g, rays) };
+            }
+            let mut active = rays.iter().filter(|r| !r.done).count();
             while active > 0 {
-                for ray in rays[..dirs.len()].iter_mut() {
+                for ray in rays.iter_mut() {
                     if !ray.done {
                         g.advance(ray);
                         active -= ray.done as usize;
                     }
                 }
             }
-            for (o, ray) in out.iter_mut().zip(&rays) {
+            for (o, ray) in out.iter_mut().zip(rays.iter()) {
                 *o = ray.range;
             }
         }
@@ -457,6 +472,253 @@ mod avx512 {
 
     use super::{Ray, RayGrid};
 
+    /// [`RayGrid::advance`] to the end for every ray of `rays`: lane by lane the same
+    /// arithmetic in the same order, so that every range is the scalar walk's, bit
+    /// for bit. Two registers of eight rays go at once, so that one's cell look-up
+    /// (a gather, the step's longest wait) overlaps the other's; a lane whose ray
+    /// finishes takes the next ray. No branches on the data, which the scalar walk
+    /// mispredicts at every cell.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F and DQ.
+    #[target_feature(enable = "avx512f,avx512dq")]
+    pub(super) unsafe fn walk(g: &RayGrid<'_>, rays: &mut [Ray]) {
+        let k = Consts::new(g);
+        let (mut a, mut b) = (Lanes::new(), Lanes::new());
+        let mut next = 0;
+        loop {
+            a.refill(g.nx, rays, &mut next);
+            b.refill(g.nx, rays, &mut next);
+            if a.done == 0xff && b.done == 0xff {
+                break;
+            }
+            let (fa, fb) = (a.step(&k, g), b.step(&k, g));
+            a.home(fa, rays, g);
+            b.home(fb, rays, g);
+        }
+    }
+
+    /// The walk's constants, in registers.
+    struct Consts {
+        zero: __m512d,
+        one: __m512d,
+        inf: __m512d,
+        nxf: __m512d,
+        nyf: __m512d,
+        nxi: __m512i,
+        nyi: __m512i,
+        gx0: __m512d,
+        gy0: __m512d,
+        t_max: __m512d,
+        far: __m512d,
+        margin: __m512d,
+    }
+
+    impl Consts {
+        #[target_feature(enable = "avx512f")]
+        fn new(g: &RayGrid<'_>) -> Self {
+            Self {
+                zero: _mm512_setzero_pd(),
+                one: _mm512_set1_pd(1.0),
+                inf: _mm512_set1_pd(f64::INFINITY),
+                nxf: _mm512_set1_pd(g.nx as f64),
+                nyf: _mm512_set1_pd(g.ny as f64),
+                nxi: _mm512_set1_epi64(g.nx),
+                nyi: _mm512_set1_epi64(g.ny),
+                gx0: _mm512_set1_pd(g.gx0),
+                gy0: _mm512_set1_pd(g.gy0),
+                t_max: _mm512_set1_pd(g.t_max),
+                far: _mm512_set1_pd(2.5),
+                margin: _mm512_set1_pd(1.4143),
+            }
+        }
+    }
+
+    /// Eight rays of the walk, lane by lane as [`Ray`] holds one, and the cell's
+    /// index in the raster, kept up with the steps.
+    struct Lanes {
+        dx: __m512d,
+        dy: __m512d,
+        tdx: __m512d,
+        tdy: __m512d,
+        t: __m512d,
+        tx: __m512d,
+        ty: __m512d,
+        ci: __m512i,
+        cj: __m512i,
+        idx: __m512i,
+        /// Cell steps: ±1 along x, ±nx along y, by the direction's sign.
+        sx: __m512i,
+        sy: __m512i,
+        /// Which ray each lane holds (none when `done`).
+        ray_of: [usize; 8],
+        fresh: __mmask8,
+        done: __mmask8,
+        hit: __mmask8,
+    }
+
+    impl Lanes {
+        #[target_feature(enable = "avx512f")]
+        fn new() -> Self {
+            let (z, zi) = (_mm512_setzero_pd(), _mm512_setzero_si512());
+            Self {
+                dx: z,
+                dy: z,
+                tdx: z,
+                tdy: z,
+                t: z,
+                tx: z,
+                ty: z,
+                ci: zi,
+                cj: zi,
+                idx: zi,
+                sx: zi,
+                sy: zi,
+                ray_of: [0; 8],
+                fresh: 0,
+                done: 0xff,
+                hit: 0,
+            }
+        }
+
+        /// Loads the next unfinished rays of `rays` into the free lanes.
+        #[target_feature(enable = "avx512f")]
+        fn refill(&mut self, nx: i64, rays: &[Ray], next: &mut usize) {
+            while self.done != 0 && *next < rays.len() {
+                let r = &rays[*next];
+                *next += 1;
+                if r.done {
+                    continue;
+                }
+                let lane = self.done.trailing_zeros() as usize;
+                let m: __mmask8 = 1 << lane;
+                let set =
+                    |v: &mut __m512d, x: f64| *v = _mm512_mask_mov_pd(*v, m, _mm512_set1_pd(x));
+                set(&mut self.dx, r.dx);
+                set(&mut self.dy, r.dy);
+                set(&mut self.tdx, r.tdx);
+                set(&mut self.tdy, r.tdy);
+                set(&mut self.t, r.t);
+                set(&mut self.tx, r.tx);
+                set(&mut self.ty, r.ty);
+                let seti = |v: &mut __m512i, x: i64| {
+                    *v = _mm512_mask_mov_epi64(*v, m, _mm512_set1_epi64(x))
+                };
+                seti(&mut self.ci, r.ci);
+                seti(&mut self.cj, r.cj);
+                seti(&mut self.idx, r.cj * nx + r.ci);
+                seti(&mut self.sx, if r.dx > 0.0 { 1 } else { -1 });
+                seti(&mut self.sy, if r.dy > 0.0 { 1 } else { -1 } * nx);
+                self.ray_of[lane] = *next - 1;
+                self.fresh = (self.fresh & !m) | ((r.fresh as u8) << lane);
+                self.hit &= !m;
+                self.done &= !m;
+            }
+        }
+
+        /// One step of every live lane; returns the lanes that finished in it.
+        #[inline]
+        #[target_feature(enable = "avx512f,avx512dq")]
+        fn step(&mut self, k: &Consts, g: &RayGrid<'_>) -> __mmask8 {
+            let before = self.done;
+            let (xpos, xneg) = (
+                _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.dx, k.zero),
+                _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.dx, k.zero),
+            );
+            let (ypos, yneg) = (
+                _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.dy, k.zero),
+                _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.dy, k.zero),
+            );
+            // Set up the lanes that start a walk at t (to_boundary: (c + 1 − g)·td
+            // ahead, (g − c)·td behind, ∞ when still).
+            let f = self.fresh & !self.done;
+            if f != 0 {
+                let gx = _mm512_add_pd(k.gx0, _mm512_mul_pd(self.t, self.dx));
+                let gy = _mm512_add_pd(k.gy0, _mm512_mul_pd(self.t, self.dy));
+                let inside = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(gx, k.zero)
+                    & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(gy, k.zero)
+                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(gx, k.nxf)
+                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(gy, k.nyf);
+                let out = f & !inside;
+                self.hit |= out;
+                self.done |= out;
+                let set = f & inside;
+                self.ci = _mm512_mask_mov_epi64(self.ci, set, _mm512_cvttpd_epi64(gx));
+                self.cj = _mm512_mask_mov_epi64(self.cj, set, _mm512_cvttpd_epi64(gy));
+                let (cif, cjf) = (_mm512_cvtepi64_pd(self.ci), _mm512_cvtepi64_pd(self.cj));
+                // Exact: cell indices are integers far below 2⁵³.
+                let at = _mm512_cvttpd_epi64(_mm512_add_pd(_mm512_mul_pd(cjf, k.nxf), cif));
+                self.idx = _mm512_mask_mov_epi64(self.idx, set, at);
+                let to_boundary = |gv, c, pos, neg, td| {
+                    let ahead = _mm512_mul_pd(_mm512_sub_pd(_mm512_add_pd(c, k.one), gv), td);
+                    let behind = _mm512_mul_pd(_mm512_sub_pd(gv, c), td);
+                    _mm512_mask_blend_pd(pos, _mm512_mask_blend_pd(neg, k.inf, behind), ahead)
+                };
+                let bx = to_boundary(gx, cif, xpos, xneg, self.tdx);
+                let by = to_boundary(gy, cjf, ypos, yneg, self.tdy);
+                self.tx = _mm512_mask_add_pd(self.tx, set, self.t, bx);
+                self.ty = _mm512_mask_add_pd(self.ty, set, self.t, by);
+                self.fresh &= !set;
+            }
+            let live = !self.done;
+            // SAFETY: live lanes are on cells inside the raster, indices of `skip`.
+            let d = _mm512_cvtps_pd(unsafe {
+                _mm512_mask_i64gather_ps::<4>(_mm256_setzero_ps(), live, self.idx, g.skip.as_ptr())
+            });
+            let wall = live & _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(d, k.zero);
+            let go = live & !wall;
+            let jump = go & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, k.far);
+            self.t = _mm512_mask_add_pd(self.t, jump, self.t, _mm512_sub_pd(d, k.margin));
+            self.fresh |= jump;
+            let walk = go & !jump;
+            let xs = walk & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.tx, self.ty);
+            let ys = walk & !xs;
+            let one = _mm512_set1_epi64(1);
+            self.t = _mm512_mask_mov_pd(self.t, xs, self.tx);
+            self.tx = _mm512_mask_add_pd(self.tx, xs, self.tx, self.tdx);
+            self.ci = _mm512_mask_add_epi64(self.ci, xs, self.ci, self.sx);
+            self.t = _mm512_mask_mov_pd(self.t, ys, self.ty);
+            self.ty = _mm512_mask_add_pd(self.ty, ys, self.ty, self.tdy);
+            let sj = _mm512_mask_blend_epi64(ypos, _mm512_set1_epi64(-1), one);
+            self.cj = _mm512_mask_add_epi64(self.cj, ys, self.cj, sj);
+            self.idx = _mm512_mask_add_epi64(self.idx, xs, self.idx, self.sx);
+            self.idx = _mm512_mask_add_epi64(self.idx, ys, self.idx, self.sy);
+            let zi = _mm512_setzero_si512();
+            let off = (xs
+                & (_mm512_cmplt_epi64_mask(self.ci, zi) | _mm512_cmpge_epi64_mask(self.ci, k.nxi)))
+                | (ys
+                    & (_mm512_cmplt_epi64_mask(self.cj, zi)
+                        | _mm512_cmpge_epi64_mask(self.cj, k.nyi)));
+            let past = go & !off & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.t, k.t_max);
+            self.hit |= wall | off;
+            self.done |= wall | off | past;
+            self.done & !before
+        }
+
+        /// Writes the rays of the lanes `fin` back, as [`RayGrid::finish`] leaves them.
+        #[target_feature(enable = "avx512f")]
+        fn home(&self, mut fin: __mmask8, rays: &mut [Ray], g: &RayGrid<'_>) {
+            if fin == 0 {
+                return;
+            }
+            let mut ts = [0f64; 8];
+            // SAFETY: `ts` holds 8 f64.
+            unsafe { _mm512_storeu_pd(ts.as_mut_ptr(), self.t) };
+            while fin != 0 {
+                let lane = fin.trailing_zeros() as usize;
+                fin &= fin - 1;
+                let ray = &mut rays[self.ray_of[lane]];
+                ray.t = ts[lane];
+                ray.done = true;
+                ray.range = if self.hit >> lane & 1 != 0 && ray.t <= g.t_max {
+                    ray.t * g.r
+                } else {
+                    f64::INFINITY
+                };
+            }
+        }
+    }
+
     /// For 16 rays from the grid's origin: how far [cells] each may jump through free
     /// space before a walk must take over (as [`RayGrid::advance`] jumps: by the
     /// distance field less √2 cells, while it exceeds 2.5 cells). A ray stops where
@@ -566,6 +828,41 @@ mod tests {
                     m == one || (m - one).abs() < 1e-12,
                     "{p:?} {d:?}: {m} vs {one}"
                 );
+            }
+        }
+    }
+
+    /// The vector walk agrees with the scalar one on its edge cases: directions along
+    /// the axes (a component of 0 or −0), rays from outside the raster and from
+    /// inside an obstacle, ranges that end in free space, and batches that are not
+    /// whole registers.
+    #[test]
+    fn many_rays_at_once_match_one_at_a_time_at_the_edges() {
+        let w = room();
+        let mut dirs: Vec<Point> = vec![[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
+        dirs.extend([[-1.0, -0.0], [-0.0, 1.0]]);
+        dirs.extend((0..37).map(|k| {
+            let a = k as f64 * 0.17 + 0.01;
+            [a.cos(), a.sin()]
+        }));
+        let points = [
+            ([0.0, 0.0], 10.0),
+            ([0.0, 0.0], 0.3),
+            ([5.0, 0.2], 10.0),
+            ([-1.99, -1.49], 10.0),
+            ([1.95, 0.0], 2.0),
+        ];
+        for (p, range) in points {
+            for n in [1, 7, 8, 9, 16, 17, dirs.len()] {
+                let mut many = vec![0.0; n];
+                w.raycast_many(p, &dirs[..n], range, &mut many);
+                for (d, &m) in dirs.iter().zip(&many) {
+                    let one = w.raycast_dir(p, *d, range);
+                    assert!(
+                        m == one || (m - one).abs() < 1e-12,
+                        "{p:?} {d:?} ({n} rays): {m} vs {one}"
+                    );
+                }
             }
         }
     }
