@@ -300,7 +300,7 @@ impl Odometry {
 ///
 /// The scans' points are kept in the odometry frame and brought into the current
 /// robot frame with the current odometry pose, so the grid follows the chair between
-/// scans. Cells are marked in a bitmap with a summary bitmap over its words, and
+/// scans. Cells are marked in a bitmap, and its words in a byte array, and
 /// collected in index order: sorted and unique without a sort, visiting only the
 /// words that were marked. Both passes avoid data-dependent branches, which
 /// mispredict on scattered points.
@@ -308,7 +308,8 @@ impl Odometry {
 pub struct LocalGridBuilder {
     spec: GridSpec,
     bits: Vec<u64>,
-    summary: Vec<u64>,
+    /// One byte per word of `bits`, 1 where the word was marked (padded to 8).
+    marked: Vec<u8>,
     idx: Vec<u32>,
     out: Vec<u32>,
 }
@@ -321,7 +322,7 @@ impl LocalGridBuilder {
         Self {
             spec,
             bits: vec![0; words],
-            summary: vec![0; words.div_ceil(64)],
+            marked: vec![0; words.div_ceil(8) * 8],
             idx: Vec::new(),
             out: Vec::new(),
         }
@@ -374,40 +375,47 @@ impl LocalGridBuilder {
             );
         }
         // Pass 2, branch-free (a branch per point mispredicts often): mark each
-        // cell and its word in the summary. Points outside the grid mark the spare
-        // word past the grid's, which is never collected.
+        // cell, and its word with a plain byte store. Points outside the grid mark
+        // the spare word past the grid's, which is never collected. (A summary
+        // bitmap over the words, set by read-modify-write, made nearly every point
+        // wait on the previous point's store to the same summary word.)
+        let (bits, marked) = (&mut self.bits[..], &mut self.marked[..]);
         for &k in &self.idx {
             let w = (k >> 6) as usize;
-            self.bits[w] |= 1 << (k & 63);
-            self.summary[w >> 6] |= 1 << (w & 63);
+            bits[w] |= 1 << (k & 63);
+            marked[w] = 1;
         }
-        // Pass 3: collect the marked words in order, clearing as we go; the first
-        // two cells of a word are written without a branch (most words hold one or
-        // two), only further ones loop.
+        // Pass 3: collect the marked words in order, eight marks at a time,
+        // clearing as we go; the first two cells of a word are written without a
+        // branch (most words hold one or two), only further ones loop.
         let words = self.spec.cells().div_ceil(64);
         self.out.clear();
         self.out.resize(self.idx.len() + 2, 0);
+        let out = &mut self.out[..];
         let mut n = 0;
-        for (sw, sword) in self.summary.iter_mut().enumerate() {
-            let mut m = *sword;
-            *sword = 0;
+        for (c, chunk) in marked.chunks_exact_mut(8).enumerate() {
+            let mut m = u64::from_le_bytes(chunk.try_into().expect("8 marks"));
+            if m == 0 {
+                continue;
+            }
+            chunk.fill(0);
             while m != 0 {
-                let w = sw << 6 | m.trailing_zeros() as usize;
+                let w = c << 3 | (m.trailing_zeros() >> 3) as usize;
                 m &= m - 1;
-                let b = self.bits[w];
-                self.bits[w] = 0;
+                let b = bits[w];
+                bits[w] = 0;
                 if w >= words {
                     continue;
                 }
                 let base = (w as u32) << 6;
                 let b2 = b & b.wrapping_sub(1);
-                self.out[n] = base | b.trailing_zeros();
-                self.out[n + 1] = base | b2.trailing_zeros();
+                out[n] = base | b.trailing_zeros();
+                out[n + 1] = base | b2.trailing_zeros();
                 let ones = b.count_ones() as usize;
                 n += ones.min(2);
                 let mut rest = b2 & b2.wrapping_sub(1);
                 while rest != 0 {
-                    self.out[n] = base | rest.trailing_zeros();
+                    out[n] = base | rest.trailing_zeros();
                     n += 1;
                     rest &= rest - 1;
                 }
