@@ -378,7 +378,8 @@ mod avx512 {
 
     /// The static kernel with one 32-lane operation per window: the window's step
     /// bytes are expanded into the lanes of its mask (VBMI2), widened, offset by the
-    /// cell's base and folded into its block of path steps by a masked min.
+    /// cell's base and folded into its block of path steps by a masked min, stored
+    /// whole.
     ///
     /// # Safety
     /// The CPU must support AVX-512F/BW/VL/VBMI2. The layer must be sound (built, or
@@ -415,9 +416,10 @@ mod avx512 {
         // SAFETY (whole loop): every cell of `cells` is on the grid (the occupancy's
         // spec is the table's), so `offsets[c + 1]` exists. A record, its headers and
         // bytes lie inside `data`, which is padded by `PAD` zero bytes, so that the
-        // 8-byte header loads and the 32-byte step load never leave it. Every lane
-        // of a window's mask names a path inside `blocks` (the layer's soundness,
-        // checked at build or load); masked stores touch only those lanes.
+        // 8-byte header loads and the 32-byte step load never leave it. Every
+        // window's block of 32 paths lies inside `blocks` (the layer's soundness,
+        // checked at build or load); its whole store rewrites the lanes outside the
+        // mask with their own values.
         unsafe {
             for i in 0..n {
                 if PREFETCH && i + PREFETCH_OFFSETS < n {
