@@ -52,6 +52,58 @@ fn drive(
     (stick.deflection(), most, trace)
 }
 
+/// Collision-free times [s]: the paths that move with a turn rate in `band` [rad/s]
+/// blocked at `t_block`, the rest free for 4 s.
+fn blocked(paths: &PathSet, band: std::ops::Range<f64>, t_block: f32) -> Vec<f32> {
+    paths
+        .paths()
+        .iter()
+        .map(|p| {
+            if p.v != 0.0 && band.contains(&p.omega) {
+                t_block
+            } else {
+                4.0
+            }
+        })
+        .collect()
+}
+
+/// Cases where the guidance, its resistance not yet the gradient of a potential,
+/// pumped energy into an orbit around the target: seed 99 case 2097, seed 9 case 679.
+#[test]
+fn the_guidance_does_not_drive_the_stick_around_the_target() {
+    let paths = PathSet::paper_200();
+    let map = JoystickMap::default();
+    let cases = [
+        (
+            (0.40711927039151186, 1.6342718958027997, 0.10609502),
+            [-0.533096599022666, 0.7840470575344728],
+            (3.8618347002447635, 0.6044652926420246, 2.5537431791527068),
+        ),
+        (
+            (-1.1152939777189916, 0.45527215142792987, 0.24341397),
+            [0.30801748806817864, -0.8290698769396215],
+            (2.5491888659944477, 0.1938489876323961, 2.191747729539919),
+        ),
+    ];
+    for ((w0, w1, t_block), target, (resist, bend, max_force)) in cases {
+        let guidance = HapticGuidance {
+            resist,
+            bend,
+            max_force,
+            ..Default::default()
+        };
+        let free = blocked(&paths, w0..w1, t_block);
+        let encoding = guidance.encode(&paths, &free, &map, 0.6).unwrap();
+        let (end, _, _) = drive(&guidance, &encoding, target);
+        let err = (end[0] - target[0]).hypot(end[1] - target[1]);
+        assert!(
+            err < 0.05,
+            "{err}: target {target:?} end {end:?} {guidance:?}"
+        );
+    }
+}
+
 #[test]
 fn a_bounded_hand_force_always_overrules_the_guidance() {
     let cases = env("RADHAR_TEST_CASES", 40) as usize;
@@ -75,17 +127,7 @@ fn a_bounded_hand_force_always_overrules_the_guidance() {
             (a, a + rng.random_range(0.4..1.6))
         };
         let t_block = rng.random_range(0.0..1.0) as f32;
-        let free: Vec<f32> = paths
-            .paths()
-            .iter()
-            .map(|p| {
-                if p.v != 0.0 && (w0..w1).contains(&p.omega) {
-                    t_block
-                } else {
-                    4.0
-                }
-            })
-            .collect();
+        let free = blocked(&paths, w0..w1, t_block);
         let encoding = guidance.encode(&paths, &free, &map, 0.6).unwrap();
         let (r, a) = (
             rng.random_range(0.2..0.95f64),

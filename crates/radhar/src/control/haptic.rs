@@ -5,14 +5,23 @@
 //! it; its freedom is `min(free length / free_length, 1)` in [0, 1]. Over the
 //! joystick's workspace the freedom is spread by a Gaussian kernel of width
 //! `spread` [deflection], giving a smooth field F(d) in [0, 1]. The motor force is
-//! an adaptive impedance from that field:
+//! an adaptive impedance from that field, −∇U of the potential
+//! U(d) = ½ · resist · (1 − F(d)) · |d|² − bend · F(d) [N · unit deflection]:
 //!
 //! * resistance: a spring toward the centre of stiffness `resist · (1 − F(d))` —
-//!   toward short paths the stick resists more, so the chair slows down;
+//!   toward short paths the stick resists more, so the chair slows down. Its force
+//!   is −resist · (1 − F) · d plus ½ · resist · |d|² · ∇F, the pull toward where
+//!   the spring's energy is lower;
 //! * bending: a pull of `bend` along the field's gradient — toward longer free paths.
 //!
+//! A gradient does no work around a closed loop, so the motor cannot pump energy
+//! into the stick. The spring's −resist · (1 − F) · d alone could: it pushes the
+//! stick in harder on the blocked side than it resists it going out on the free
+//! side, and drove the stick around its target against a hand that outpushed it.
+//!
 //! The force is clipped to `max_force`, so that a bounded hand force always
-//! overrules it: the driver keeps control.
+//! overrules it: the driver keeps control. (Where the clip acts the field is no
+//! longer exactly a gradient; the stick's damping takes up the difference.)
 
 use crate::paths::PathSet;
 
@@ -144,10 +153,14 @@ impl HapticGuidance {
         for a in 0..2 {
             g[a] = (wf_d[a] - freedom * w_d[a]) / (s2 * w_sum);
         }
+        // −∇U: the spring toward the centre and the pull along ∇F, of `bend` plus
+        // the spring's energy per unit of freedom.
         let k = self.resist * (1.0 - freedom);
+        let r2 = deflection[0] * deflection[0] + deflection[1] * deflection[1];
+        let pull = self.bend + 0.5 * self.resist * r2;
         let force = self.clip([
-            -k * deflection[0] + self.bend * g[0],
-            -k * deflection[1] + self.bend * g[1],
+            -k * deflection[0] + pull * g[0],
+            -k * deflection[1] + pull * g[1],
         ]);
         GuidanceForce {
             force,
@@ -217,6 +230,32 @@ mod tests {
             c.force
         );
         assert!(g.force([0.6, -0.1], &wall).force[1] < 0.0);
+    }
+
+    #[test]
+    fn unclipped_it_does_no_work_around_a_closed_loop() {
+        // Stiff resistance, a strong pull, and a loop across the blocked band's edge.
+        let g = HapticGuidance {
+            resist: 4.0,
+            bend: 0.5,
+            max_force: 1e9,
+            ..Default::default()
+        };
+        let (_, wall) = encoding(0.3);
+        let (c, r, n) = ([0.6, 0.15], 0.2, 4000);
+        let (mut work, mut scale) = (0.0, 0.0);
+        for i in 0..n {
+            // Midpoint rule on the circle, counter-clockwise.
+            let a = std::f64::consts::TAU * (i as f64 + 0.5) / n as f64;
+            let f = g
+                .force([c[0] + r * a.cos(), c[1] + r * a.sin()], &wall)
+                .force;
+            let dl = std::f64::consts::TAU * r / n as f64;
+            work += (-f[0] * a.sin() + f[1] * a.cos()) * dl;
+            scale += f[0].hypot(f[1]) * dl;
+        }
+        assert!(scale > 0.1, "{scale}");
+        assert!(work.abs() < 1e-6 * scale, "{work} of {scale}");
     }
 
     #[test]
