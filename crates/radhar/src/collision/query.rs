@@ -220,11 +220,19 @@ const PRUNE_MIN: usize = 4096;
 /// An interior cell has both x neighbours occupied, so such pairs bound the cells the
 /// pruning can drop. It costs about half the kernel's time per cell, so it pays only
 /// when most cells are interior; on 20,000 scattered cells (12 % of the grid, almost
-/// none interior) it added a quarter to the query.
+/// none interior) it added a quarter to the query. Every 8th cell is looked at: the
+/// share is an estimate, and a wrong one costs time, never a result.
 fn clustered(cells: &[u32]) -> bool {
-    let pairs = cells.windows(2).filter(|w| w[1] == w[0] + 1).count();
-    2 * pairs >= cells.len()
+    let (mut looked, mut pairs) = (0usize, 0usize);
+    for w in cells.windows(2).step_by(CLUSTER_STRIDE) {
+        looked += 1;
+        pairs += (w[1] == w[0] + 1) as usize;
+    }
+    2 * pairs >= looked
 }
+
+/// Every how many occupied cells [`clustered`] looks at one.
+const CLUSTER_STRIDE: usize = 8;
 
 /// The occupied cells (sorted) that have a free or off-grid edge neighbour, sorted,
 /// into `out`.
