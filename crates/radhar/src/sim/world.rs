@@ -608,7 +608,7 @@ mod avx512 {
                 seti(&mut self.cj, r.cj);
                 seti(&mut self.idx, r.cj * nx + r.ci);
                 seti(&mut self.sx, if r.dx > 0.0 { 1 } else { -1 });
-                seti(&mut self.sy, if r.dy > 0.0 { 1 } else { -1 } * nx);
+                seti(&mut self.sy, (if r.dy > 0.0 { 1 } else { -1 }) * nx);
                 self.ray_of[lane] = *next - 1;
                 self.fresh = (self.fresh & !m) | ((r.fresh as u8) << lane);
                 self.hit &= !m;
