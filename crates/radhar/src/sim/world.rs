@@ -231,7 +231,8 @@ impl World {
     /// Ranges [m] of many rays from `p` [m] along the unit vectors `dirs`, into `out`:
     /// the same as [`World::raycast_dir`] for each, computed several rays at a time
     /// so that their memory look-ups overlap (one ray alone waits on each of them);
-    /// with AVX-512, the jumps through free space go sixteen rays at a time.
+    /// with AVX-512, the jumps through free space go sixteen rays at a time and the
+    /// walks near obstacles eight.
     pub fn raycast_many(&self, p: Point, dirs: &[Point], max_range: f64, out: &mut [f64]) {
         const LANES: usize = 16;
         // Rays walked together: the vector walk refills a finished lane from them.
@@ -412,6 +413,12 @@ fn to_boundary(g: f64, c: i64, d: f64, td: f64) -> f64 {
     }
 }
 
+/// The walk jumps where the distance field exceeds this [cells]...
+const JUMP_BEYOND: f32 = 2.5;
+/// ...by the distance less this [cells]: √2 (the field is read per cell, and the
+/// ray's point may lie anywhere in it) and a hair more.
+const JUMP_MARGIN: f64 = 1.4143;
+
 impl RayGrid<'_> {
     fn finish(&self, ray: &mut Ray, hit: bool) {
         ray.done = true;
@@ -442,8 +449,8 @@ impl RayGrid<'_> {
         if d == 0.0 {
             return self.finish(ray, true);
         }
-        if d > 2.5 {
-            ray.t += d as f64 - 1.4143;
+        if d > JUMP_BEYOND {
+            ray.t += d as f64 - JUMP_MARGIN;
             ray.fresh = true;
         } else if ray.tx < ray.ty {
             ray.t = ray.tx;
@@ -470,7 +477,7 @@ impl RayGrid<'_> {
 mod avx512 {
     use std::arch::x86_64::*;
 
-    use super::{Ray, RayGrid};
+    use super::{Ray, RayGrid, JUMP_BEYOND, JUMP_MARGIN};
 
     /// [`RayGrid::advance`] to the end for every ray of `rays`: lane by lane the same
     /// arithmetic in the same order, so that every range is the scalar walk's, bit
@@ -528,8 +535,8 @@ mod avx512 {
                 gx0: _mm512_set1_pd(g.gx0),
                 gy0: _mm512_set1_pd(g.gy0),
                 t_max: _mm512_set1_pd(g.t_max),
-                far: _mm512_set1_pd(2.5),
-                margin: _mm512_set1_pd(1.4143),
+                far: _mm512_set1_pd(JUMP_BEYOND as f64),
+                margin: _mm512_set1_pd(JUMP_MARGIN),
             }
         }
     }
@@ -709,12 +716,7 @@ mod avx512 {
                 fin &= fin - 1;
                 let ray = &mut rays[self.ray_of[lane]];
                 ray.t = ts[lane];
-                ray.done = true;
-                ray.range = if self.hit >> lane & 1 != 0 && ray.t <= g.t_max {
-                    ray.t * g.r
-                } else {
-                    f64::INFINITY
-                };
+                g.finish(ray, self.hit >> lane & 1 != 0);
             }
         }
     }
@@ -735,7 +737,7 @@ mod avx512 {
         let nxi = _mm512_set1_epi32(g.nx as i32);
         let zero = _mm512_setzero_ps();
         let t_max = _mm512_set1_ps(g.t_max as f32);
-        let far = _mm512_set1_ps(2.5);
+        let far = _mm512_set1_ps(JUMP_BEYOND);
         // √2 cells and a hair more than the scalar walk's: f32 positions of up to
         // 2¹² cells are off by less than 10⁻³ cells.
         let margin = _mm512_set1_ps(1.4153);
