@@ -43,11 +43,12 @@ develop: $(VENV)/.built ## Build the Rust core and install the Python package in
 
 test: develop lint test-rust test-python ## Set everything up, then run every check (CI runs this)
 
-lint: develop ## cargo fmt --check, clippy -D warnings, ruff, the stubs against the built module
+lint: develop ## cargo fmt --check, clippy -D warnings, ruff, mypy, the stubs against the built module
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets --quiet -- -D warnings
 	$(BIN)/ruff check bindings/python
 	$(BIN)/ruff format --check bindings/python
+	cd bindings/python && ../../$(PY) -m mypy
 	$(PY) -m mypy.stubtest radhar._core
 
 test-rust: ## cargo test of the core (unit, randomized, doc tests)

@@ -356,7 +356,7 @@ class WheelchairEnv(gymnasium.Env):
             ny, nx = -(-occ.shape[0] // k), -(-occ.shape[1] // k)
             padded = np.zeros((ny * k, nx * k), dtype=bool)
             padded[: occ.shape[0], : occ.shape[1]] = occ
-            blocks = padded.reshape(ny, k, nx, k).any(axis=(1, 3))[::-1]  # row 0 = highest y
+            blocks = np.any(padded.reshape(ny, k, nx, k), axis=(1, 3))[::-1]  # row 0 = highest y
             img = np.full((ny, nx, 3), 255, dtype=np.uint8)
             img[blocks] = (0, 0, 0)
             self._background = img

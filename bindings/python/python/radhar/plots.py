@@ -77,7 +77,7 @@ def plans_figure(
     for ax, (title, value, cmap, label) in zip(axes, panels):
         ax.scatter(centres[:, 0], centres[:, 1], s=1, c="0.3", marker="s", label="occupied cells")
         order = np.argsort(value)  # the most telling plans drawn last, on top
-        lc = LineCollection(arcs[order], array=value[order], cmap=cmap, linewidths=1.0)
+        lc = LineCollection(list(arcs[order]), array=value[order], cmap=cmap, linewidths=1.0)
         ax.add_collection(lc)
         fig.colorbar(lc, ax=ax, label=label, shrink=0.8)
         if future is not None and ax is axes[1]:
@@ -130,7 +130,7 @@ def force_field_figure(
     length = np.abs(paths[:, 0]) * ft
     order = np.argsort(length)
     lc = LineCollection(
-        _arcs(paths, ft.astype(np.float64))[order], array=length[order], cmap="viridis", lw=1.0
+        list(_arcs(paths, ft.astype(np.float64))[order]), array=length[order], cmap="viridis", lw=1.0
     )
     a.add_collection(lc)
     fig.colorbar(lc, ax=a, label="collision-free length [m]", shrink=0.8)

@@ -63,7 +63,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     for _ in range(100):
         rec = ep.step(plans=True)
     free = np.asarray(rec["plans"], dtype=np.float32)
-    drivers, scenarios, seeds = DRIVERS, SCENARIOS, range(args.seeds)
+    drivers: tuple[str, ...] = DRIVERS
+    scenarios: tuple[str, ...] = SCENARIOS
+    seeds = range(args.seeds)
     if args.quick:
         drivers, scenarios, seeds = ("expert", "spastic"), ("doorway",), range(1)
     # Learned models: one per driver group, from its own calibration drive.
@@ -182,7 +184,7 @@ def figure(path: Path, *, scenario: str = "doorway", tick: int = 400, ahead: int
             rec, post, cells = r, f.posterior, ep.local_cells()
         if r["status"] != "running":
             break
-    if rec is None:
+    if rec is None or post is None or cells is None:
         raise ValueError(f"the {scenario} drive ended before tick {tick}")
     x0, y0, th = rec["pose"]
     c, s = np.cos(th), np.sin(th)

@@ -49,7 +49,8 @@ class _LocatingDecoder(json.JSONDecoder):
         super().__init__()
         self.arrays: dict[int, _Located] = {}
         self.parse_array = self._parse_array
-        self.scan_once = json.scanner.py_make_scanner(self)
+        # Both names are in the standard library but not in its type stubs.
+        self.scan_once = json.scanner.py_make_scanner(self)  # type: ignore[attr-defined]
 
     def _parse_array(self, s_and_end: tuple[str, int], scan_once: Any) -> tuple[list[Any], int]:
         items: list[int] = []
@@ -58,7 +59,7 @@ class _LocatingDecoder(json.JSONDecoder):
             items.append(index)
             return scan_once(text, index)
 
-        values, end = json.decoder.JSONArray(s_and_end, scan)
+        values, end = json.decoder.JSONArray(s_and_end, scan)  # type: ignore[attr-defined]
         self.arrays[id(values)] = _Located(s_and_end[1] - 1, items)
         return values, end
 
