@@ -1,9 +1,10 @@
 //! Criterion benchmarks of the simulator's phases on inputs recorded from an elevator
 //! episode (the expert driver, seed 0): one scan, the local grid from the three
-//! latest scans, the 1000-path query cycling over grids 0.5 s apart, and a whole
-//! tick. `radhar bench sim` gives the real-time factor and the split of a tick in the
-//! loop; this one times each phase alone, hot, which on a shared machine shows
-//! changes of a few per cent that whole-loop runs hide in their noise.
+//! latest scans (one tick's repeated, and cycling over ticks 0.05 s apart), the
+//! 1000-path query cycling over grids 0.5 s apart, and a whole tick. `radhar bench
+//! sim` gives the real-time factor and the split of a tick in the loop; this one
+//! times each phase alone, hot, which on a shared machine shows changes of a few per
+//! cent that whole-loop runs hide in their noise.
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -17,8 +18,12 @@ use radhar::sim::{
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-/// The elevator episode after `ticks` ticks, with the local grids of every 50th.
-fn elevator(ticks: usize) -> (Episode, Vec<Occupancy>) {
+/// The odometry pose and the scanners (their latest scans) of one tick.
+type Scans = (radhar::geometry::Pose2, Vec<Scanner>);
+
+/// The elevator episode after `ticks` ticks, with the local grids of every 50th and
+/// the scans of every 5th.
+fn elevator(ticks: usize) -> (Episode, Vec<Occupancy>, Vec<Scans>) {
     let file = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../bindings/python/python/radhar/scenarios/elevator.yaml"
@@ -27,18 +32,21 @@ fn elevator(ticks: usize) -> (Episode, Vec<Occupancy>) {
     let table = Arc::new(Episode::default_table().expect("the default table builds"));
     let mut ep = Episode::new(&scenario, EpisodeConfig::default(), table).expect("valid");
     let mut out = StepOutput::default();
-    let mut grids = Vec::new();
+    let (mut grids, mut scans) = (Vec::new(), Vec::new());
     for k in 1..=ticks {
         ep.step(&StepInput::default(), &mut out);
         if k % 50 == 0 {
             grids.push(ep.local_grid().clone());
         }
+        if k % 5 == 0 {
+            scans.push((ep.odometry(), ep.scanners().to_vec()));
+        }
     }
-    (ep, grids)
+    (ep, grids, scans)
 }
 
 fn phases(c: &mut Criterion) {
-    let (ep, grids) = elevator(600);
+    let (ep, grids, scans) = elevator(600);
     let mut g = c.benchmark_group("sim elevator");
 
     // One scan of 682 beams: ray casts, noise, dropout, points.
@@ -63,6 +71,25 @@ fn phases(c: &mut Criterion) {
             builder.build(
                 odom,
                 ep.scanners()
+                    .iter()
+                    .filter(|s| s.has_scan)
+                    .map(|s| s.scan.cloud()),
+                &mut occ,
+            );
+            black_box(occ.cells().len())
+        })
+    });
+
+    // The local grid, each iteration from the next of the recorded scans: one grid
+    // repeated lets the branch predictor learn its words.
+    let mut k = 0;
+    g.bench_function("local grid (3 scans, ticks 0.05 s apart)", |b| {
+        b.iter(|| {
+            k = (k + 1) % scans.len();
+            let (odom, scanners) = &scans[k];
+            builder.build(
+                *odom,
+                scanners
                     .iter()
                     .filter(|s| s.has_scan)
                     .map(|s| s.scan.cloud()),

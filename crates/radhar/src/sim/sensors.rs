@@ -356,7 +356,8 @@ impl Odometry {
 pub struct LocalGridBuilder {
     spec: GridSpec,
     bits: Vec<u64>,
-    /// One byte per word of `bits`, 1 where the word was marked (padded to 8).
+    /// One byte per word of `bits`, 1 where the word was marked (padded to whole
+    /// groups of [`MARK_GROUP`]).
     marked: Vec<u8>,
     idx: Vec<u32>,
     out: Vec<u32>,
@@ -370,7 +371,7 @@ impl LocalGridBuilder {
         Self {
             spec,
             bits: vec![0; words],
-            marked: vec![0; words.div_ceil(8) * 8],
+            marked: vec![0; words.div_ceil(MARK_GROUP) * MARK_GROUP],
             idx: Vec::new(),
             out: Vec::new(),
         }
@@ -492,12 +493,12 @@ unsafe fn mark_bmi(idx: &[u32], bits: &mut [u64], marked: &mut [u8]) {
 const COLLECT_SLACK: usize = 2;
 
 /// Writes the cells set in the marked words of `bits` (`marked`: a byte per word,
-/// padded to whole chunks of 8) in index order into `out`, and clears both; words
+/// padded to whole groups of [`MARK_GROUP`]) in index order into `out`, and clears both; words
 /// from `words` on are dropped. Returns how many cells it wrote. `out` must hold
 /// the cells plus [`COLLECT_SLACK`] (it panics otherwise).
 fn collect(bits: &mut [u64], marked: &mut [u8], words: usize, out: &mut [u32]) -> usize {
     assert!(
-        marked.len().is_multiple_of(8) && bits.len() <= marked.len(),
+        marked.len().is_multiple_of(MARK_GROUP) && bits.len() <= marked.len(),
         "a mark per word, in whole chunks"
     );
     #[cfg(target_arch = "x86_64")]
@@ -513,19 +514,27 @@ fn collect(bits: &mut [u64], marked: &mut [u8], words: usize, out: &mut [u32]) -
     collect_generic(bits, marked, words, out)
 }
 
-/// [`collect`], eight marks at a time; the first two cells of a word are written
-/// without a branch (most words hold one or two), only further ones loop.
+/// [`collect`], 64 marks at a time: the marks (bytes 0 or 1) are packed into one
+/// bit per word, branch-free, and only the words set there are visited, so that the
+/// loop over them ends (and mispredicts) once per 64 words instead of once per 8.
+/// The first two cells of a word are written without a branch (most words hold one
+/// or two), only further ones loop.
 #[inline(always)]
 fn collect_generic(bits: &mut [u64], marked: &mut [u8], words: usize, out: &mut [u32]) -> usize {
     let mut n = 0;
-    for (c, chunk) in marked.chunks_exact_mut(8).enumerate() {
-        let mut m = u64::from_le_bytes(chunk.try_into().expect("8 marks"));
+    for (g, group) in marked.chunks_exact_mut(MARK_GROUP).enumerate() {
+        let mut m = 0u64;
+        for (j, chunk) in group.chunks_exact(8).enumerate() {
+            let x = u64::from_le_bytes(chunk.try_into().expect("8 marks"));
+            // Bytes of 0 or 1 → their 8 bits: byte i lands on bit 56 + i.
+            m |= (x.wrapping_mul(0x0102_0408_1020_4080) >> 56) << (8 * j);
+        }
         if m == 0 {
             continue;
         }
-        chunk.fill(0);
+        group.fill(0);
         while m != 0 {
-            let w = c << 3 | (m.trailing_zeros() >> 3) as usize;
+            let w = g * MARK_GROUP + m.trailing_zeros() as usize;
             m &= m - 1;
             let b = std::mem::take(&mut bits[w]);
             if w >= words {
@@ -546,6 +555,9 @@ fn collect_generic(bits: &mut [u64], marked: &mut [u8], words: usize, out: &mut 
     }
     n
 }
+
+/// Marks [`collect`] packs into one 64-bit word; `marked` is padded to whole groups.
+const MARK_GROUP: usize = 64;
 
 /// [`collect`] compiled for the POPCNT and BMI instructions (the baseline x86-64
 /// target has neither: a population count is a dozen instructions there).
