@@ -493,13 +493,13 @@ unsafe fn mark_bmi(idx: &[u32], bits: &mut [u64], marked: &mut [u8]) {
 const COLLECT_SLACK: usize = 2;
 
 /// Writes the cells set in the marked words of `bits` (`marked`: a byte per word,
-/// padded to whole groups of [`MARK_GROUP`]) in index order into `out`, and clears both; words
-/// from `words` on are dropped. Returns how many cells it wrote. `out` must hold
-/// the cells plus [`COLLECT_SLACK`] (it panics otherwise).
+/// padded to whole groups of [`MARK_GROUP`]) in index order into `out`, and clears
+/// both; words from `words` on are dropped. Returns how many cells it wrote. `out`
+/// must hold the cells plus [`COLLECT_SLACK`] (it panics otherwise).
 fn collect(bits: &mut [u64], marked: &mut [u8], words: usize, out: &mut [u32]) -> usize {
     assert!(
         marked.len().is_multiple_of(MARK_GROUP) && bits.len() <= marked.len(),
-        "a mark per word, in whole chunks"
+        "a mark per word, in whole groups"
     );
     #[cfg(target_arch = "x86_64")]
     {
