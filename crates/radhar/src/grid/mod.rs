@@ -7,10 +7,12 @@
 //! `(ny, nx)`: index = (j − j_min)·nx + (i − i_min).
 
 mod distance;
+mod local;
 pub mod map;
 pub(crate) mod raster;
 
 pub use distance::{distance_transform, DistanceScratch};
+pub use local::{Cloud, LocalGridBuilder};
 
 use crate::geometry::Point;
 
