@@ -211,6 +211,7 @@ impl PySafetyLimiter {
                 LimitReason::Free => "free",
                 LimitReason::Slowed => "slowed",
                 LimitReason::Blocked => "blocked",
+                LimitReason::Deflected => "deflected",
             },
         )?;
         Ok(d)

@@ -8,7 +8,9 @@
 //! * [`paths`]: sets of circular (v, ω, Δt) paths;
 //! * [`collision`]: the lookup table that gives every path's collision-free time.
 //! * [`recognition`]: the Bayesian filter of the plan the driver means;
-//! * [`control`]: shared control: the haptic joystick and the safety limiter;
+//! * [`control`]: shared control: the haptic joystick, deflection and the safety limiter;
+//! * [`assist`]: the assistance pipeline (scans → grid → check → recognition →
+//!   control) with its real-time `update(input, output)`;
 //! * [`sim`]: the simulator: worlds, sensors, people, drivers and episodes.
 //!
 //! Units are SI everywhere (m, s, rad, m/s, rad/s). The robot frame has x forward,
@@ -31,6 +33,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod assist;
 pub mod collision;
 pub mod control;
 pub mod geometry;

@@ -26,6 +26,9 @@ pub enum LimitReason {
     /// Stopped: no room to move along the curve asked for (blocked now, or the free
     /// length is within the margin).
     Blocked,
+    /// Steered onto a nearby curve of the set that is free for longer than the one
+    /// asked for ([`super::Deflection`]).
+    Deflected,
 }
 
 /// The command the limiter lets through.
@@ -92,6 +95,11 @@ impl SafetyLimiter {
     pub fn stopping_angle(&self, rate: f64) -> f64 {
         let w = rate.abs();
         w * self.reaction + w * w / (2.0 * self.angular_decel) + self.angular_margin
+    }
+
+    /// The largest speed [m/s] that stops within `free` [m] of a curve.
+    pub fn largest_speed(&self, free: f64) -> f64 {
+        Self::largest(free, self.decel, self.reaction, self.margin)
     }
 
     /// The largest speed whose stopping distance (or angle) fits in `free`: the root

@@ -9,16 +9,19 @@
 //!   margin, slowing down smoothly rather than stopping hard;
 //! * [`haptic`]: haptic guidance, an adaptive impedance from the collision-free
 //!   paths that a bounded hand force always overrules;
+//! * [`deflection`]: intent-preserving deflection, the limiter's guarantee on the
+//!   free curve nearest to the driver's command when the one asked for is blocked;
 //! * [`visual`]: visual guidance, the same encoding summed up for a screen.
 //!
-//! The episode's policies (none, safety limiter, plan-based assistance) are in
-//! `sim::episode`; haptic and visual guidance as policies are not yet.
+//! The assistance pipeline that runs them in a fixed order is [`crate::assist`].
 
+pub mod deflection;
 pub mod haptic;
 pub mod joystick;
 pub mod limiter;
 pub mod visual;
 
+pub use deflection::{Deflection, DeflectionState};
 pub use haptic::{GuidanceForce, HapticGuidance};
 pub use joystick::{Hand, HeldStep, Joystick, JoystickMap, JoystickParams};
 pub use limiter::{LimitReason, Limited, SafetyLimiter};

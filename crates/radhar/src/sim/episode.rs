@@ -7,13 +7,17 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::collision::{CollisionTable, QueryScratch};
-use crate::control::{
-    visual, HapticGuidance, Joystick, JoystickMap, JoystickParams, LimitReason, SafetyLimiter,
+use crate::assist::{
+    AssistConfig, Assistance, Memory, Perception, ScanBeams, ScanView, TrackedPerson,
 };
+pub use crate::assist::{
+    PlanAssist, Policy, Prediction, Screen, DEFAULT_AUTONOMY, POLICY_COMPONENTS,
+};
+use crate::collision::{CollisionTable, QueryScratch};
+use crate::control::{visual, Deflection, HapticGuidance, Joystick, JoystickParams, SafetyLimiter};
 use crate::geometry::{point_segment_distance, Footprint, Point, Pose2};
 use crate::grid::{Occupancy, TimedCell};
-use crate::recognition::{FilterStatus, PlanFilter, TransitionPrior, UserModel};
+use crate::recognition::{FilterStatus, PlanFilter};
 
 use super::chair::{wrap, ChairParams, ChairState};
 use super::driver::{DriverModel, DriverParams, DriverView, NavigationField};
@@ -53,6 +57,10 @@ pub struct EpisodeConfig {
     pub policy: Policy,
     /// The safety limiter's parameters (policies `safety_limiter` and `plan_assist`).
     pub limiter: SafetyLimiter,
+    /// The deflection the limiter steers with when the curve asked for is blocked.
+    pub deflection: Deflection,
+    /// The local map's memory of obstacle points out of the scanners' sight.
+    pub memory: Memory,
     /// Plan-based assistance (policy `plan_assist`).
     pub assist: PlanAssist,
     /// The haptic stick (policy `haptic`).
@@ -67,243 +75,6 @@ pub struct EpisodeConfig {
     /// driver's plan under any policy [Hz] (0: off; then only `plan_assist`'s own
     /// filter is scored). It uses `assist`'s user model and prior.
     pub score_recognition_hz: f64,
-}
-
-/// The visual-guidance screen: the free reach around the chair
-/// ([`crate::control::visual::sector_lengths`]), as the driver reads it.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Screen {
-    /// Directions drawn around the chair [1].
-    pub sectors: usize,
-    /// Time step at which the reader follows a path against the drawn reach [s].
-    pub step: f64,
-}
-
-impl Default for Screen {
-    /// 72 directions of 5°, paths followed every 0.1 s.
-    fn default() -> Self {
-        Self {
-            sectors: 72,
-            step: 0.1,
-        }
-    }
-}
-
-/// The people around the chair as the collision engine's timed obstacles: each
-/// walking person's disc at its position predicted at constant velocity, one time
-/// window after another, grown by half the walk within its window. Standing people
-/// are left to the scans. The positions and velocities are the simulator's own: a
-/// perfect tracker.
-///
-/// A disc is marked by cells on its rim only, `spacing` apart, on the disc grown by
-/// half the spacing: a footprint cannot reach the inside without crossing the rim
-/// (the disc is narrower than the chair), and a corner of 90° or wider cannot cross
-/// the grown rim between two marks without covering one. Every marked cell costs the
-/// query a pass over the paths that cross it, hence the sparse rim.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Prediction {
-    /// How far ahead people are predicted [s] (0: not at all).
-    pub horizon: f64,
-    /// Length of one window [s].
-    pub window: f64,
-    /// Room added round each person [m].
-    pub margin: f64,
-    /// Distance between the marked cells on a disc's rim [m].
-    pub spacing: f64,
-}
-
-impl Default for Prediction {
-    /// 2 s ahead (constant velocity is a fair guess of a walker for about that
-    /// long; each second more halves the simulator's speed in the corridor) in
-    /// windows of 0.5 s, 5 cm of room, marks 10 cm apart.
-    fn default() -> Self {
-        Self {
-            horizon: 2.0,
-            window: 0.5,
-            margin: 0.05,
-            spacing: 0.1,
-        }
-    }
-}
-
-/// Plan-based assistance: the driver's command blended with the command of the plan
-/// the recognition finds most probable, by `autonomy × its posterior probability`,
-/// then the safety limiter.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PlanAssist {
-    /// Level of autonomy [1] for every driver, when set: 0 = advice only (the
-    /// driver's command), 1 = the chair drives the recognised plan when it is sure of
-    /// it. Unset, the level is the driver's own from `levels`.
-    pub autonomy: Option<f64>,
-    /// Level of autonomy per driver [1], by the driver's name; drivers not named get
-    /// [`DEFAULT_AUTONOMY`]. The defaults give more to those who need more help.
-    pub levels: std::collections::BTreeMap<String, f64>,
-    /// The recognition's user model.
-    pub user_model: UserModel,
-    /// The recognition's transition prior.
-    pub prior: TransitionPrior,
-}
-
-/// Level of autonomy of a driver that [`PlanAssist::levels`] does not name [1].
-pub const DEFAULT_AUTONOMY: f64 = 0.5;
-
-impl PlanAssist {
-    /// A plan filter over `paths` with this user model and prior.
-    pub fn filter(&self, paths: &crate::paths::PathSet) -> Result<PlanFilter, SimError> {
-        PlanFilter::new(paths, self.user_model.clone(), self.prior.clone())
-            .map_err(|e| SimError::Config(format!("assist: {e}")))
-    }
-
-    /// The level of autonomy for the driver named `driver` [1].
-    pub fn autonomy_for(&self, driver: &str) -> f64 {
-        self.autonomy
-            .or_else(|| self.levels.get(driver).copied())
-            .unwrap_or(DEFAULT_AUTONOMY)
-    }
-}
-
-impl Default for PlanAssist {
-    fn default() -> Self {
-        // A chosen starting point per group, not fitted: an expert wants advice,
-        // drivers who cannot steer well or miss what is around them more help.
-        let levels = [
-            ("expert", 0.2),
-            ("starter", 0.6),
-            ("tremor", 0.5),
-            ("spastic", 0.6),
-            ("reduced_range", 0.5),
-            ("no_left_turn", 0.7),
-            ("ignores_people", 0.6),
-            ("inattentive", 0.6),
-            ("no_look_back", 0.4),
-        ];
-        Self {
-            autonomy: None,
-            levels: levels.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-            user_model: UserModel::default(),
-            prior: TransitionPrior::default(),
-        }
-    }
-}
-
-/// The shared-control policy of an episode: a combination of components, named in
-/// configurations and logs by their names joined with `+` (`none` for none), e.g.
-/// `haptic+safety_limiter`.
-///
-/// * `safety_limiter`: [`SafetyLimiter`] on the command; with stale perception or an
-///   invalid command it brakes the chair to a stop;
-/// * `plan_assist`: [`PlanAssist`], the command blended toward the recognised plan,
-///   always followed by the safety limiter;
-/// * `haptic`: the joystick is a haptic stick ([`crate::control::Joystick`]) whose
-///   motor pushes with [`HapticGuidance`]; the driver's hand holds it with its own
-///   impedance ([`DriverParams::hand_stiffness`]);
-/// * `visual`: a screen shows the free reach around the chair
-///   ([`crate::control::visual`]); the driver reads it ([`DriverParams::screen_rate`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Policy {
-    /// The safety limiter.
-    pub safety_limiter: bool,
-    /// Plan-based assistance (implies the safety limiter).
-    pub plan_assist: bool,
-    /// Haptic guidance on the joystick.
-    pub haptic: bool,
-    /// Visual guidance on a screen.
-    pub visual: bool,
-}
-
-/// The component names, in the order [`Policy::name`] writes them.
-pub const POLICY_COMPONENTS: [&str; 4] = ["plan_assist", "haptic", "visual", "safety_limiter"];
-
-impl Policy {
-    /// No assistance: the joystick drives.
-    pub const NONE: Self = Self {
-        safety_limiter: false,
-        plan_assist: false,
-        haptic: false,
-        visual: false,
-    };
-    /// The safety limiter alone.
-    pub const SAFETY_LIMITER: Self = Self {
-        safety_limiter: true,
-        ..Self::NONE
-    };
-    /// Plan-based assistance (with the safety limiter).
-    pub const PLAN_ASSIST: Self = Self {
-        plan_assist: true,
-        ..Self::NONE
-    };
-
-    /// Whether the command passes the safety limiter.
-    pub fn limits(&self) -> bool {
-        self.safety_limiter || self.plan_assist
-    }
-
-    fn flags(&self) -> [bool; 4] {
-        [
-            self.plan_assist,
-            self.haptic,
-            self.visual,
-            self.safety_limiter,
-        ]
-    }
-
-    /// Name, as in configurations and logs: the components joined by `+`, or `none`.
-    pub fn name(&self) -> String {
-        let on: Vec<&str> = POLICY_COMPONENTS
-            .iter()
-            .zip(self.flags())
-            .filter(|(_, f)| *f)
-            .map(|(n, _)| *n)
-            .collect();
-        if on.is_empty() {
-            "none".into()
-        } else {
-            on.join("+")
-        }
-    }
-
-    /// Parses a name (components in any order, each at most once).
-    pub fn parse(text: &str) -> Result<Self, String> {
-        let mut p = Self::NONE;
-        if text.trim() == "none" {
-            return Ok(p);
-        }
-        for part in text.split('+').map(str::trim) {
-            let slot = match part {
-                "plan_assist" => &mut p.plan_assist,
-                "haptic" => &mut p.haptic,
-                "visual" => &mut p.visual,
-                "safety_limiter" => &mut p.safety_limiter,
-                _ => {
-                    return Err(format!(
-                        "unknown policy component {part:?} in {text:?} (none, or any of {} joined by +)",
-                        POLICY_COMPONENTS.join(", ")
-                    ))
-                }
-            };
-            if *slot {
-                return Err(format!("policy component {part:?} given twice in {text:?}"));
-            }
-            *slot = true;
-        }
-        Ok(p)
-    }
-}
-
-impl serde::Serialize for Policy {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(&self.name())
-    }
-}
-
-impl<'de> serde::Deserialize<'de> for Policy {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let text = String::deserialize(d)?;
-        Policy::parse(&text).map_err(serde::de::Error::custom)
-    }
 }
 
 impl Default for EpisodeConfig {
@@ -322,6 +93,14 @@ impl Default for EpisodeConfig {
             nav_clearance: 0.3,
             policy: Policy::NONE,
             limiter: SafetyLimiter::default(),
+            deflection: Deflection {
+                reach: 0.0,
+                ..Deflection::default()
+            },
+            memory: Memory {
+                seconds: 0.0,
+                ..Memory::default()
+            },
             assist: PlanAssist::default(),
             joystick: JoystickParams::default(),
             haptic: HapticGuidance::default(),
@@ -607,8 +386,6 @@ pub struct Episode {
     world: Arc<World>,
     table: Arc<CollisionTable>,
     footprints: Vec<Footprint>,
-    /// Each footprint's reach from the robot origin [m] (`Footprint::radius`).
-    radii: Vec<f64>,
     pieces: Vec<Vec<Vec<Point>>>,
     outlines: Vec<Vec<Point>>,
     chair: ChairState,
@@ -619,8 +396,10 @@ pub struct Episode {
     /// The way to each goal, built when first needed; shared with restarts, which
     /// have the same world, goals and settings.
     fields: Vec<Option<Arc<NavigationField>>>,
-    /// The plan filter of policy `plan_assist`.
-    filter: Option<PlanFilter>,
+    /// The assistance: perception, guidance, recognition and control.
+    assistance: Assistance,
+    /// The walking people, in the robot frame, as a perfect tracker gives them.
+    tracked: Vec<TrackedPerson>,
     /// The scoring filter, which does not act, and its period [ticks].
     scorer: Option<(PlanFilter, u64)>,
     goal: usize,
@@ -629,8 +408,6 @@ pub struct Episode {
     rng_scan: ChaCha8Rng,
     rng_odom: ChaCha8Rng,
     rng_screen: ChaCha8Rng,
-    grid: LocalGridBuilder,
-    occ: Occupancy,
     scratch: QueryScratch,
     eye_grid: LocalGridBuilder,
     eye_occ: Occupancy,
@@ -641,8 +418,6 @@ pub struct Episode {
     driver_free: Vec<f32>,
     status: Status,
     in_contact: bool,
-    /// The assistance is holding the chair against the joystick.
-    assist_stopped: bool,
     stale: bool,
     metrics: Metrics,
     sums: Sums,
@@ -650,16 +425,12 @@ pub struct Episode {
     prev_accel: f64,
     /// Phase times, while profiling is on.
     profile: Option<PhaseTimes>,
-    /// The haptic stick, its map to commands and the guidance's encoding.
+    /// The haptic stick.
     stick: Joystick,
-    stick_map: JoystickMap,
-    encoding: Vec<([f64; 2], f64)>,
     /// The screen as last drawn [m per sector] and read [s per path].
     screen: Vec<f64>,
     screen_free: Vec<f32>,
     next_glance: f64,
-    /// Timed cells of the people's predicted positions.
-    timed: Vec<TimedCell>,
     /// (t [s], x [m], y [m], θ [rad]) every [`TRAJECTORY_PERIOD`].
     trajectory: Vec<[f64; 4]>,
 }
@@ -741,11 +512,24 @@ impl Episode {
             .validate()
             .map_err(|e| SimError::Config(format!("limiter.{e}")))?;
         validate_assistance(&config)?;
-        let filter = if config.policy.plan_assist {
-            Some(config.assist.filter(table.paths())?)
-        } else {
-            None
-        };
+        let lim = config.chair;
+        let assistance = Assistance::new(
+            table.clone(),
+            AssistConfig {
+                policy: config.policy,
+                limits: [lim.v_max, lim.v_reverse_max, lim.omega_max],
+                stale_after: config.stale_after,
+                limiter: config.limiter,
+                deflection: config.deflection,
+                assist: config.assist.clone(),
+                autonomy: config.assist.autonomy_for(&config.driver.name),
+                haptic: config.haptic,
+                screen: config.screen,
+                prediction: config.prediction,
+                memory: config.memory,
+            },
+        )
+        .map_err(sim_config)?;
         let r = config.score_recognition_hz;
         if !(r >= 0.0 && r <= config.tick_hz) {
             return Err(SimError::Config(format!(
@@ -753,13 +537,12 @@ impl Episode {
             )));
         }
         let scorer = if r > 0.0 {
-            let f = config.assist.filter(table.paths())?;
+            let f = config.assist.filter(table.paths()).map_err(sim_config)?;
             Some((f, ((config.tick_hz / r).round() as u64).max(1)))
         } else {
             None
         };
         let footprints = table.footprints().to_vec();
-        let radii = footprints.iter().map(Footprint::radius).collect();
         let pieces = footprints.iter().map(Footprint::convex_pieces).collect();
         let outlines = footprints
             .iter()
@@ -774,30 +557,21 @@ impl Episode {
         };
         let start = scenario.start;
         let n = table.len();
-        let lim = config.chair;
         let stick = Joystick::new(config.joystick)
             .map_err(|e| SimError::Config(format!("joystick.{e}")))?;
         let mut ep = Self {
             stick,
-            stick_map: JoystickMap {
-                dead_zone: 0.0,
-                exponent: 1.0,
-                v_max: lim.v_max,
-                v_reverse_max: lim.v_reverse_max,
-                omega_max: lim.omega_max,
-            },
-            encoding: Vec::with_capacity(n),
             screen: Vec::new(),
             screen_free: vec![0.0; n],
             next_glance: 0.0,
-            timed: Vec::new(),
             trajectory: vec![[0.0, start.x, start.y, start.theta]],
             sums: Sums::default(),
             scanners: config.scanners.iter().cloned().map(Scanner::new).collect(),
             people: scenario.people.iter().map(Person::new).collect(),
             driver: DriverModel::new(config.driver.clone(), stream(3)),
             fields,
-            filter,
+            assistance,
+            tracked: Vec::new(),
             scorer,
             goal: 0,
             tick: 0,
@@ -805,8 +579,6 @@ impl Episode {
             rng_scan: stream(1),
             rng_odom: stream(2),
             rng_screen: stream(4),
-            grid: LocalGridBuilder::new(spec),
-            occ: Occupancy::empty(&spec),
             scratch: QueryScratch::default(),
             eye_grid: LocalGridBuilder::new(spec),
             eye_occ: Occupancy::empty(&spec),
@@ -817,7 +589,6 @@ impl Episode {
             driver_free: vec![0.0; n],
             status: Status::Running,
             in_contact: false,
-            assist_stopped: false,
             stale: false,
             metrics: Metrics {
                 min_clearance: f64::INFINITY,
@@ -836,7 +607,6 @@ impl Episode {
             world,
             table,
             footprints,
-            radii,
             pieces,
             outlines,
         };
@@ -848,14 +618,7 @@ impl Episode {
     /// the assistances while driving). The plan filter starts afresh when
     /// `plan_assist` comes on; the haptic stick keeps its state.
     pub fn set_policy(&mut self, policy: Policy) -> Result<(), SimError> {
-        if policy.plan_assist && self.filter.is_none() {
-            self.filter = Some(self.config.assist.filter(self.table.paths())?);
-        } else if !policy.plan_assist {
-            self.filter = None;
-        }
-        if !policy.limits() {
-            self.assist_stopped = false;
-        }
+        self.assistance.set_policy(policy).map_err(sim_config)?;
         self.config.policy = policy;
         Ok(())
     }
@@ -955,7 +718,7 @@ impl Episode {
 
     /// The occupied cells of the scan-built local grid of the last tick.
     pub fn local_grid(&self) -> &Occupancy {
-        &self.occ
+        self.assistance.grid()
     }
 
     /// Simulated time [s].
@@ -984,7 +747,7 @@ impl Episode {
         m.disagreement = mean(s.disagreement, s.ticks);
         m.intervention_time = s.intervention_ticks as f64 * self.dt;
         m.intervention_strength = mean(s.strength, s.intervention_ticks);
-        if self.filter.is_some() || self.scorer.is_some() {
+        if self.assistance.filter().is_some() || self.scorer.is_some() {
             m.recognition_top1 = Some(mean(s.top1 as f64, s.recognised));
             m.recognition_mass = Some(mean(s.mass, s.recognised));
         }
@@ -1053,11 +816,51 @@ impl Episode {
                 out.scans |= 1 << k;
             }
         }
-        let stale = self
-            .scanners
-            .iter()
-            .any(|s| !s.has_scan || t - s.scan.t > self.config.stale_after)
-            && t > self.config.stale_after;
+        self.lap(&mut laps, |p| &mut p.scanners);
+        // The assistance's perception: the local grid from the scans (and the
+        // memory of older ones), the walking people as timed cells, every plan
+        // checked on it.
+        let keep_beams = self.config.memory.seconds > 0.0;
+        let mut views: [Option<ScanView<'_>>; 32] = [None; 32];
+        for (v, s) in views.iter_mut().zip(&self.scanners) {
+            if s.has_scan {
+                let sp = &s.params;
+                *v = Some(ScanView {
+                    t: s.scan.t,
+                    cloud: s.scan.cloud(),
+                    beams: keep_beams.then(|| ScanBeams {
+                        mount: sp.mount,
+                        angle_min: -sp.fov / 2.0,
+                        increment: sp.increment(),
+                        range_max: sp.range_max,
+                        ranges: &s.scan.ranges,
+                    }),
+                });
+            }
+        }
+        self.tracked.clear();
+        if self.config.policy != Policy::NONE || keep_beams {
+            let (sin, cos) = (-pose.theta).sin_cos();
+            for p in &self.people {
+                self.tracked.push(TrackedPerson {
+                    pos: pose.inverse_transform(p.pos),
+                    vel: [
+                        cos * p.vel[0] - sin * p.vel[1],
+                        sin * p.vel[0] + cos * p.vel[1],
+                    ],
+                    radius: p.radius,
+                });
+            }
+        }
+        let perception = Perception {
+            t,
+            odom: self.odom.pose,
+            scans: &views[..self.scanners.len()],
+            people: &self.tracked,
+            footprint: fp,
+        };
+        self.assistance.build_grid(&perception);
+        let stale = self.assistance.stale();
         if stale != self.stale {
             self.stale = stale;
             out.events.push(Event {
@@ -1072,31 +875,10 @@ impl Episode {
                 detail: String::new(),
             });
         }
-
-        self.lap(&mut laps, |p| &mut p.scanners);
-        // The local grid from the scans, and every plan checked on it.
-        self.grid.build(
-            self.odom.pose,
-            self.scanners
-                .iter()
-                .filter(|s| s.has_scan)
-                .map(|s| s.scan.cloud()),
-            &mut self.occ,
-        );
-        if self.config.policy != Policy::NONE {
-            self.predict_people();
-        } else if !self.timed.is_empty() {
-            // The policy was switched off: no prediction left over from it.
-            self.timed.clear();
-            self.occ
-                .set_timed(&[])
-                .expect("no cells, no windows to refuse");
-        }
         self.lap(&mut laps, |p| &mut p.local_grid);
+        self.assistance.check_paths();
         out.free_time.resize(self.table.len(), 0.0);
-        self.table
-            .query(&self.occ, fp, &mut self.scratch, &mut out.free_time)
-            .expect("the grid and the output fit the table");
+        out.free_time.copy_from_slice(self.assistance.free_time());
         self.lap(&mut laps, |p| &mut p.query);
 
         // The driver.
@@ -1126,28 +908,11 @@ impl Episode {
         };
         // The haptic stick: the guidance's motor pushes it, the driver's hand holds
         // it. Never on old data: with stale perception the motor lets go.
-        let mut motor = [0.0; 2];
-        if self.config.policy.haptic && !stale {
-            let reach = self.radii[fp];
-            if self
-                .config
-                .haptic
-                .encode_into(
-                    self.table.paths(),
-                    &out.free_time,
-                    &self.stick_map,
-                    reach,
-                    &mut self.encoding,
-                )
-                .is_ok()
-            {
-                let at = match outside {
-                    Some(u) => u,
-                    None => self.stick.deflection(),
-                };
-                motor = self.config.haptic.force(at, &self.encoding).force;
-            }
-        }
+        let at = match outside {
+            Some(u) => u,
+            None => self.stick.deflection(),
+        };
+        let mut motor = self.assistance.guidance_force(at);
         let (joystick, hand_force) = if self.config.policy.haptic && outside.is_none() {
             let hand = self
                 .driver
@@ -1187,66 +952,26 @@ impl Episode {
                 }
             }
         }
-        if let Some(f) = self.filter.as_mut() {
-            // Blend toward the recognised plan by how sure the recognition is.
-            let sure = match f.update(joystick, &out.free_time, self.dt) {
-                Ok(FilterStatus::Updated) => {
-                    let k = f.most_likely();
-                    let intended = self.driver.intended_plan();
-                    if self.scorer.is_none() && outside.is_none() && intended >= 0 {
-                        self.sums
-                            .score(k, f.posterior()[intended as usize], intended);
-                    }
-                    Some((k, f.posterior()[k]))
-                }
-                _ => None,
-            };
-            if let Some((k, p)) = sure {
-                let plan = self.table.paths().paths()[k];
-                let target = [
-                    plan.v.clamp(-lim.v_reverse_max, lim.v_max),
-                    plan.omega.clamp(-lim.omega_max, lim.omega_max),
-                ];
-                let w = self.config.assist.autonomy_for(&self.config.driver.name) * p;
-                command = [
-                    (1.0 - w) * command[0] + w * target[0],
-                    (1.0 - w) * command[1] + w * target[1],
-                ];
+        let decided = self
+            .assistance
+            .decide(joystick, command, bad_joystick, self.dt);
+        if let (Some(k), Some(f)) = (decided.recognised, self.assistance.filter()) {
+            let intended = self.driver.intended_plan();
+            if self.scorer.is_none() && outside.is_none() && intended >= 0 {
+                self.sums
+                    .score(k, f.posterior()[intended as usize], intended);
             }
         }
-        if self.config.policy.limits() || bad_joystick {
-            // Never on old or invalid data: a broken joystick signal or stale
-            // perception brakes (the chair's own braking limits take it to a stop);
-            // otherwise only what can stop in time.
-            let (limited, why) = if bad_joystick {
-                ([0.0, 0.0], "invalid joystick signal")
-            } else if stale {
-                ([0.0, 0.0], "stale perception")
-            } else {
-                match self
-                    .config
-                    .limiter
-                    .limit(command, self.table.paths(), &out.free_time)
-                {
-                    Ok(l) if l.reason == LimitReason::Blocked => (l.command, "blocked"),
-                    Ok(l) => (l.command, ""),
-                    Err(_) => ([0.0, 0.0], "invalid command"),
-                }
-            };
-            let stopping =
-                !why.is_empty() && (bad_joystick || command[0] != 0.0 || command[1] != 0.0);
-            if stopping && !self.assist_stopped {
-                out.events.push(Event {
-                    t,
-                    kind: "assistance_stop",
-                    at: [pose.x, pose.y],
-                    speed: self.chair.v,
-                    detail: why.to_string(),
-                });
-            }
-            self.assist_stopped = stopping;
-            command = limited;
+        if decided.began_stop {
+            out.events.push(Event {
+                t,
+                kind: "assistance_stop",
+                at: [pose.x, pose.y],
+                speed: self.chair.v,
+                detail: decided.why.to_string(),
+            });
         }
+        command = decided.command;
 
         self.account(meant, command, hand_force, motor);
         self.driver.track(self.chair.v, self.dt);
@@ -1379,7 +1104,7 @@ impl Episode {
             self.driver.intended_plan()
         };
         out.posture = Some(posture);
-        out.occupied_cells = self.occ.cells().len();
+        out.occupied_cells = self.assistance.grid().cells().len();
         out.perception_stale = self.stale;
         out.clearance = clearance;
         out.goal = self.goal;
@@ -1426,71 +1151,13 @@ impl Episode {
     /// The timed cells of the people's predicted positions on the last tick's local
     /// grid (empty under policy `none`).
     pub fn predicted_cells(&self) -> &[TimedCell] {
-        &self.timed
+        self.assistance.timed()
     }
 
     /// The trajectory of the true pose: (t [s], x [m], y [m], θ [rad]) every
     /// [`TRAJECTORY_PERIOD`] from the start, and at the end.
     pub fn trajectory(&self) -> &[[f64; 4]] {
         &self.trajectory
-    }
-
-    /// Marks the walking people at their predicted positions as timed cells of the
-    /// local grid (see [`Prediction`]).
-    fn predict_people(&mut self) {
-        self.timed.clear();
-        let pr = self.config.prediction;
-        let spec = *self.table.spec();
-        let pose = self.chair.pose;
-        let (sin, cos) = (-pose.theta).sin_cos();
-        let windows = if pr.horizon > 0.0 {
-            (pr.horizon / pr.window).ceil() as usize
-        } else {
-            0
-        };
-        let lim = &self.config.chair;
-        let reach_speed = lim.v_max.max(lim.v_reverse_max);
-        let body = self.radii.iter().copied().fold(0.0, f64::max);
-        for p in &self.people {
-            let speed = p.vel[0].hypot(p.vel[1]);
-            if speed < 0.05 {
-                continue;
-            }
-            let q = pose.inverse_transform(p.pos);
-            let v = [
-                cos * p.vel[0] - sin * p.vel[1],
-                sin * p.vel[0] + cos * p.vel[1],
-            ];
-            for w in 0..windows {
-                let t0 = w as f64 * pr.window;
-                let t1 = ((w + 1) as f64 * pr.window).min(pr.horizon);
-                let tm = 0.5 * (t0 + t1);
-                let c = [q[0] + v[0] * tm, q[1] + v[1] * tm];
-                let r = p.radius + 0.5 * speed * (t1 - t0) + pr.margin + 0.5 * pr.spacing;
-                // Out of the chair's reach within the window: nothing to mark.
-                if c[0].hypot(c[1]) - r > reach_speed * t1 + body {
-                    continue;
-                }
-                let n = ((std::f64::consts::TAU * r / pr.spacing).ceil() as usize).max(8);
-                let mut last = u32::MAX;
-                for k in 0..n {
-                    let (sa, ca) = (std::f64::consts::TAU * k as f64 / n as f64).sin_cos();
-                    if let Some(cell) = spec.cell_of([c[0] + r * ca, c[1] + r * sa]) {
-                        if cell != last {
-                            self.timed.push(TimedCell {
-                                cell,
-                                t0: t0 as f32,
-                                t1: t1 as f32,
-                            });
-                            last = cell;
-                        }
-                    }
-                }
-            }
-        }
-        self.occ
-            .set_timed(&self.timed)
-            .expect("cells of the grid's own spec, ordered windows");
     }
 
     /// The driver glances at the screen when due: the free reach the chair's
@@ -1701,4 +1368,12 @@ fn footprint_distance(f: &Footprint, q: Point) -> f64 {
         .flat_map(|p| p.edges())
         .map(|(a, b)| point_segment_distance(q, a, b))
         .fold(f64::INFINITY, f64::min)
+}
+
+/// An assistance setting refused, as the episode's configuration error.
+fn sim_config(e: crate::assist::AssistError) -> SimError {
+    match e {
+        crate::assist::AssistError::Config(m) => SimError::Config(m),
+        other => SimError::Config(other.to_string()),
+    }
 }

@@ -1,0 +1,411 @@
+//! The local map with memory: obstacle points seen in the last seconds, carried along
+//! by odometry, so that the blind sides and the rear of the chair stay covered after
+//! the scanners have turned away from them.
+//!
+//! Each scanner's latest scan is the grid's own; when a newer scan of that scanner
+//! arrives, the older one's points pass into the memory, kept in the odometry frame
+//! (so they move with the chair exactly as odometry says, drift included). A
+//! remembered point is forgotten when a newer beam of any scanner reaches it or
+//! passes through it (the place is seen again: the current scan has it, or it is
+//! free), when it is older than `seconds`, or when the memory is full (oldest
+//! first). Points within a tracked person's disc are never remembered: walking people
+//! are the prediction's timed cells, and would otherwise leave trails. The collision
+//! engine's guarantee holds for what the grid holds: the current scans and these
+//! points.
+
+use crate::geometry::Pose2;
+use crate::grid::Cloud;
+
+use super::{ScanView, TrackedPerson};
+
+/// Parameters of the memory.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Memory {
+    /// How long a point is remembered unseen [s] (0: no memory, the current scans
+    /// only).
+    pub seconds: f64,
+    /// Most points remembered [1]; the oldest go first.
+    pub max_points: usize,
+    /// A beam that ends within this of a remembered point, or beyond it, clears it
+    /// (plus the beam spacing at its range) [m].
+    pub tolerance: f64,
+    /// Room round a tracked person within which nothing is remembered [m].
+    pub people_margin: f64,
+}
+
+impl Default for Memory {
+    /// 4 s (backing into a room takes a few seconds), at most 20,000 points, 5 cm,
+    /// 0.2 m round people.
+    fn default() -> Self {
+        Self {
+            seconds: 4.0,
+            max_points: 20_000,
+            tolerance: 0.05,
+            people_margin: 0.2,
+        }
+    }
+}
+
+impl Memory {
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.seconds >= 0.0 && self.seconds <= 600.0) {
+            return Err(format!(
+                "memory.seconds {} must be in [0, 600] s",
+                self.seconds
+            ));
+        }
+        if self.max_points > 1 << 22 {
+            return Err(format!(
+                "memory.max_points {} must be at most {}",
+                self.max_points,
+                1 << 22
+            ));
+        }
+        if !(self.tolerance >= 0.0 && self.tolerance <= 1.0) {
+            return Err(format!(
+                "memory.tolerance {} must be in [0, 1] m",
+                self.tolerance
+            ));
+        }
+        if !(self.people_margin >= 0.0 && self.people_margin <= 2.0) {
+            return Err(format!(
+                "memory.people_margin {} must be in [0, 2] m",
+                self.people_margin
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One scanner's latest scan, as the memory holds it.
+#[derive(Debug, Clone, Default)]
+struct Slot {
+    /// Time of the scan [s] (NaN: none yet).
+    t: f64,
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+}
+
+/// The remembered points and each scanner's latest scan, in the odometry frame.
+#[derive(Debug, Clone, Default)]
+pub struct ScanMemory {
+    params: Memory,
+    slots: Vec<Slot>,
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    /// When each remembered point was seen [s].
+    ts: Vec<f64>,
+}
+
+impl ScanMemory {
+    /// An empty memory.
+    pub fn new(params: Memory) -> Self {
+        Self {
+            params,
+            ..Self::default()
+        }
+    }
+
+    /// Whether it remembers anything at all (`seconds` > 0).
+    pub fn is_on(&self) -> bool {
+        self.params.seconds > 0.0
+    }
+
+    /// Points remembered now.
+    pub fn len(&self) -> usize {
+        self.xs.len()
+    }
+
+    /// Whether nothing is remembered.
+    pub fn is_empty(&self) -> bool {
+        self.xs.is_empty()
+    }
+
+    /// Forgets everything.
+    pub fn clear(&mut self) {
+        self.slots.clear();
+        self.xs.clear();
+        self.ys.clear();
+        self.ts.clear();
+    }
+
+    /// The remembered points, in the odometry frame, for the local grid.
+    pub fn cloud(&self) -> Cloud<'_> {
+        Cloud {
+            pose: Pose2::new(0.0, 0.0, 0.0),
+            xs: &self.xs,
+            ys: &self.ys,
+        }
+    }
+
+    /// Takes in the scans at time `t` [s], the odometry pose now `odom`, and the
+    /// tracked people (robot frame now): a scanner's older scan passes into memory
+    /// when a newer one arrives, newer beams clear what they reach, and old points
+    /// expire.
+    pub fn update(
+        &mut self,
+        t: f64,
+        odom: Pose2,
+        scans: &[Option<ScanView<'_>>],
+        people: &[TrackedPerson],
+    ) {
+        if !self.is_on() {
+            return;
+        }
+        if self.slots.len() != scans.len() {
+            self.slots = vec![
+                Slot {
+                    t: f64::NAN,
+                    ..Slot::default()
+                };
+                scans.len()
+            ];
+        }
+        // People in the odometry frame, with the room round each.
+        let m = self.params.people_margin;
+        let discs: Vec<([f64; 2], f64)> = people
+            .iter()
+            .map(|p| (odom.transform(p.pos), p.radius + m))
+            .collect();
+        for (k, view) in scans.iter().enumerate() {
+            let Some(view) = view else { continue };
+            if view.t == self.slots[k].t {
+                continue;
+            }
+            // The older scan of this scanner becomes memory.
+            let slot = &mut self.slots[k];
+            if slot.t.is_finite() {
+                self.xs.extend_from_slice(&slot.xs);
+                self.ys.extend_from_slice(&slot.ys);
+                self.ts.extend(std::iter::repeat_n(slot.t, slot.xs.len()));
+            }
+            // The new scan keeps its own points, in the odometry frame.
+            slot.t = view.t;
+            slot.xs.clear();
+            slot.ys.clear();
+            let c = view.cloud;
+            let (s, co) = c.pose.theta.sin_cos();
+            for (&x, &y) in c.xs.iter().zip(c.ys) {
+                let (x, y) = (x as f64, y as f64);
+                let q = [c.pose.x + co * x - s * y, c.pose.y + s * x + co * y];
+                if discs
+                    .iter()
+                    .any(|(d, r)| (q[0] - d[0]).hypot(q[1] - d[1]) < *r)
+                {
+                    continue;
+                }
+                slot.xs.push(q[0] as f32);
+                slot.ys.push(q[1] as f32);
+            }
+            if let Some(b) = &view.beams {
+                self.clear_seen(c.pose.compose(&b.mount), b);
+            }
+        }
+        self.expire(t);
+    }
+
+    /// Forgets the remembered points that the beams of a scan taken from `sensor`
+    /// (odometry frame) reach or pass through.
+    fn clear_seen(&mut self, sensor: Pose2, b: &super::ScanBeams<'_>) {
+        let n = b.ranges.len();
+        if n == 0 || !(b.increment > 0.0 || n == 1) {
+            return;
+        }
+        let (s, c) = (-sensor.theta).sin_cos();
+        let inv = if b.increment > 0.0 {
+            1.0 / b.increment
+        } else {
+            0.0
+        };
+        let tol = self.params.tolerance;
+        let mut keep = 0;
+        for i in 0..self.xs.len() {
+            let dx = self.xs[i] as f64 - sensor.x;
+            let dy = self.ys[i] as f64 - sensor.y;
+            let (lx, ly) = (c * dx - s * dy, s * dx + c * dy);
+            let r = lx.hypot(ly);
+            let k = ((fast_atan2(ly as f32, lx as f32) as f64 - b.angle_min) * inv).round();
+            let seen = r <= b.range_max && k >= 0.0 && (k as usize) < n && {
+                let hit = b.ranges[k as usize] as f64;
+                hit.is_finite() && hit >= r - tol - r * b.increment
+            };
+            if !seen {
+                self.xs[keep] = self.xs[i];
+                self.ys[keep] = self.ys[i];
+                self.ts[keep] = self.ts[i];
+                keep += 1;
+            }
+        }
+        self.xs.truncate(keep);
+        self.ys.truncate(keep);
+        self.ts.truncate(keep);
+    }
+
+    /// Drops the points older than `seconds`, then the oldest beyond `max_points`.
+    fn expire(&mut self, t: f64) {
+        // Points come in time order: the expired ones are a prefix.
+        let old = self.ts.partition_point(|&ts| t - ts > self.params.seconds);
+        let over = self.xs.len().saturating_sub(old + self.params.max_points);
+        let drop = old + over;
+        if drop > 0 {
+            self.xs.drain(..drop);
+            self.ys.drain(..drop);
+            self.ts.drain(..drop);
+        }
+    }
+}
+
+/// atan2 within 2.1e-4 rad (a polynomial on [0, 1]), a thirtieth of a laser
+/// scanner's beam spacing (6e-3 rad), at a fraction of the library call's cost [rad].
+fn fast_atan2(y: f32, x: f32) -> f32 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let a = lo / hi;
+    let s = a * a;
+    let mut r = ((-0.046_496_474_f32 * s + 0.159_314_22) * s - 0.327_622_76) * s * a + a;
+    if ay > ax {
+        r = std::f32::consts::FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = std::f32::consts::PI - r;
+    }
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::ScanBeams;
+    use super::*;
+
+    #[test]
+    fn fast_atan2_is_close_to_the_library() {
+        let mut worst = 0f32;
+        for i in 0..2000 {
+            let a = (i as f32 / 1000.0 - 1.0) * std::f32::consts::PI;
+            for r in [0.01f32, 1.0, 7.0] {
+                let (y, x) = (r * a.sin(), r * a.cos());
+                worst = worst.max((fast_atan2(y, x) - y.atan2(x)).abs());
+            }
+        }
+        assert!(worst < 2.1e-4, "{worst}");
+        assert_eq!(fast_atan2(0.0, 0.0), 0.0);
+    }
+
+    /// A scan of `n` beams over 240°, every beam ending at `range`.
+    fn scan(range: f32, n: usize) -> Vec<f32> {
+        vec![range; n]
+    }
+
+    #[test]
+    fn a_point_is_remembered_out_of_sight_and_forgotten_when_seen_through() {
+        let mem = Memory::default();
+        let mut m = ScanMemory::new(mem);
+        let origin = Pose2::new(0.0, 0.0, 0.0);
+        let n = 241;
+        fn beams(ranges: &[f32]) -> Option<ScanBeams<'_>> {
+            let fov = 240f64.to_radians();
+            Some(ScanBeams {
+                mount: Pose2::new(0.0, 0.0, 0.0),
+                angle_min: -fov / 2.0,
+                increment: fov / (ranges.len() - 1) as f64,
+                range_max: 5.6,
+                ranges,
+            })
+        }
+        // Scan 1 sees a point 1 m to the left.
+        let (xs, ys) = (vec![0.0f32], vec![1.0f32]);
+        let r1 = scan(f32::INFINITY, n);
+        let v1 = ScanView {
+            t: 0.0,
+            cloud: Cloud {
+                pose: origin,
+                xs: &xs,
+                ys: &ys,
+            },
+            beams: beams(&r1),
+        };
+        m.update(0.0, origin, &[Some(v1)], &[]);
+        assert!(m.is_empty(), "the current scan is not memory");
+        // Scan 2, from a chair turned so that the point is behind it (out of the
+        // field of view): the point is remembered.
+        let turned = Pose2::new(0.0, 0.0, -std::f64::consts::FRAC_PI_2 - 0.3);
+        let (ex, ey): (Vec<f32>, Vec<f32>) = (vec![], vec![]);
+        let r2 = scan(f32::INFINITY, n);
+        let v2 = ScanView {
+            t: 0.1,
+            cloud: Cloud {
+                pose: turned,
+                xs: &ex,
+                ys: &ey,
+            },
+            beams: beams(&r2),
+        };
+        m.update(0.1, turned, &[Some(v2)], &[]);
+        assert_eq!(m.len(), 1);
+        assert_eq!((m.cloud().xs[0], m.cloud().ys[0]), (0.0, 1.0));
+        // Scan 3 looks at it and its beam runs on to 3 m: seen through, forgotten.
+        let r3 = scan(3.0, n);
+        let v3 = ScanView {
+            t: 0.2,
+            cloud: Cloud {
+                pose: origin,
+                xs: &ex,
+                ys: &ey,
+            },
+            beams: beams(&r3),
+        };
+        m.update(0.2, origin, &[Some(v3)], &[]);
+        assert!(m.is_empty());
+    }
+
+    #[test]
+    fn old_points_expire_and_people_leave_no_trail() {
+        let mut m = ScanMemory::new(Memory {
+            seconds: 1.0,
+            ..Memory::default()
+        });
+        let origin = Pose2::new(0.0, 0.0, 0.0);
+        let (xs, ys) = (vec![2.0f32, 0.0], vec![0.0f32, 1.5]);
+        let person = TrackedPerson {
+            pos: [0.0, 1.5],
+            vel: [0.5, 0.0],
+            radius: 0.25,
+        };
+        let (ex, ey): (Vec<f32>, Vec<f32>) = (vec![], vec![]);
+        for (k, t) in [0.0, 0.1].into_iter().enumerate() {
+            let (x, y) = if k == 0 { (&xs, &ys) } else { (&ex, &ey) };
+            let v = ScanView {
+                t,
+                cloud: Cloud {
+                    pose: origin,
+                    xs: x,
+                    ys: y,
+                },
+                beams: None,
+            };
+            m.update(t, origin, &[Some(v)], &[person]);
+        }
+        assert_eq!(m.len(), 1, "the wall point, not the person's");
+        assert_eq!(m.cloud().xs[0], 2.0);
+        let v = ScanView {
+            t: 1.5,
+            cloud: Cloud {
+                pose: origin,
+                xs: &ex,
+                ys: &ey,
+            },
+            beams: None,
+        };
+        m.update(1.5, origin, &[Some(v)], &[]);
+        assert!(m.is_empty(), "older than a second");
+    }
+}

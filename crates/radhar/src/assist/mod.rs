@@ -1,0 +1,671 @@
+//! The assistance: scans → local grid (with memory) → collision check → recognition →
+//! shared control, one pipeline with one real-time entry.
+//!
+//! [`Assistance::update`] is what a chair's computer runs every cycle: it takes the
+//! scans (points with their mounts and stamps), the odometry pose, the tracked people
+//! and the joystick, and gives the executed command, the haptic force, the recognised
+//! plan, the visual-guidance screen and the limiter's reason. The simulator's episode
+//! runs the same stages one by one ([`Assistance::perceive`],
+//! [`Assistance::guidance_force`], [`Assistance::decide`]) because its haptic stick
+//! moves between the force and the command; `radhar bench tick` times `update`.
+//!
+//! The stages, in their fixed order, each a file of its own:
+//!
+//! 1. perception: the local grid from the current scans and the [`memory`] of recent
+//!    ones, the walking people as timed cells ([`prediction`]), every path's
+//!    collision-free time;
+//! 2. haptic guidance ([`crate::control::haptic`]) at the stick's deflection;
+//! 3. recognition ([`crate::recognition::PlanFilter`]) and plan assistance (the blend
+//!    toward the recognised plan);
+//! 4. the safety limiter with intent-preserving deflection
+//!    ([`crate::control::deflection`]), or the braking safe state on stale or invalid
+//!    input.
+//!
+//! Adding a component: its settings go into [`AssistConfig`], its state into
+//! [`Assistance`], and its call into the stage where it belongs (one line in
+//! [`Assistance::decide`] or [`Assistance::perceive`]).
+
+mod config;
+pub mod memory;
+pub mod prediction;
+
+pub use config::{PlanAssist, Policy, Prediction, Screen, DEFAULT_AUTONOMY, POLICY_COMPONENTS};
+pub use memory::{Memory, ScanMemory};
+
+use std::sync::Arc;
+
+use crate::collision::{CollisionTable, QueryScratch};
+use crate::control::{
+    visual, Deflection, DeflectionState, HapticGuidance, JoystickMap, LimitReason, Limited,
+    SafetyLimiter,
+};
+use crate::geometry::{Point, Pose2};
+use crate::grid::{Cloud, LocalGridBuilder, Occupancy, TimedCell};
+use crate::recognition::{FilterStatus, PlanFilter};
+
+/// Errors of the assistance; each names what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AssistError {
+    /// A setting is out of range.
+    #[error("assistance configuration: {0}")]
+    Config(String),
+    /// An input is NaN, infinite or out of range; the chair brakes.
+    #[error("invalid input: {0}")]
+    BadInput(String),
+    /// Time went backwards; the chair brakes.
+    #[error("time went backwards: {now} s after {last} s")]
+    TimeBackwards {
+        /// This update's time [s].
+        now: f64,
+        /// The last update's [s].
+        last: f64,
+    },
+}
+
+/// The settings of the assistance.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AssistConfig {
+    /// Which components run.
+    pub policy: Policy,
+    /// The chair's limits (v_max [m/s], v_reverse_max [m/s], ω_max [rad/s]).
+    pub limits: [f64; 3],
+    /// Perception is stale when a scanner has not delivered for this long [s].
+    pub stale_after: f64,
+    /// The safety limiter.
+    pub limiter: SafetyLimiter,
+    /// The deflection the limiter steers with.
+    pub deflection: Deflection,
+    /// Plan assistance: the user model, the prior and the level of autonomy.
+    pub assist: PlanAssist,
+    /// The level of autonomy of this driver [1] (from `assist`).
+    pub autonomy: f64,
+    /// The haptic guidance.
+    pub haptic: HapticGuidance,
+    /// The visual-guidance screen.
+    pub screen: Screen,
+    /// The walking people as timed obstacles.
+    pub prediction: Prediction,
+    /// The local map's memory.
+    pub memory: Memory,
+}
+
+impl Default for AssistConfig {
+    fn default() -> Self {
+        Self {
+            policy: Policy::SAFETY_LIMITER,
+            limits: [1.0, 0.6, 1.0],
+            stale_after: 0.5,
+            limiter: SafetyLimiter::default(),
+            deflection: Deflection::default(),
+            assist: PlanAssist::default(),
+            autonomy: DEFAULT_AUTONOMY,
+            haptic: HapticGuidance::default(),
+            screen: Screen::default(),
+            prediction: Prediction::default(),
+            memory: Memory::default(),
+        }
+    }
+}
+
+/// The beams of a scan, for clearing the memory where they reach.
+#[derive(Debug, Clone, Copy)]
+pub struct ScanBeams<'a> {
+    /// The scanner's pose in the robot frame [m, m, rad].
+    pub mount: Pose2,
+    /// Heading of the first beam in the scanner frame [rad].
+    pub angle_min: f64,
+    /// Angle between beams [rad].
+    pub increment: f64,
+    /// Longest range [m].
+    pub range_max: f64,
+    /// Range per beam [m], infinite where no return.
+    pub ranges: &'a [f32],
+}
+
+/// One scanner's latest scan.
+#[derive(Debug, Clone, Copy)]
+pub struct ScanView<'a> {
+    /// When it was taken [s].
+    pub t: f64,
+    /// Its returns in the robot frame of then, with the odometry pose then.
+    pub cloud: Cloud<'a>,
+    /// Its beams (`None`: the memory is not cleared by this scan).
+    pub beams: Option<ScanBeams<'a>>,
+}
+
+/// A person the chair's tracker follows, in the robot frame now.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackedPerson {
+    /// Position [m].
+    pub pos: Point,
+    /// Velocity [m/s].
+    pub vel: [f64; 2],
+    /// Radius of their disc [m].
+    pub radius: f64,
+}
+
+/// What perception takes: the time, the odometry pose and the scans.
+#[derive(Debug, Clone, Copy)]
+pub struct Perception<'a> {
+    /// Time now [s].
+    pub t: f64,
+    /// The odometry pose now [m, m, rad] (the frame of the scans' poses).
+    pub odom: Pose2,
+    /// Each scanner's latest scan (`None`: none yet).
+    pub scans: &'a [Option<ScanView<'a>>],
+    /// The tracked people.
+    pub people: &'a [TrackedPerson],
+    /// The table's footprint for the driver's posture now.
+    pub footprint: usize,
+}
+
+/// What the decision stage gave.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decided {
+    /// The executed command (v [m/s], ω [rad/s]).
+    pub command: [f64; 2],
+    /// What the limiter did (`None`: no limiter ran).
+    pub limit: Option<Limited>,
+    /// Why the assistance holds the chair ("" when it does not): `blocked`,
+    /// `stale perception`, `invalid joystick signal`, `invalid command`.
+    pub why: &'static str,
+    /// The assistance began holding the chair against the joystick this tick.
+    pub began_stop: bool,
+    /// The recognition's most likely plan, when it updated.
+    pub recognised: Option<usize>,
+}
+
+/// The state of an [`Assistance::update`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// The command is the assistance's on fresh input.
+    Assisting,
+    /// Braking to a stop: stale perception, or the command was refused.
+    Braking,
+    /// The input was refused; the chair brakes.
+    InvalidInput,
+}
+
+/// What [`Assistance::update`] takes.
+#[derive(Debug, Clone, Copy)]
+pub struct AssistInput<'a> {
+    /// Perception's input.
+    pub perception: Perception<'a>,
+    /// The joystick deflection [forward, turn] in [−1, 1].
+    pub joystick: [f64; 2],
+}
+
+/// What [`Assistance::update`] gives. Reused between updates.
+#[derive(Debug, Clone, Default)]
+pub struct AssistOutput {
+    /// The executed command (v [m/s], ω [rad/s]).
+    pub command: [f64; 2],
+    /// The haptic motor force [N] (forward, turn).
+    pub force: [f64; 2],
+    /// Every path's collision-free time [s].
+    pub free_time: Vec<f32>,
+    /// The recognised plan (index into the path set), if the recognition runs.
+    pub plan: Option<usize>,
+    /// The visual-guidance screen: free reach per direction [m] (empty without
+    /// `visual`).
+    pub screen: Vec<f64>,
+    /// What the limiter did.
+    pub limit: Option<LimitReason>,
+    /// Why the chair is held or braked ("" when not).
+    pub why: String,
+    /// The error of a refused input ("" when none).
+    pub error: String,
+}
+
+/// The assistance pipeline and its state between cycles.
+#[derive(Debug, Clone)]
+pub struct Assistance {
+    config: AssistConfig,
+    table: Arc<CollisionTable>,
+    map: JoystickMap,
+    radii: Vec<f64>,
+    grid: LocalGridBuilder,
+    occ: Occupancy,
+    scratch: QueryScratch,
+    memory: ScanMemory,
+    timed: Vec<TimedCell>,
+    free_time: Vec<f32>,
+    filter: Option<PlanFilter>,
+    encoding: Vec<([f64; 2], f64)>,
+    encoded: bool,
+    deflecting: DeflectionState,
+    stale: bool,
+    stopped: bool,
+    footprint: usize,
+    last_t: Option<f64>,
+}
+
+impl Assistance {
+    /// The assistance with `config`, checking plans with `table`.
+    pub fn new(table: Arc<CollisionTable>, config: AssistConfig) -> Result<Self, AssistError> {
+        let bad = |e: String| AssistError::Config(e);
+        config
+            .limiter
+            .validate()
+            .map_err(|e| bad(format!("limiter.{e}")))?;
+        config
+            .deflection
+            .validate()
+            .map_err(|e| bad(format!("deflection.{e}")))?;
+        config
+            .haptic
+            .validate()
+            .map_err(|e| bad(format!("haptic.{e}")))?;
+        config.memory.validate().map_err(bad)?;
+        let [v, vr, w] = config.limits;
+        if !([v, vr, w].iter().all(|x| x.is_finite() && *x > 0.0)) {
+            return Err(bad(format!(
+                "limits {:?} must be positive and finite (v_max, v_reverse_max, omega_max)",
+                config.limits
+            )));
+        }
+        if !(config.stale_after.is_finite() && config.stale_after > 0.0) {
+            return Err(bad(format!(
+                "stale_after {} must be positive",
+                config.stale_after
+            )));
+        }
+        if !(0.0..=1.0).contains(&config.autonomy) {
+            return Err(bad(format!(
+                "autonomy {} must be in [0, 1]",
+                config.autonomy
+            )));
+        }
+        let filter = if config.policy.plan_assist {
+            Some(config.assist.filter(table.paths())?)
+        } else {
+            None
+        };
+        let spec = *table.spec();
+        let n = table.len();
+        Ok(Self {
+            map: JoystickMap {
+                dead_zone: 0.0,
+                exponent: 1.0,
+                v_max: v,
+                v_reverse_max: vr,
+                omega_max: w,
+            },
+            radii: table.footprints().iter().map(|f| f.radius()).collect(),
+            grid: LocalGridBuilder::new(spec),
+            occ: Occupancy::empty(&spec),
+            scratch: QueryScratch::default(),
+            memory: ScanMemory::new(config.memory),
+            timed: Vec::new(),
+            free_time: vec![0.0; n],
+            filter,
+            encoding: Vec::with_capacity(n),
+            encoded: false,
+            deflecting: DeflectionState::default(),
+            stale: false,
+            stopped: false,
+            footprint: 0,
+            last_t: None,
+            config,
+            table,
+        })
+    }
+
+    /// Switches the components from the next cycle on. The plan filter starts afresh
+    /// when `plan_assist` comes on.
+    pub fn set_policy(&mut self, policy: Policy) -> Result<(), AssistError> {
+        if policy.plan_assist && self.filter.is_none() {
+            self.filter = Some(self.config.assist.filter(self.table.paths())?);
+        } else if !policy.plan_assist {
+            self.filter = None;
+        }
+        if !policy.limits() {
+            self.stopped = false;
+        }
+        self.config.policy = policy;
+        Ok(())
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &AssistConfig {
+        &self.config
+    }
+
+    /// The collision table.
+    pub fn table(&self) -> &Arc<CollisionTable> {
+        &self.table
+    }
+
+    /// Every path's collision-free time after the last perception [s].
+    pub fn free_time(&self) -> &[f32] {
+        &self.free_time
+    }
+
+    /// The local grid of the last perception.
+    pub fn grid(&self) -> &Occupancy {
+        &self.occ
+    }
+
+    /// The remembered points.
+    pub fn memory(&self) -> &ScanMemory {
+        &self.memory
+    }
+
+    /// The people's timed cells of the last perception.
+    pub fn timed(&self) -> &[TimedCell] {
+        &self.timed
+    }
+
+    /// Whether perception was stale at the last cycle.
+    pub fn stale(&self) -> bool {
+        self.stale
+    }
+
+    /// The plan filter of `plan_assist`.
+    pub fn filter(&self) -> Option<&PlanFilter> {
+        self.filter.as_ref()
+    }
+
+    /// Stage 1: [`Assistance::build_grid`], then [`Assistance::check_paths`].
+    /// Returns whether perception is stale (a scanner silent for `stale_after`).
+    pub fn perceive(&mut self, p: &Perception<'_>) -> bool {
+        self.build_grid(p);
+        self.check_paths()
+    }
+
+    /// Stage 1a: the local grid from the scans and the memory, and the people's
+    /// timed cells (under any policy but `none`); notes whether perception is stale.
+    pub fn build_grid(&mut self, p: &Perception<'_>) {
+        let c = &self.config;
+        self.stale = p
+            .scans
+            .iter()
+            .any(|s| s.is_none_or(|s| p.t - s.t > c.stale_after))
+            && p.t > c.stale_after;
+        self.memory.update(p.t, p.odom, p.scans, p.people);
+        let remembered = self.memory.is_on().then(|| self.memory.cloud());
+        self.grid.build(
+            p.odom,
+            p.scans.iter().flatten().map(|s| s.cloud).chain(remembered),
+            &mut self.occ,
+        );
+        if self.config.policy != Policy::NONE {
+            let [v, vr, _] = self.config.limits;
+            let body = self.radii.iter().copied().fold(0.0, f64::max);
+            prediction::mark_people(
+                &self.config.prediction,
+                self.table.spec(),
+                p.people,
+                v.max(vr),
+                body,
+                &mut self.timed,
+            );
+            self.occ
+                .set_timed(&self.timed)
+                .expect("cells of the grid's own spec, ordered windows");
+        } else if !self.timed.is_empty() {
+            // The policy was switched off: no prediction left over from it.
+            self.timed.clear();
+            self.occ
+                .set_timed(&[])
+                .expect("no cells, no windows to refuse");
+        }
+        self.footprint = p.footprint.min(self.radii.len() - 1);
+    }
+
+    /// Stage 1b: every path's collision-free time on the grid, with the footprint of
+    /// the posture given to [`Assistance::build_grid`]. Returns whether perception is
+    /// stale.
+    pub fn check_paths(&mut self) -> bool {
+        self.table
+            .query(
+                &self.occ,
+                self.footprint,
+                &mut self.scratch,
+                &mut self.free_time,
+            )
+            .expect("the grid and the output fit the table");
+        self.encoded = false;
+        self.stale
+    }
+
+    /// Stage 2: the haptic motor force at the stick's `deflection` [N] (0 without
+    /// `haptic`, and with stale perception: never on old data).
+    pub fn guidance_force(&mut self, deflection: [f64; 2]) -> [f64; 2] {
+        if !self.config.policy.haptic || self.stale {
+            return [0.0; 2];
+        }
+        if !self.encoded {
+            let reach = self.radii[self.footprint];
+            self.encoded = self
+                .config
+                .haptic
+                .encode_into(
+                    self.table.paths(),
+                    &self.free_time,
+                    &self.map,
+                    reach,
+                    &mut self.encoding,
+                )
+                .is_ok();
+            if !self.encoded {
+                return [0.0; 2];
+            }
+        }
+        self.config.haptic.force(deflection, &self.encoding).force
+    }
+
+    /// Stages 3 and 4: the recognition's update with the `joystick` deflection [1]
+    /// `dt` [s] after the last, plan assistance's blend of the driver's `command`
+    /// (v [m/s], ω [rad/s]), and the limiter with its deflection; with stale
+    /// perception or a broken joystick signal (`bad_joystick`), a stop.
+    pub fn decide(
+        &mut self,
+        joystick: [f64; 2],
+        command: [f64; 2],
+        bad_joystick: bool,
+        dt: f64,
+    ) -> Decided {
+        let mut command = command;
+        let mut recognised = None;
+        if let Some(f) = self.filter.as_mut() {
+            // Blend toward the recognised plan by how sure the recognition is.
+            if let Ok(FilterStatus::Updated) = f.update(joystick, &self.free_time, dt) {
+                let k = f.most_likely();
+                recognised = Some(k);
+                let p = f.posterior()[k];
+                let plan = self.table.paths().paths()[k];
+                let [v, vr, w_max] = self.config.limits;
+                let target = [plan.v.clamp(-vr, v), plan.omega.clamp(-w_max, w_max)];
+                let w = self.config.autonomy * p;
+                command = [
+                    (1.0 - w) * command[0] + w * target[0],
+                    (1.0 - w) * command[1] + w * target[1],
+                ];
+            }
+        }
+        let mut out = Decided {
+            command,
+            limit: None,
+            why: "",
+            began_stop: false,
+            recognised,
+        };
+        if self.config.policy.limits() || bad_joystick {
+            // Never on old or invalid data: a broken joystick signal or stale
+            // perception brakes (the chair's own braking limits take it to a stop);
+            // otherwise only what can stop in time.
+            let (limited, why) = if bad_joystick {
+                ([0.0, 0.0], "invalid joystick signal")
+            } else if self.stale {
+                ([0.0, 0.0], "stale perception")
+            } else {
+                let posterior = self.filter.as_ref().map_or(&[][..], |f| f.posterior());
+                match self.config.deflection.limit(
+                    &self.config.limiter,
+                    command,
+                    self.table.paths(),
+                    &self.free_time,
+                    self.config.limits,
+                    posterior,
+                    &mut self.deflecting,
+                ) {
+                    Ok(l) => {
+                        out.limit = Some(l);
+                        (
+                            l.command,
+                            if l.reason == LimitReason::Blocked {
+                                "blocked"
+                            } else {
+                                ""
+                            },
+                        )
+                    }
+                    Err(_) => ([0.0, 0.0], "invalid command"),
+                }
+            };
+            let stopping =
+                !why.is_empty() && (bad_joystick || command[0] != 0.0 || command[1] != 0.0);
+            out.began_stop = stopping && !self.stopped;
+            self.stopped = stopping;
+            out.why = why;
+            out.command = limited;
+        }
+        out
+    }
+
+    /// One whole cycle: perception, the haptic force at the joystick's deflection,
+    /// recognition and control. Refuses non-finite or out-of-range input and time
+    /// going backwards with a named error, and then brakes (a zero command); stale
+    /// perception brakes too. Allocates nothing once warm, but for the error text.
+    pub fn update(&mut self, input: &AssistInput<'_>, out: &mut AssistOutput) -> Status {
+        out.error.clear();
+        out.why.clear();
+        match self.check(input) {
+            Ok(dt) => {
+                let p = &input.perception;
+                self.last_t = Some(p.t);
+                self.perceive(p);
+                out.force = self.guidance_force(input.joystick);
+                let asked = self
+                    .map
+                    .command(input.joystick)
+                    .expect("a finite deflection in [−1, 1]");
+                let d = self.decide(input.joystick, asked, false, dt);
+                out.command = d.command;
+                out.plan = self.filter.as_ref().map(|f| f.most_likely());
+                out.limit = d.limit.map(|l| l.reason);
+                out.why.push_str(d.why);
+                out.free_time.clear();
+                out.free_time.extend_from_slice(&self.free_time);
+                out.screen.clear();
+                if self.config.policy.visual {
+                    if let Ok(s) = visual::sector_lengths(
+                        self.table.paths(),
+                        &self.free_time,
+                        self.config.screen.sectors,
+                    ) {
+                        out.screen = s;
+                    }
+                }
+                if self.stale || d.why == "invalid command" {
+                    Status::Braking
+                } else {
+                    Status::Assisting
+                }
+            }
+            Err(e) => {
+                out.error = e.to_string();
+                out.command = [0.0, 0.0];
+                out.force = [0.0, 0.0];
+                out.limit = None;
+                out.why.push_str("invalid input");
+                self.stopped = true;
+                Status::InvalidInput
+            }
+        }
+    }
+
+    /// Checks a cycle's input; returns the time since the last cycle [s].
+    fn check(&self, input: &AssistInput<'_>) -> Result<f64, AssistError> {
+        let p = &input.perception;
+        let bad = |what: String| Err(AssistError::BadInput(what));
+        if !p.t.is_finite() {
+            return bad(format!("time {}", p.t));
+        }
+        if let Some(last) = self.last_t {
+            if p.t < last {
+                return Err(AssistError::TimeBackwards { now: p.t, last });
+            }
+        }
+        let o = p.odom;
+        if ![o.x, o.y, o.theta].iter().all(|x| x.is_finite()) {
+            return bad(format!("odometry pose ({}, {}, {})", o.x, o.y, o.theta));
+        }
+        if !input
+            .joystick
+            .iter()
+            .all(|x| x.is_finite() && x.abs() <= 1.0)
+        {
+            return bad(format!(
+                "joystick {:?} must be finite and in [−1, 1]",
+                input.joystick
+            ));
+        }
+        if p.footprint >= self.radii.len() {
+            return bad(format!(
+                "footprint {} of a table with {}",
+                p.footprint,
+                self.radii.len()
+            ));
+        }
+        for (k, s) in p.scans.iter().enumerate() {
+            let Some(s) = s else { continue };
+            let c = &s.cloud;
+            if !(s.t.is_finite() && s.t <= p.t) {
+                return bad(format!("scan {k}: time {} (now {})", s.t, p.t));
+            }
+            if c.xs.len() != c.ys.len() {
+                return bad(format!(
+                    "scan {k}: {} x and {} y coordinates",
+                    c.xs.len(),
+                    c.ys.len()
+                ));
+            }
+            if ![c.pose.x, c.pose.y, c.pose.theta]
+                .iter()
+                .all(|x| x.is_finite())
+            {
+                return bad(format!("scan {k}: pose not finite"));
+            }
+            if let Some(i) =
+                c.xs.iter()
+                    .zip(c.ys)
+                    .position(|(x, y)| !(x.is_finite() && y.is_finite()))
+            {
+                return bad(format!("scan {k}: point {i} not finite"));
+            }
+            if let Some(b) = &s.beams {
+                if let Some(i) = b.ranges.iter().position(|r| r.is_nan() || *r < 0.0) {
+                    return bad(format!("scan {k}: range {i} is {}", b.ranges[i]));
+                }
+                if !(b.increment.is_finite() && b.angle_min.is_finite() && b.range_max.is_finite())
+                {
+                    return bad(format!("scan {k}: beam geometry not finite"));
+                }
+            }
+        }
+        for (k, q) in p.people.iter().enumerate() {
+            if ![q.pos[0], q.pos[1], q.vel[0], q.vel[1], q.radius]
+                .iter()
+                .all(|x| x.is_finite())
+                || q.radius < 0.0
+            {
+                return bad(format!("person {k}: not finite, or a negative radius"));
+            }
+        }
+        Ok(self.last_t.map_or(0.0, |l| p.t - l))
+    }
+}
