@@ -465,54 +465,69 @@ impl PyEpisode {
         })
     }
 
-    /// Times `ticks` decision ticks of the assistance (`radhar.sim.assist`'s
-    /// DecisionTick: local grid from the scans, every path's collision check, the
-    /// plan filter with `user_model` and `prior` (JSON text, default models), the
-    /// safety limiter and the haptic force), one after each simulator tick, on the
-    /// driver model's joystick; the simulator's own work is not timed. Restarts the
-    /// scenario from a copy whenever it ends. Returns each decision tick [µs].
-    #[pyo3(signature = (ticks, user_model = None, prior = None))]
+    /// Times `ticks` cycles of the assistance pipeline (`radhar::assist::Assistance`
+    /// ::update: the local grid from the scans and its memory, the people's timed
+    /// cells, every path's collision check, the plan filter, plan assistance's
+    /// blend, the limiter with its deflection, the haptic force, the screen), one
+    /// after each simulator tick, on the driver model's joystick; the simulator's own
+    /// work is not timed. It runs with the episode's own settings, every component
+    /// on (policy `plan_assist+haptic+visual+safety_limiter`) unless `policy` names
+    /// others; `user_model` and `prior` (JSON text) replace the recognition's models.
+    /// Restarts the scenario from a copy whenever it ends. Returns each cycle [µs].
+    #[pyo3(signature = (ticks, user_model = None, prior = None, policy = None))]
     fn time_decision_ticks<'py>(
         &self,
         py: Python<'py>,
         ticks: usize,
         user_model: Option<&str>,
         prior: Option<&str>,
+        policy: Option<&str>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        use radhar::control::{HapticGuidance, JoystickMap, SafetyLimiter};
-        use radhar::recognition::{PlanFilter, TransitionPrior, UserModel};
-        let model: UserModel = match user_model {
-            Some(t) => errors::from_json::<ConfigError, _>("user model", t)?,
-            None => UserModel::default(),
-        };
-        let prior: TransitionPrior = match prior {
-            Some(t) => errors::from_json::<ConfigError, _>("prior", t)?,
-            None => TransitionPrior::default(),
-        };
+        use radhar::assist::{AssistInput, AssistOutput, Assistance, Perception, Policy};
+        let policy = Policy::parse(policy.unwrap_or("plan_assist+haptic+visual+safety_limiter"))
+            .map_err(err::<ConfigError>)?;
         self.with(|st| {
-            let filter = PlanFilter::new(st.ep.table().paths(), model, prior)
+            let mut config = st.ep.assist_config().clone();
+            config.policy = policy;
+            if let Some(t) = user_model {
+                config.assist.user_model = errors::from_json::<ConfigError, _>("user model", t)?;
+            }
+            if let Some(t) = prior {
+                config.assist.prior = errors::from_json::<ConfigError, _>("prior", t)?;
+            }
+            let mut assist = Assistance::new(st.ep.table().clone(), config)
                 .map_err(|e| err::<ConfigError>(e.to_string()))?;
-            let mut tick = radhar::sim::DecisionTick::new(
-                &st.ep,
-                filter,
-                SafetyLimiter::default(),
-                HapticGuidance::default(),
-                JoystickMap::default(),
-            );
             let us = py.detach(|| {
                 let mut out = StepOutput::default();
+                let mut aout = AssistOutput::default();
                 let mut us = Vec::new();
                 while us.len() < ticks {
                     let status = st.ep.step(&StepInput::default(), &mut out);
                     if status.is_terminal() {
                         st.ep = st.ep.restarted();
-                        tick.filter.reset();
+                        assist.reset();
                         continue;
                     }
+                    let mut views = [None; 32];
+                    let n = st.ep.scan_views(&mut views);
+                    let people = st.ep.tracked_people();
+                    let input = AssistInput {
+                        perception: Perception {
+                            t: out.t,
+                            odom: out.odom,
+                            scans: &views[..n],
+                            people: &people,
+                            footprint: 0,
+                        },
+                        joystick: out.joystick,
+                    };
                     let t0 = Instant::now();
-                    let r = tick.run(&st.ep, out.joystick, 0.01).map(|d| d.force);
+                    let status = assist.update(&input, &mut aout);
                     let took = t0.elapsed().as_secs_f64() * 1e6;
-                    std::hint::black_box(r.map_err(|e| e.to_string())?);
+                    if status == radhar::assist::Status::InvalidInput {
+                        return Err(aout.error.clone());
+                    }
+                    std::hint::black_box(&aout);
                     us.push(took);
                 }
                 Ok::<_, String>(us)

@@ -533,9 +533,11 @@ class Episode:
     def time_run(self, seconds: float) -> tuple[float, float]:
         """Times `seconds` of simulated time: (simulated s, wall s)."""
     def time_decision_ticks(
-        self, ticks: int, user_model: str | None = None, prior: str | None = None
+        self, ticks: int, user_model: str | None = None, prior: str | None = None, policy: str | None = None
     ) -> _F64:
-        """Duration of each of `ticks` decision ticks of the assistance on the episode's scans [µs]."""
+        """Duration of each of `ticks` cycles of the assistance pipeline (``Assistance::update``)
+        on the episode's scans, with the episode's settings and every component on unless
+        `policy` names others [µs]."""
     @property
     def time(self) -> float:
         """Simulated time [s]."""

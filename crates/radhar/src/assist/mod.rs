@@ -328,6 +328,19 @@ impl Assistance {
         Ok(())
     }
 
+    /// Starts afresh (a new drive): forgets the memory, the recognition's
+    /// posterior, the deflection's side, the hold and the last cycle's time.
+    pub fn reset(&mut self) {
+        self.memory.clear();
+        if let Some(f) = self.filter.as_mut() {
+            f.reset();
+        }
+        self.deflecting = DeflectionState::default();
+        self.stale = false;
+        self.stopped = false;
+        self.last_t = None;
+    }
+
     /// The settings.
     pub fn config(&self) -> &AssistConfig {
         &self.config
@@ -502,7 +515,12 @@ impl Assistance {
             } else if self.stale {
                 ([0.0, 0.0], "stale perception")
             } else {
-                let posterior = self.filter.as_ref().map_or(&[][..], |f| f.posterior());
+                // The recognition leans the deflection only where it may act on the
+                // command (autonomy 0 is advice only: the limiter's own choice).
+                let posterior = match &self.filter {
+                    Some(f) if self.config.autonomy > 0.0 => f.posterior(),
+                    _ => &[][..],
+                };
                 match self.config.deflection.limit(
                     &self.config.limiter,
                     command,

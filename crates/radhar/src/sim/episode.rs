@@ -93,14 +93,8 @@ impl Default for EpisodeConfig {
             nav_clearance: 0.3,
             policy: Policy::NONE,
             limiter: SafetyLimiter::default(),
-            deflection: Deflection {
-                reach: 0.0,
-                ..Deflection::default()
-            },
-            memory: Memory {
-                seconds: 0.0,
-                ..Memory::default()
-            },
+            deflection: Deflection::default(),
+            memory: Memory::default(),
             assist: PlanAssist::default(),
             joystick: JoystickParams::default(),
             haptic: HapticGuidance::default(),
@@ -822,35 +816,11 @@ impl Episode {
         // checked on it.
         let keep_beams = self.config.memory.seconds > 0.0;
         let mut views: [Option<ScanView<'_>>; 32] = [None; 32];
-        for (v, s) in views.iter_mut().zip(&self.scanners) {
-            if s.has_scan {
-                let sp = &s.params;
-                *v = Some(ScanView {
-                    t: s.scan.t,
-                    cloud: s.scan.cloud(),
-                    beams: keep_beams.then(|| ScanBeams {
-                        mount: sp.mount,
-                        angle_min: -sp.fov / 2.0,
-                        increment: sp.increment(),
-                        range_max: sp.range_max,
-                        ranges: &s.scan.ranges,
-                    }),
-                });
-            }
-        }
-        self.tracked.clear();
+        scan_views(&self.scanners, keep_beams, &mut views);
         if self.config.policy != Policy::NONE || keep_beams {
-            let (sin, cos) = (-pose.theta).sin_cos();
-            for p in &self.people {
-                self.tracked.push(TrackedPerson {
-                    pos: pose.inverse_transform(p.pos),
-                    vel: [
-                        cos * p.vel[0] - sin * p.vel[1],
-                        sin * p.vel[0] + cos * p.vel[1],
-                    ],
-                    radius: p.radius,
-                });
-            }
+            track_people(pose, &self.people, &mut self.tracked);
+        } else {
+            self.tracked.clear();
         }
         let perception = Perception {
             t,
@@ -1148,6 +1118,26 @@ impl Episode {
         s.intervening = intervening;
     }
 
+    /// The settings the episode's assistance runs with.
+    pub fn assist_config(&self) -> &AssistConfig {
+        self.assistance.config()
+    }
+
+    /// Each scanner's latest scan as the assistance takes it (with its beams, for
+    /// the memory), into `views`; returns how many scanners there are.
+    pub fn scan_views<'a>(&'a self, views: &mut [Option<ScanView<'a>>; 32]) -> usize {
+        scan_views(&self.scanners, true, views);
+        self.scanners.len()
+    }
+
+    /// The people as a perfect tracker gives them, in the robot frame of the true
+    /// pose now.
+    pub fn tracked_people(&self) -> Vec<TrackedPerson> {
+        let mut out = Vec::new();
+        track_people(self.chair.pose, &self.people, &mut out);
+        out
+    }
+
     /// The timed cells of the people's predicted positions on the last tick's local
     /// grid (empty under policy `none`).
     pub fn predicted_cells(&self) -> &[TimedCell] {
@@ -1376,4 +1366,39 @@ fn sim_config(e: crate::assist::AssistError) -> SimError {
         crate::assist::AssistError::Config(m) => SimError::Config(m),
         other => SimError::Config(other.to_string()),
     }
+}
+
+/// Each scanner's latest scan as the assistance takes it, into `views` (`None` where
+/// a scanner has none yet); with `beams`, the beam geometry the memory clears with.
+fn scan_views<'a>(scanners: &'a [Scanner], beams: bool, views: &mut [Option<ScanView<'a>>]) {
+    for (v, s) in views.iter_mut().zip(scanners) {
+        *v = s.has_scan.then(|| {
+            let sp = &s.params;
+            ScanView {
+                t: s.scan.t,
+                cloud: s.scan.cloud(),
+                beams: beams.then(|| ScanBeams {
+                    mount: sp.mount,
+                    angle_min: -sp.fov / 2.0,
+                    increment: sp.increment(),
+                    range_max: sp.range_max,
+                    ranges: &s.scan.ranges,
+                }),
+            }
+        });
+    }
+}
+
+/// The `people` in the robot frame of `pose` (a perfect tracker), into `out`.
+fn track_people(pose: Pose2, people: &[Person], out: &mut Vec<TrackedPerson>) {
+    out.clear();
+    let (sin, cos) = (-pose.theta).sin_cos();
+    out.extend(people.iter().map(|p| TrackedPerson {
+        pos: pose.inverse_transform(p.pos),
+        vel: [
+            cos * p.vel[0] - sin * p.vel[1],
+            sin * p.vel[0] + cos * p.vel[1],
+        ],
+        radius: p.radius,
+    }));
 }

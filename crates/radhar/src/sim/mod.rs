@@ -23,7 +23,6 @@
 //! assert!(ep.metrics().success);
 //! ```
 
-pub mod assist;
 pub mod chair;
 pub mod driver;
 pub mod episode;
@@ -32,7 +31,6 @@ pub mod scenario;
 pub mod sensors;
 pub mod world;
 
-pub use assist::{Decision, DecisionError, DecisionTick};
 pub use chair::{ChairParams, ChairState};
 pub use driver::{DriverModel, DriverParams, NavigationField, DRIVER_GROUPS};
 pub use episode::{

@@ -1,10 +1,13 @@
 """``radhar bench tick``: one full decision tick of the assistance.
 
 Each tick, on the scans of a running episode (the corridor with people and the
-elevator, by default; the expert driver model at the joystick): the local grid from
-the 3 scanners' latest scans, the collision check of the paper's 1000 paths, the plan
-filter's update, the safety limiter on the driver's command and the haptic guidance
-force (``radhar.sim``'s DecisionTick, in the core). The simulator's own work between
+elevator, by default; the expert driver model at the joystick): one cycle of the
+assistance pipeline the episode itself runs (the core's ``Assistance::update``, with
+the episode's settings and every component on): the local grid from the 3 scanners'
+latest scans and the memory of older ones, the people's timed cells, the collision
+check of the paper's 1000 paths, the plan filter's update, plan assistance's blend,
+the safety limiter with its deflection, the haptic guidance force and the
+visual-guidance screen. The simulator's own work between
 ticks (ray casting, people) is not timed. Target: ≤ 1 ms at the 99th percentile on
 one core, so that the whole assistance fits inside a 1 kHz haptic loop. The process
 is pinned to one core where the OS allows.
