@@ -97,6 +97,8 @@ pub struct ScanMemory {
     ys: Vec<f32>,
     /// When each remembered point was seen [s].
     ts: Vec<f64>,
+    /// Scratch: the tracked people's discs in the odometry frame [m, m; m].
+    discs: Vec<([f64; 2], f64)>,
 }
 
 impl ScanMemory {
@@ -165,10 +167,9 @@ impl ScanMemory {
         }
         // People in the odometry frame, with the room round each.
         let m = self.params.people_margin;
-        let discs: Vec<([f64; 2], f64)> = people
-            .iter()
-            .map(|p| (odom.transform(p.pos), p.radius + m))
-            .collect();
+        let mut discs = std::mem::take(&mut self.discs);
+        discs.clear();
+        discs.extend(people.iter().map(|p| (odom.transform(p.pos), p.radius + m)));
         for (k, view) in scans.iter().enumerate() {
             let Some(view) = view else { continue };
             if view.t == self.slots[k].t {
@@ -188,6 +189,7 @@ impl ScanMemory {
             let c = view.cloud;
             let (s, co) = c.pose.theta.sin_cos();
             for (&x, &y) in c.xs.iter().zip(c.ys) {
+                // `c.pose.transform`, with the rotation taken out of the loop.
                 let (x, y) = (x as f64, y as f64);
                 let q = [c.pose.x + co * x - s * y, c.pose.y + s * x + co * y];
                 if discs
@@ -203,6 +205,7 @@ impl ScanMemory {
                 self.clear_seen(c.pose.compose(&b.mount), b);
             }
         }
+        self.discs = discs;
         self.expire(t);
     }
 
@@ -300,70 +303,60 @@ mod tests {
         assert_eq!(fast_atan2(0.0, 0.0), 0.0);
     }
 
-    /// A scan of `n` beams over 240°, every beam ending at `range`.
-    fn scan(range: f32, n: usize) -> Vec<f32> {
-        vec![range; n]
-    }
-
-    #[test]
-    fn a_point_is_remembered_out_of_sight_and_forgotten_when_seen_through() {
-        let mem = Memory::default();
-        let mut m = ScanMemory::new(mem);
-        let origin = Pose2::new(0.0, 0.0, 0.0);
-        let n = 241;
-        fn beams(ranges: &[f32]) -> Option<ScanBeams<'_>> {
-            let fov = 240f64.to_radians();
-            Some(ScanBeams {
+    /// A scan taken at `t` from `pose`, with beams over 240° ending at `ranges`
+    /// (`None`: no beams).
+    fn view<'a>(
+        t: f64,
+        pose: Pose2,
+        xs: &'a [f32],
+        ys: &'a [f32],
+        ranges: Option<&'a [f32]>,
+    ) -> Option<ScanView<'a>> {
+        let fov = 240f64.to_radians();
+        Some(ScanView {
+            t,
+            cloud: Cloud { pose, xs, ys },
+            beams: ranges.map(|ranges| ScanBeams {
                 mount: Pose2::new(0.0, 0.0, 0.0),
                 angle_min: -fov / 2.0,
                 increment: fov / (ranges.len() - 1) as f64,
                 range_max: 5.6,
                 ranges,
-            })
-        }
+            }),
+        })
+    }
+
+    #[test]
+    fn a_point_is_remembered_out_of_sight_and_forgotten_when_seen_through() {
+        let mut m = ScanMemory::new(Memory::default());
+        let origin = Pose2::new(0.0, 0.0, 0.0);
+        let (none, through) = (vec![f32::INFINITY; 241], vec![3.0f32; 241]);
         // Scan 1 sees a point 1 m to the left.
-        let (xs, ys) = (vec![0.0f32], vec![1.0f32]);
-        let r1 = scan(f32::INFINITY, n);
-        let v1 = ScanView {
-            t: 0.0,
-            cloud: Cloud {
-                pose: origin,
-                xs: &xs,
-                ys: &ys,
-            },
-            beams: beams(&r1),
-        };
-        m.update(0.0, origin, &[Some(v1)], &[]);
+        m.update(
+            0.0,
+            origin,
+            &[view(0.0, origin, &[0.0], &[1.0], Some(&none))],
+            &[],
+        );
         assert!(m.is_empty(), "the current scan is not memory");
         // Scan 2, from a chair turned so that the point is behind it (out of the
         // field of view): the point is remembered.
         let turned = Pose2::new(0.0, 0.0, -std::f64::consts::FRAC_PI_2 - 0.3);
-        let (ex, ey): (Vec<f32>, Vec<f32>) = (vec![], vec![]);
-        let r2 = scan(f32::INFINITY, n);
-        let v2 = ScanView {
-            t: 0.1,
-            cloud: Cloud {
-                pose: turned,
-                xs: &ex,
-                ys: &ey,
-            },
-            beams: beams(&r2),
-        };
-        m.update(0.1, turned, &[Some(v2)], &[]);
+        m.update(
+            0.1,
+            turned,
+            &[view(0.1, turned, &[], &[], Some(&none))],
+            &[],
+        );
         assert_eq!(m.len(), 1);
         assert_eq!((m.cloud().xs[0], m.cloud().ys[0]), (0.0, 1.0));
         // Scan 3 looks at it and its beam runs on to 3 m: seen through, forgotten.
-        let r3 = scan(3.0, n);
-        let v3 = ScanView {
-            t: 0.2,
-            cloud: Cloud {
-                pose: origin,
-                xs: &ex,
-                ys: &ey,
-            },
-            beams: beams(&r3),
-        };
-        m.update(0.2, origin, &[Some(v3)], &[]);
+        m.update(
+            0.2,
+            origin,
+            &[view(0.2, origin, &[], &[], Some(&through))],
+            &[],
+        );
         assert!(m.is_empty());
     }
 
@@ -374,38 +367,18 @@ mod tests {
             ..Memory::default()
         });
         let origin = Pose2::new(0.0, 0.0, 0.0);
-        let (xs, ys) = (vec![2.0f32, 0.0], vec![0.0f32, 1.5]);
         let person = TrackedPerson {
             pos: [0.0, 1.5],
             vel: [0.5, 0.0],
             radius: 0.25,
         };
-        let (ex, ey): (Vec<f32>, Vec<f32>) = (vec![], vec![]);
-        for (k, t) in [0.0, 0.1].into_iter().enumerate() {
-            let (x, y) = if k == 0 { (&xs, &ys) } else { (&ex, &ey) };
-            let v = ScanView {
-                t,
-                cloud: Cloud {
-                    pose: origin,
-                    xs: x,
-                    ys: y,
-                },
-                beams: None,
-            };
-            m.update(t, origin, &[Some(v)], &[person]);
-        }
+        // A wall point and a point on the person; then a scan that sees neither.
+        let first = view(0.0, origin, &[2.0, 0.0], &[0.0, 1.5], None);
+        m.update(0.0, origin, &[first], &[person]);
+        m.update(0.1, origin, &[view(0.1, origin, &[], &[], None)], &[person]);
         assert_eq!(m.len(), 1, "the wall point, not the person's");
         assert_eq!(m.cloud().xs[0], 2.0);
-        let v = ScanView {
-            t: 1.5,
-            cloud: Cloud {
-                pose: origin,
-                xs: &ex,
-                ys: &ey,
-            },
-            beams: None,
-        };
-        m.update(1.5, origin, &[Some(v)], &[]);
+        m.update(1.5, origin, &[view(1.5, origin, &[], &[], None)], &[]);
         assert!(m.is_empty(), "older than a second");
     }
 }

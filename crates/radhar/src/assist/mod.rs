@@ -557,7 +557,8 @@ impl Assistance {
     /// One whole cycle: perception, the haptic force at the joystick's deflection,
     /// recognition and control. Refuses non-finite or out-of-range input and time
     /// going backwards with a named error, and then brakes (a zero command); stale
-    /// perception brakes too. Allocates nothing once warm, but for the error text.
+    /// perception brakes too. Allocates nothing once warm, but for the error text and,
+    /// under `visual`, the screen.
     pub fn update(&mut self, input: &AssistInput<'_>, out: &mut AssistOutput) -> Status {
         out.error.clear();
         out.why.clear();

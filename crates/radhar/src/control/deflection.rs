@@ -188,6 +188,27 @@ mod tests {
 
     const LIMITS: [f64; 3] = [1.0, 0.6, 1.0];
 
+    /// `d`'s command for `asked` with the default limiter and [`LIMITS`].
+    fn deflect(
+        d: &Deflection,
+        asked: [f64; 2],
+        paths: &PathSet,
+        ft: &[f32],
+        posterior: &[f64],
+        st: &mut DeflectionState,
+    ) -> Limited {
+        d.limit(
+            &SafetyLimiter::default(),
+            asked,
+            paths,
+            ft,
+            LIMITS,
+            posterior,
+            st,
+        )
+        .unwrap()
+    }
+
     /// Free times of a set whose straight-ahead curves (|ω/v| < 0.2) are blocked
     /// at `short` s, and every other curve free for its horizon.
     fn post_ahead(paths: &PathSet, short: f32) -> Vec<f32> {
@@ -213,9 +234,7 @@ mod tests {
         let mut st = DeflectionState::default();
         let plain = l.limit([0.6, 0.0], &paths, &ft).unwrap();
         assert_eq!(plain.reason, LimitReason::Blocked);
-        let out = d
-            .limit(&l, [0.6, 0.0], &paths, &ft, LIMITS, &[], &mut st)
-            .unwrap();
+        let out = deflect(&d, [0.6, 0.0], &paths, &ft, &[], &mut st);
         assert_eq!(out.reason, LimitReason::Deflected);
         let [cv, cw] = out.command;
         assert!(cv > 0.2, "keeps going forward: {cv}");
@@ -242,9 +261,7 @@ mod tests {
             .map(|p| if p.v > 0.0 { 0.0 } else { 4.0 })
             .collect();
         let mut st = DeflectionState::default();
-        let out = d
-            .limit(&l, [0.8, 0.1], &paths, &ft, LIMITS, &[], &mut st)
-            .unwrap();
+        let out = deflect(&d, [0.8, 0.1], &paths, &ft, &[], &mut st);
         assert_eq!(out.command, [0.0, 0.0]);
         assert_eq!(out.reason, LimitReason::Blocked);
         // Only sharp curves free: it turns no more than its reach from the driver's
@@ -261,9 +278,7 @@ mod tests {
             })
             .collect();
         for w in [0.0, 0.3, -0.3] {
-            let out = d
-                .limit(&l, [0.8, w], &paths, &ft, LIMITS, &[], &mut st)
-                .unwrap();
+            let out = deflect(&d, [0.8, w], &paths, &ft, &[], &mut st);
             assert!(
                 (out.command[1] - w).abs() <= 0.5 + 1e-9,
                 "{:?}",
@@ -274,31 +289,24 @@ mod tests {
         // Reach 0 is the limiter alone.
         let off = Deflection { reach: 0.0, ..d };
         let ft = post_ahead(&paths, 0.05);
-        let a = off
-            .limit(&l, [0.6, 0.0], &paths, &ft, LIMITS, &[], &mut st)
-            .unwrap();
+        let a = deflect(&off, [0.6, 0.0], &paths, &ft, &[], &mut st);
         assert_eq!(a, l.limit([0.6, 0.0], &paths, &ft).unwrap());
     }
 
     #[test]
     fn hysteresis_keeps_the_side_and_a_clear_steer_overrules_it() {
         let paths = PathSet::paper_1000();
-        let l = SafetyLimiter::default();
         let d = Deflection::default();
         let ft = post_ahead(&paths, 0.05);
         // Symmetric: left and right cost the same, so the side taken last wins.
         for side in [-1i8, 1] {
             let mut st = DeflectionState { side };
-            let out = d
-                .limit(&l, [0.6, 0.0], &paths, &ft, LIMITS, &[], &mut st)
-                .unwrap();
+            let out = deflect(&d, [0.6, 0.0], &paths, &ft, &[], &mut st);
             assert_eq!(out.command[1].signum() as i8, side);
         }
         // Steering clearly right overrules a deflection that went left.
         let mut st = DeflectionState { side: 1 };
-        let out = d
-            .limit(&l, [0.6, -0.3], &paths, &ft, LIMITS, &[], &mut st)
-            .unwrap();
+        let out = deflect(&d, [0.6, -0.3], &paths, &ft, &[], &mut st);
         assert!(out.command[1] < 0.0, "{:?}", out.command);
     }
 
@@ -309,9 +317,7 @@ mod tests {
         let d = Deflection::default();
         let ft = vec![4.0f32; paths.len()];
         let mut st = DeflectionState { side: 1 };
-        let out = d
-            .limit(&l, [0.5, 0.2], &paths, &ft, LIMITS, &[], &mut st)
-            .unwrap();
+        let out = deflect(&d, [0.5, 0.2], &paths, &ft, &[], &mut st);
         assert_eq!(out, l.limit([0.5, 0.2], &paths, &ft).unwrap());
         assert_eq!(st.side, 0);
         assert!(d
@@ -327,13 +333,10 @@ mod tests {
     #[test]
     fn the_posterior_leans_the_choice_toward_the_recognised_plan() {
         let paths = PathSet::paper_1000();
-        let l = SafetyLimiter::default();
         let d = Deflection::default();
         let ft = post_ahead(&paths, 0.05);
         let mut st = DeflectionState::default();
-        let base = d
-            .limit(&l, [0.6, 0.0], &paths, &ft, LIMITS, &[], &mut st)
-            .unwrap();
+        let base = deflect(&d, [0.6, 0.0], &paths, &ft, &[], &mut st);
         // The recognition is sure of a plan on the other side.
         let other = paths
             .paths()
@@ -348,9 +351,7 @@ mod tests {
         let mut post = vec![1e-6; paths.len()];
         post[other] = 1.0;
         let mut st = DeflectionState::default();
-        let out = d
-            .limit(&l, [0.6, 0.0], &paths, &ft, LIMITS, &post, &mut st)
-            .unwrap();
+        let out = deflect(&d, [0.6, 0.0], &paths, &ft, &post, &mut st);
         assert_eq!(out.command[1].signum(), -base.command[1].signum());
     }
 }

@@ -501,10 +501,6 @@ impl Episode {
                 "driver.decision_rate must be positive".into(),
             ));
         }
-        config
-            .limiter
-            .validate()
-            .map_err(|e| SimError::Config(format!("limiter.{e}")))?;
         validate_assistance(&config)?;
         let lim = config.chair;
         let assistance = Assistance::new(
@@ -1287,10 +1283,8 @@ fn validate_assistance(config: &EpisodeConfig) -> Result<(), SimError> {
             return bad(&format!("assist.levels.{name}"), v, "in [0, 1]");
         }
     }
-    config
-        .haptic
-        .validate()
-        .map_err(|e| SimError::Config(format!("haptic.{e}")))?;
+    // The limiter, deflection, haptic guidance and memory are checked by
+    // `Assistance::new`.
     let d = &config.driver;
     if !(0.0..=1.0).contains(&d.compliance) {
         return bad("driver.compliance", d.compliance, "in [0, 1]");
