@@ -6,6 +6,7 @@ mod common;
 use common::{scenario, table};
 
 use radhar::collision::QueryScratch;
+use radhar::control::Deflection;
 use radhar::sim::{
     DriverParams, Episode, EpisodeConfig, PlanAssist, Policy, StepInput, StepOutput,
     TRAJECTORY_PERIOD,
@@ -325,14 +326,16 @@ fn a_broken_joystick_signal_under_a_policy_brakes_the_chair_and_says_why() {
 #[test]
 fn a_driver_held_by_the_limiter_tries_other_ways_then_backs_off() {
     // The expert drives its front corner to a few cm of the doorway's post, where the
-    // limiter lets no forward curve through: it gives up curve after curve, then
-    // backs off and comes again.
-    let mut ep = Episode::new(
-        &scenario("doorway"),
-        config("safety_limiter", "expert"),
-        table(),
-    )
-    .unwrap();
+    // plain limiter (no deflection) lets no forward curve through: it gives up curve
+    // after curve, then backs off and comes again.
+    let plain = EpisodeConfig {
+        deflection: Deflection {
+            reach: 0.0,
+            ..Deflection::default()
+        },
+        ..config("safety_limiter", "expert")
+    };
+    let mut ep = Episode::new(&scenario("doorway"), plain, table()).unwrap();
     let mut out = StepOutput::default();
     let (mut held_from, mut plans_while_held) = (None, Vec::new());
     let mut backed_off_at = None;
@@ -357,6 +360,47 @@ fn a_driver_held_by_the_limiter_tries_other_ways_then_backs_off() {
         back - held >= 3.0 * p.held_patience - 0.5,
         "held at {held}, backed at {back}"
     );
+}
+
+#[test]
+fn the_deflection_takes_the_expert_through_the_door_the_plain_limiter_holds_it_at() {
+    // The same drives with the limiter's default deflection: it steers the command
+    // onto a free curve past the post instead of stopping it, so the expert gets
+    // through without colliding, held for a fraction of the time that the plain
+    // limiter holds it.
+    let drive = |seed: u64, reach: f64| {
+        let c = EpisodeConfig {
+            seed,
+            deflection: Deflection {
+                reach,
+                ..Deflection::default()
+            },
+            ..config("safety_limiter", "expert")
+        };
+        let mut ep = Episode::new(&scenario("doorway"), c, table()).unwrap();
+        let mut out = StepOutput::default();
+        let (mut held, mut deflected) = (0u32, 0u32);
+        while !ep.step(&StepInput::default(), &mut out).is_terminal() {
+            if out.user_command[0].abs() > 0.1 && out.command == [0.0, 0.0] {
+                held += 1;
+            }
+            let (u, c) = (out.user_command, out.command);
+            if c[0] > 0.05 && (c[1] / c[0] - u[1] / u[0].max(1e-9)).abs() > 0.05 {
+                deflected += 1;
+            }
+        }
+        (ep.metrics(), held, deflected)
+    };
+    for seed in [0, 1] {
+        let (m, held, deflected) = drive(seed, Deflection::default().reach);
+        let (_, held_plain, _) = drive(seed, 0.0);
+        assert!(m.success && m.collisions == 0, "seed {seed}: {m:?}");
+        assert!(
+            held * 3 < held_plain,
+            "seed {seed}: held {held} ticks, {held_plain} without deflection"
+        );
+        assert!(deflected > 0, "seed {seed}: the deflection never acted");
+    }
 }
 
 #[test]
