@@ -6,6 +6,7 @@
 use pyo3::prelude::*;
 
 mod arrays;
+mod assist;
 mod bench;
 mod collision;
 mod control;
@@ -30,6 +31,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim::register(m)?;
     recognition::register(m)?;
     control::register(m)?;
+    assist::register(m)?;
     m.add_function(wrap_pyfunction!(reference::first_contact, m)?)?;
     m.add_function(wrap_pyfunction!(bench::time_queries, m)?)?;
     m.add_function(wrap_pyfunction!(bench::time_build, m)?)?;

@@ -45,6 +45,8 @@ from __future__ import annotations
 import numpy as np
 
 from radhar._core import (
+    Assistance,
+    AssistError,
     BuildError,
     CollisionTable,
     ConfigError,
@@ -80,6 +82,8 @@ TIMED_DTYPE = np.dtype([("cell", "<u4"), ("t0", "<f4"), ("t1", "<f4")])
 
 __all__ = [
     "TIMED_DTYPE",
+    "AssistError",
+    "Assistance",
     "BuildError",
     "CollisionTable",
     "ConfigError",

@@ -20,6 +20,8 @@ _U32: TypeAlias = npt.NDArray[np.uint32]
 
 __all__ = [
     "DRIVER_GROUPS",
+    "AssistError",
+    "Assistance",
     "BuildError",
     "CollisionTable",
     "ConfigError",
@@ -647,6 +649,32 @@ class SafetyLimiter:
         """Distance needed to stop from `speed` [m/s], margin included [m]."""
     def params(self) -> str:
         """The parameters as JSON text."""
+
+class AssistError(ValueError):
+    """Malformed input to the assistance (a missing or unknown scan field, a wrong shape): the message names the field."""
+
+@final
+class Assistance:
+    """The assistance pipeline on your own data: scans -> local grid (with memory) -> every path's
+    collision check -> recognition -> limiter with deflection, haptic force, screen."""
+
+    def __new__(cls, table: CollisionTable, config: dict[str, Any] | str | None = None) -> Self: ...
+    def update(
+        self,
+        t: float,
+        odom: tuple[float, float, float],
+        joystick: tuple[float, float],
+        scans: Sequence[dict[str, Any] | None],
+        people: Sequence[tuple[float, float, float, float, float]] = ...,
+        footprint: int = 0,
+    ) -> dict[str, Any]:
+        """One cycle at `t` [s]: {"status", "command", "force", "free_time", "plan", "screen", "limit", "why", "error"}."""
+    def reset(self) -> None:
+        """Starts afresh: forgets the memory, the posterior, the deflection's side and the last time."""
+    def config(self) -> str:
+        """The settings as JSON text."""
+    def remembered(self) -> int:
+        """Points the memory holds now."""
 
 @final
 class HapticGuidance:
