@@ -191,13 +191,14 @@ impl PyAssistance {
     /// optionally `mount` (the scanner's pose in the robot frame, default the origin)
     /// and `pose` (the odometry pose when it was taken, default `odom`); `people` as
     /// (x, y, vx, vy, radius) in the robot frame [m, m/s]; `footprint` the table's
-    /// footprint for the driver's posture. Returns a dict: `status` (`assisting`,
+    /// footprint for the driver's posture; `velocity` the chair's measured (v [m/s],
+    /// ω [rad/s]). Returns a dict: `status` (`assisting`,
     /// `braking`, `invalid_input`), `command` (v [m/s], ω [rad/s]), `force` [N],
     /// `free_time` (float32 per path [s]), `plan`, `screen` [m per sector], `limit`,
     /// `why` and `error`. Input the core refuses (NaN, out of range, time going
     /// backwards) gives `invalid_input`, a zero command and the error's text;
     /// malformed arguments raise `AssistError` naming the field.
-    #[pyo3(signature = (t, odom, joystick, scans, people = Vec::new(), footprint = 0))]
+    #[pyo3(signature = (t, odom, joystick, scans, people = Vec::new(), footprint = 0, velocity = (0.0, 0.0)))]
     #[allow(clippy::too_many_arguments)]
     fn update<'py>(
         &self,
@@ -208,6 +209,7 @@ impl PyAssistance {
         scans: Vec<Option<Bound<'py, PyAny>>>,
         people: Vec<(f64, f64, f64, f64, f64)>,
         footprint: i64,
+        velocity: (f64, f64),
     ) -> PyResult<Bound<'py, PyDict>> {
         let odom = pose_arg("odom", odom)?;
         if scans.len() > 32 {
@@ -260,6 +262,7 @@ impl PyAssistance {
                 perception: Perception {
                     t,
                     odom,
+                    velocity: [velocity.0, velocity.1],
                     scans: &views,
                     people: &tracked,
                     footprint,

@@ -515,6 +515,7 @@ impl PyEpisode {
                         perception: Perception {
                             t: out.t,
                             odom: out.odom,
+                            velocity: out.velocity,
                             scans: &views[..n],
                             people: &people,
                             footprint: 0,

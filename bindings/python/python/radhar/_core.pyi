@@ -667,6 +667,7 @@ class Assistance:
         scans: Sequence[dict[str, Any] | None],
         people: Sequence[tuple[float, float, float, float, float]] = ...,
         footprint: int = 0,
+        velocity: tuple[float, float] = ...,
     ) -> dict[str, Any]:
         """One cycle at `t` [s]: {"status", "command", "force", "free_time", "plan", "screen", "limit", "why", "error"}."""
     def reset(self) -> None:

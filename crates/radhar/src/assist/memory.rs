@@ -7,8 +7,10 @@
 //! (so they move with the chair exactly as odometry says, drift included). A
 //! remembered point is forgotten when a newer beam of any scanner reaches it or
 //! passes through it (the place is seen again: the current scan has it, or it is
-//! free), when it is older than `seconds`, or when the memory is full (oldest
-//! first). Points within a tracked person's disc are never remembered: walking people
+//! free), when the chair has driven `distance` since it was seen (odometry drifts
+//! with the driving, not with the time), when it is older than `seconds` (things do
+//! move: a door, a chair), or when the memory is full (oldest first). A chair held
+//! still keeps its blind sides covered however long it waits. Points within a tracked person's disc are never remembered: walking people
 //! are the prediction's timed cells, and would otherwise leave trails. The collision
 //! engine's guarantee holds for what the grid holds: the current scans and these
 //! points.
@@ -25,6 +27,9 @@ pub struct Memory {
     /// How long a point is remembered unseen [s] (0: no memory, the current scans
     /// only).
     pub seconds: f64,
+    /// How far the chair may drive before a point it no longer sees is forgotten:
+    /// the odometry's path length, each radian turned counting as 0.5 m [m].
+    pub distance: f64,
     /// Most points remembered [1]; the oldest go first.
     pub max_points: usize,
     /// A beam that ends within this of a remembered point, or beyond it, clears it
@@ -35,11 +40,12 @@ pub struct Memory {
 }
 
 impl Default for Memory {
-    /// 4 s (backing into a room takes a few seconds), at most 20,000 points, 5 cm,
-    /// 0.2 m round people.
+    /// 30 s, 3 m of driving (a few per cent of odometry drift: centimetres), at most
+    /// 20,000 points, 5 cm, 0.2 m round people.
     fn default() -> Self {
         Self {
-            seconds: 4.0,
+            seconds: 30.0,
+            distance: 3.0,
             max_points: 20_000,
             tolerance: 0.05,
             people_margin: 0.2,
@@ -54,6 +60,12 @@ impl Memory {
             return Err(format!(
                 "memory.seconds {} must be in [0, 600] s",
                 self.seconds
+            ));
+        }
+        if !(self.distance >= 0.0 && self.distance.is_finite()) {
+            return Err(format!(
+                "memory.distance {} must be finite and ≥ 0 m",
+                self.distance
             ));
         }
         if self.max_points > 1 << 22 {
@@ -84,6 +96,8 @@ impl Memory {
 struct Slot {
     /// Time of the scan [s] (NaN: none yet).
     t: f64,
+    /// The odometry's path length when it arrived [m].
+    d: f64,
     xs: Vec<f32>,
     ys: Vec<f32>,
 }
@@ -97,6 +111,11 @@ pub struct ScanMemory {
     ys: Vec<f32>,
     /// When each remembered point was seen [s].
     ts: Vec<f64>,
+    /// The odometry's path length when each was seen [m] (see [`Memory::distance`]).
+    ds: Vec<f64>,
+    /// The odometry's path length so far [m], and the pose it was last taken at.
+    travelled: f64,
+    last_odom: Option<Pose2>,
     /// Scratch: the tracked people's discs in the odometry frame [m, m; m].
     discs: Vec<([f64; 2], f64)>,
 }
@@ -131,6 +150,9 @@ impl ScanMemory {
         self.xs.clear();
         self.ys.clear();
         self.ts.clear();
+        self.ds.clear();
+        self.travelled = 0.0;
+        self.last_odom = None;
     }
 
     /// The remembered points, in the odometry frame, for the local grid.
@@ -156,6 +178,12 @@ impl ScanMemory {
         if !self.is_on() {
             return;
         }
+        if let Some(last) = self.last_odom {
+            let dth = odom.theta - last.theta;
+            let turned = dth.sin().atan2(dth.cos()).abs();
+            self.travelled += (odom.x - last.x).hypot(odom.y - last.y) + 0.5 * turned;
+        }
+        self.last_odom = Some(odom);
         if self.slots.len() != scans.len() {
             self.slots = vec![
                 Slot {
@@ -181,9 +209,11 @@ impl ScanMemory {
                 self.xs.extend_from_slice(&slot.xs);
                 self.ys.extend_from_slice(&slot.ys);
                 self.ts.extend(std::iter::repeat_n(slot.t, slot.xs.len()));
+                self.ds.extend(std::iter::repeat_n(slot.d, slot.xs.len()));
             }
             // The new scan keeps its own points, in the odometry frame.
             slot.t = view.t;
+            slot.d = self.travelled;
             slot.xs.clear();
             slot.ys.clear();
             let c = view.cloud;
@@ -238,24 +268,34 @@ impl ScanMemory {
                 self.xs[keep] = self.xs[i];
                 self.ys[keep] = self.ys[i];
                 self.ts[keep] = self.ts[i];
+                self.ds[keep] = self.ds[i];
                 keep += 1;
             }
         }
         self.xs.truncate(keep);
         self.ys.truncate(keep);
         self.ts.truncate(keep);
+        self.ds.truncate(keep);
     }
 
-    /// Drops the points older than `seconds`, then the oldest beyond `max_points`.
+    /// Drops the points older than `seconds` or seen `distance` of driving ago, then
+    /// the oldest beyond `max_points`.
     fn expire(&mut self, t: f64) {
-        // Points come in time order: the expired ones are a prefix.
-        let old = self.ts.partition_point(|&ts| t - ts > self.params.seconds);
+        // Points come in time order, and so in path-length order: the expired ones
+        // are a prefix.
+        let p = &self.params;
+        let by_time = self.ts.partition_point(|&ts| t - ts > p.seconds);
+        let by_way = self
+            .ds
+            .partition_point(|&ds| self.travelled - ds > p.distance);
+        let old = by_time.max(by_way);
         let over = self.xs.len().saturating_sub(old + self.params.max_points);
         let drop = old + over;
         if drop > 0 {
             self.xs.drain(..drop);
             self.ys.drain(..drop);
             self.ts.drain(..drop);
+            self.ds.drain(..drop);
         }
     }
 }
@@ -380,5 +420,29 @@ mod tests {
         assert_eq!(m.cloud().xs[0], 2.0);
         m.update(1.5, origin, &[view(1.5, origin, &[], &[], None)], &[]);
         assert!(m.is_empty(), "older than a second");
+    }
+
+    #[test]
+    fn a_chair_held_still_remembers_and_one_that_drives_on_forgets() {
+        let mut m = ScanMemory::new(Memory {
+            seconds: 30.0,
+            distance: 1.0,
+            ..Memory::default()
+        });
+        let origin = Pose2::new(0.0, 0.0, 0.0);
+        m.update(0.0, origin, &[view(0.0, origin, &[0.0], &[0.5], None)], &[]);
+        // Standing still for 20 s: the point beside the chair stays.
+        for k in 1..=200 {
+            let t = 0.1 * k as f64;
+            m.update(t, origin, &[view(t, origin, &[], &[], None)], &[]);
+        }
+        assert_eq!(m.len(), 1);
+        // Driving 1.2 m on: forgotten (odometry has drifted since).
+        for k in 1..=12 {
+            let t = 20.0 + 0.1 * k as f64;
+            let at = Pose2::new(0.1 * k as f64, 0.0, 0.0);
+            m.update(t, at, &[view(t, at, &[], &[], None)], &[]);
+        }
+        assert!(m.is_empty());
     }
 }

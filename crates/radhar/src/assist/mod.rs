@@ -152,6 +152,8 @@ pub struct Perception<'a> {
     pub t: f64,
     /// The odometry pose now [m, m, rad] (the frame of the scans' poses).
     pub odom: Pose2,
+    /// The chair's measured velocity now (v [m/s], ω [rad/s]), from its wheels.
+    pub velocity: [f64; 2],
     /// Each scanner's latest scan (`None`: none yet).
     pub scans: &'a [Option<ScanView<'a>>],
     /// The tracked people.
@@ -239,6 +241,7 @@ pub struct Assistance {
     stale: bool,
     stopped: bool,
     footprint: usize,
+    velocity: [f64; 2],
     last_t: Option<f64>,
 }
 
@@ -307,6 +310,7 @@ impl Assistance {
             stale: false,
             stopped: false,
             footprint: 0,
+            velocity: [0.0; 2],
             last_t: None,
             config,
             table,
@@ -426,6 +430,7 @@ impl Assistance {
                 .expect("no cells, no windows to refuse");
         }
         self.footprint = p.footprint.min(self.radii.len() - 1);
+        self.velocity = p.velocity;
     }
 
     /// Stage 1b: every path's collision-free time on the grid, with the footprint of
@@ -531,6 +536,7 @@ impl Assistance {
                     &mut self.deflecting,
                 ) {
                     Ok(l) => {
+                        let l = self.along_current(l);
                         out.limit = Some(l);
                         (
                             l.command,
@@ -552,6 +558,25 @@ impl Assistance {
             out.command = limited;
         }
         out
+    }
+
+    /// The chair cannot leave the curve it is on at once (its motors lag behind the
+    /// command): when it could not stop within the free length of its current curve
+    /// at the speed it has (the limiter on the measured velocity), it slows along
+    /// that curve first, whatever the new command; otherwise `l` stands.
+    fn along_current(&self, l: Limited) -> Limited {
+        let [v, w] = self.velocity;
+        if v.abs() < 0.02 && w.abs() < 0.05 {
+            return l;
+        }
+        match self
+            .config
+            .limiter
+            .limit(self.velocity, self.table.paths(), &self.free_time)
+        {
+            Ok(cur) if cur.reason != LimitReason::Free => cur,
+            _ => l,
+        }
     }
 
     /// One whole cycle: perception, the haptic force at the joystick's deflection,
@@ -622,6 +647,9 @@ impl Assistance {
         let o = p.odom;
         if ![o.x, o.y, o.theta].iter().all(|x| x.is_finite()) {
             return bad(format!("odometry pose ({}, {}, {})", o.x, o.y, o.theta));
+        }
+        if !p.velocity.iter().all(|x| x.is_finite()) {
+            return bad(format!("velocity {:?}", p.velocity));
         }
         if !input
             .joystick

@@ -821,6 +821,7 @@ impl Episode {
         let perception = Perception {
             t,
             odom: self.odom.pose,
+            velocity: [self.chair.v, self.chair.omega],
             scans: &views[..self.scanners.len()],
             people: &self.tracked,
             footprint: fp,

@@ -7,6 +7,7 @@ use radhar::collision::CollisionTable;
 use radhar::sim::{Episode, Scenario};
 
 /// A built-in scenario, read from the Python package's scenario folder.
+#[allow(dead_code)] // not every test binary reads scenarios
 pub fn scenario(name: &str) -> Scenario {
     let file: PathBuf = [
         env!("CARGO_MANIFEST_DIR"),
