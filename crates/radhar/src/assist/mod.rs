@@ -560,13 +560,15 @@ impl Assistance {
         out
     }
 
-    /// The chair cannot leave the curve it is on at once (its motors lag behind the
-    /// command): when it could not stop within the free length of its current curve
-    /// at the speed it has (the limiter on the measured velocity), it slows along
-    /// that curve first, whatever the new command; otherwise `l` stands.
+    /// A chair told to reverse its direction of travel (or to stop) cannot leave the
+    /// curve it is on at once: it first brakes along that curve (its motors lag
+    /// behind the command), so when it could not stop within the current curve's
+    /// free length at the speed it has (the limiter on the measured velocity), it
+    /// slows along that curve instead; otherwise `l` stands. Changes of curve in the
+    /// same direction of travel are left to the limiter's margin.
     fn along_current(&self, l: Limited) -> Limited {
-        let [v, w] = self.velocity;
-        if v.abs() < 0.02 && w.abs() < 0.05 {
+        let [v, _] = self.velocity;
+        if v.abs() < 0.02 || l.command[0] * v > 0.0 {
             return l;
         }
         match self
