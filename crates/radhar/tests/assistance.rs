@@ -6,7 +6,8 @@ mod common;
 use common::table;
 
 use radhar::assist::{
-    AssistConfig, AssistError, AssistInput, AssistOutput, Assistance, Perception, ScanView, Status,
+    AssistConfig, AssistError, AssistInput, AssistOutput, Assistance, Perception, Policy, ScanView,
+    Status,
 };
 use radhar::control::LimitReason;
 use radhar::geometry::Pose2;
@@ -88,6 +89,53 @@ fn a_chair_still_moving_toward_a_wall_slows_on_its_own_curve_first() {
         moving.limit,
         Some(LimitReason::Slowed | LimitReason::Blocked)
     ));
+}
+
+/// Points of a post across the robot's x axis at `x` [m], from y = −0.2 to 0.2 m.
+fn post(x: f32) -> (Vec<f32>, Vec<f32>) {
+    (0..21).map(|k| (x, -0.2 + 0.02 * k as f32)).unzip()
+}
+
+#[test]
+fn the_haptic_stick_leads_the_hand_toward_the_deflected_command() {
+    // A post straight ahead, the stick pushed full ahead: the limiter deflects the
+    // command round the post, and the haptic stick pulls the hand the same way.
+    let pts = post(0.7);
+    let with = |policy: &str, follow: f64| {
+        let mut config = AssistConfig {
+            policy: Policy::parse(policy).unwrap(),
+            ..AssistConfig::default()
+        };
+        config.haptic.follow = follow;
+        let mut a = Assistance::new(table(), config).unwrap();
+        cycle(&mut a, 0.0, &pts, [0.0; 2], [1.0, 0.0]).1
+    };
+    let limited = with("safety_limiter", 2.0);
+    assert_eq!(limited.limit, Some(LimitReason::Deflected));
+    assert!(limited.command[1] != 0.0, "{:?}", limited.command);
+    let plain = with("haptic", 0.0);
+    let pulled = with("haptic", 2.0);
+    // The pull is the spring from the stick to where it would command the deflected
+    // curve: the field's force plus 2 N per unit deflection toward it.
+    let [v, _, w] = AssistConfig::default().limits;
+    let target = [limited.command[0] / v, limited.command[1] / w];
+    let want = [
+        plain.force[0] + 2.0 * (target[0] - 1.0),
+        plain.force[1] + 2.0 * target[1],
+    ];
+    let max = AssistConfig::default().haptic.max_force;
+    assert!(want[0].hypot(want[1]) < max, "not clipped: {want:?}");
+    for k in 0..2 {
+        assert!(
+            (pulled.force[k] - want[k]).abs() < 1e-9,
+            "pull {:?}, want {want:?} (toward {target:?})",
+            pulled.force
+        );
+    }
+    // With the limiter as well, the stick and the chair go the same way.
+    let both = with("haptic+safety_limiter", 2.0);
+    assert_eq!(both.force, pulled.force);
+    assert_eq!(both.command, limited.command);
 }
 
 #[test]

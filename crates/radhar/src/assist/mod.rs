@@ -238,6 +238,8 @@ pub struct Assistance {
     encoding: Vec<([f64; 2], f64)>,
     encoded: bool,
     deflecting: DeflectionState,
+    /// The haptic pull's own hysteresis (the stick leads, the limiter follows).
+    guiding: DeflectionState,
     stale: bool,
     stopped: bool,
     footprint: usize,
@@ -307,6 +309,7 @@ impl Assistance {
             encoding: Vec::with_capacity(n),
             encoded: false,
             deflecting: DeflectionState::default(),
+            guiding: DeflectionState::default(),
             stale: false,
             stopped: false,
             footprint: 0,
@@ -340,6 +343,7 @@ impl Assistance {
             f.reset();
         }
         self.deflecting = DeflectionState::default();
+        self.guiding = DeflectionState::default();
         self.stale = false;
         self.stopped = false;
         self.last_t = None;
@@ -472,7 +476,43 @@ impl Assistance {
                 return [0.0; 2];
             }
         }
-        self.config.haptic.force(deflection, &self.encoding).force
+        let force = self.config.haptic.force(deflection, &self.encoding).force;
+        let target = self.deflected_stick(deflection);
+        self.config.haptic.follow_force(force, deflection, target)
+    }
+
+    /// Where the stick would be to command the deflection's choice for the stick at
+    /// `deflection` [1] (None where it is not deflected): the haptic pull's target.
+    fn deflected_stick(&mut self, deflection: [f64; 2]) -> Option<[f64; 2]> {
+        if self.config.haptic.follow <= 0.0 || self.config.deflection.reach <= 0.0 {
+            return None;
+        }
+        let asked = self.map.command(deflection).ok()?;
+        let posterior = match &self.filter {
+            Some(f) if self.config.autonomy > 0.0 => f.posterior(),
+            _ => &[][..],
+        };
+        let l = self
+            .config
+            .deflection
+            .limit(
+                &self.config.limiter,
+                asked,
+                self.table.paths(),
+                &self.free_time,
+                self.config.limits,
+                posterior,
+                &mut self.guiding,
+            )
+            .ok()?;
+        if l.reason != LimitReason::Deflected {
+            return None;
+        }
+        // The map is linear (no dead zone, exponent 1): invert it axis by axis.
+        let [v, vr, w] = self.config.limits;
+        let [cv, cw] = l.command;
+        let fwd = if cv >= 0.0 { cv / v } else { cv / vr };
+        Some([fwd.clamp(-1.0, 1.0), (cw / w).clamp(-1.0, 1.0)])
     }
 
     /// Stages 3 and 4: the recognition's update with the `joystick` deflection [1]

@@ -19,6 +19,13 @@
 //! stick in harder on the blocked side than it resists it going out on the free
 //! side, and drove the stick around its target against a hand that outpushed it.
 //!
+//! Where the assistance deflects the command ([`super::Deflection`]), the stick also
+//! follows it: a spring of stiffness `follow` pulls the hand toward the deflection that
+//! commands the deflected curve ([`HapticGuidance::follow_force`]), so that the hand
+//! feels the way the chair is steered and the stick and the chair agree. That spring's
+//! target moves with the scene, so it is not a gradient; the stick's damping and the
+//! clip bound it.
+//!
 //! The force is clipped to `max_force`, so that a bounded hand force always
 //! overrules it: the driver keeps control. (Where the clip acts the field is no
 //! longer exactly a gradient; the stick's damping takes up the difference.)
@@ -41,11 +48,15 @@ pub struct HapticGuidance {
     pub bend: f64,
     /// Largest guidance force [N]: what the driver's hand must beat to overrule it.
     pub max_force: f64,
+    /// Stiffness of the pull toward the deflected command's deflection [N per unit
+    /// deflection] (0: no pull).
+    pub follow: f64,
 }
 
 impl Default for HapticGuidance {
     /// Paths free for 2 m count as free; spread 0.1; up to 2 N of resistance at full
-    /// deflection, 0.2 N of pull per unit gradient; at most 2.5 N.
+    /// deflection, 0.2 N of pull per unit gradient, 2 N per unit deflection toward
+    /// the deflected command; at most 2.5 N.
     fn default() -> Self {
         Self {
             free_length: 2.0,
@@ -53,6 +64,7 @@ impl Default for HapticGuidance {
             resist: 2.0,
             bend: 0.2,
             max_force: 2.5,
+            follow: 2.0,
         }
     }
 }
@@ -75,6 +87,7 @@ impl HapticGuidance {
         positive("spread", self.spread)?;
         non_negative("resist", self.resist)?;
         non_negative("bend", self.bend)?;
+        non_negative("follow", self.follow)?;
         non_negative("max_force", self.max_force)
     }
 
@@ -169,6 +182,24 @@ impl HapticGuidance {
         }
     }
 
+    /// The guidance `force` [N] at the stick's `deflection` [1] with the pull toward
+    /// `target` [1], the deflection that commands the deflected curve (None: not
+    /// deflected, `force` stands), clipped to `max_force` as a whole.
+    pub fn follow_force(
+        &self,
+        force: [f64; 2],
+        deflection: [f64; 2],
+        target: Option<[f64; 2]>,
+    ) -> [f64; 2] {
+        match target {
+            Some(t) if self.follow > 0.0 => self.clip([
+                force[0] + self.follow * (t[0] - deflection[0]),
+                force[1] + self.follow * (t[1] - deflection[1]),
+            ]),
+            _ => force,
+        }
+    }
+
     fn clip(&self, f: [f64; 2]) -> [f64; 2] {
         let m = f[0].hypot(f[1]);
         if m > self.max_force {
@@ -256,6 +287,22 @@ mod tests {
         }
         assert!(scale > 0.1, "{scale}");
         assert!(work.abs() < 1e-6 * scale, "{work} of {scale}");
+    }
+
+    #[test]
+    fn the_pull_toward_the_deflected_command_is_a_clipped_spring() {
+        let g = HapticGuidance::default();
+        let d = [0.8, 0.0];
+        let base = [-0.3, 0.05];
+        assert_eq!(g.follow_force(base, d, None), base);
+        let f = g.follow_force(base, d, Some([0.6, 0.3]));
+        assert!((f[0] - (base[0] - 0.2 * g.follow)).abs() < 1e-12, "{f:?}");
+        assert!((f[1] - (base[1] + 0.3 * g.follow)).abs() < 1e-12, "{f:?}");
+        let far = g.follow_force(base, d, Some([-1.0, 1.0]));
+        assert!(far[0].hypot(far[1]) <= g.max_force + 1e-12, "{far:?}");
+        let off = HapticGuidance { follow: 0.0, ..g };
+        assert_eq!(off.follow_force(base, d, Some([0.6, 0.3])), base);
+        assert!(HapticGuidance { follow: -1.0, ..g }.validate().is_err());
     }
 
     #[test]
