@@ -38,6 +38,7 @@ pub mod collision;
 pub mod control;
 pub mod geometry;
 pub mod grid;
+pub mod kernel;
 pub mod paths;
 pub mod recognition;
 pub mod sim;

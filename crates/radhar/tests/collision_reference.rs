@@ -12,9 +12,10 @@
 //! Count and seed come from the command line:
 //! `RADHAR_TEST_CASES=20000 RADHAR_TEST_SEED=7 cargo test --test collision_reference`.
 
-use radhar::collision::{reference::first_contact, CollisionTable, QueryScratch};
+use radhar::collision::{reference::first_contact, CollisionTable, PlainTable, QueryScratch};
 use radhar::geometry::{Footprint, Point, Polygon};
 use radhar::grid::{GridSpec, Occupancy, TimedCell};
+use radhar::kernel;
 use radhar::paths::{CircularPath, PathSet};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -94,6 +95,102 @@ fn random_path(rng: &mut ChaCha8Rng) -> CircularPath {
     }
 }
 
+/// Every kernel path gives the free times `want`, bit for bit; so does the plain
+/// Algorithm 1 where no cell is timed.
+fn assert_every_path_agrees(table: &CollisionTable, occ: &Occupancy, want: &[f32]) {
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut got = vec![0f32; want.len()];
+    for k in kernel::available() {
+        table
+            .query_on(k, occ, 0, &mut QueryScratch::default(), &mut got)
+            .unwrap();
+        assert_eq!(bits(&got), bits(want), "{k}, cells {:?}", occ.cells());
+    }
+    if occ.timed().is_empty() {
+        let plain = PlainTable::new(table, 0).unwrap();
+        plain.query(occ, &mut Vec::new(), &mut got).unwrap();
+        assert_eq!(bits(&got), bits(want), "plain, cells {:?}", occ.cells());
+    }
+}
+
+/// On the paper's table (1000 paths, 2 cm) and random scenes of every kind (walls,
+/// solid blobs that the query prunes, scattered cells, timed cells), every kernel
+/// path gives the same free times, bit for bit, and the plain Algorithm 1 too.
+#[test]
+fn every_kernel_path_gives_the_same_free_times_on_the_paper_table() {
+    let cases = env("RADHAR_TEST_CASES", 600) / 20;
+    let seed = env("RADHAR_TEST_SEED", 2012) ^ 0xcafe;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let spec = GridSpec::paper();
+    let fp = Footprint::wheelchair();
+    let table =
+        CollisionTable::build(&PathSet::paper_1000(), std::slice::from_ref(&fp), &spec).unwrap();
+    let [x0, y0, x1, y1] = fp.bounds();
+    let mut scratch = QueryScratch::default();
+    let mut want = vec![0f32; table.len()];
+    for case in 0..cases {
+        let mut pts: Vec<Point> = Vec::new();
+        let kind = case % 4;
+        // Walls either side at random distances, a box ahead.
+        if kind == 0 || kind == 3 {
+            let (a, b) = (rng.random_range(0.4..2.0), rng.random_range(0.4..2.0));
+            for i in 0..490 {
+                let x = -4.89 + 0.02 * i as f64;
+                pts.push([x, a]);
+                pts.push([x, -b]);
+            }
+        }
+        // Solid blobs, thick enough to prune.
+        if kind == 1 || kind == 3 {
+            for _ in 0..rng.random_range(1..5) {
+                let (cx, cy, r) = (
+                    rng.random_range(-4.0..4.0),
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(0.2..1.2),
+                );
+                let n = (r / 0.02) as i32;
+                for i in -n..=n {
+                    for j in -n..=n {
+                        let (x, y) = (cx + 0.02 * i as f64, cy + 0.02 * j as f64);
+                        if (x - cx).hypot(y - cy) < r {
+                            pts.push([x, y]);
+                        }
+                    }
+                }
+            }
+        }
+        // Scattered cells.
+        if kind == 2 || kind == 3 {
+            for _ in 0..rng.random_range(10..20000) {
+                pts.push([rng.random_range(-4.9..4.9), rng.random_range(-3.5..3.5)]);
+            }
+        }
+        // Sometimes a cell under the chair (every path blocked at once); else none.
+        let under = rng.random_range(0..8) == 0;
+        pts.retain(|p| {
+            under || !(p[0] > x0 - 0.05 && p[0] < x1 + 0.05 && p[1] > y0 - 0.05 && p[1] < y1 + 0.05)
+        });
+        let mut occ = Occupancy::from_points(&spec, &pts).unwrap();
+        if rng.random_range(0..3) == 0 {
+            let timed: Vec<TimedCell> = (0..rng.random_range(1..200))
+                .filter_map(|_| {
+                    let c =
+                        spec.cell_of([rng.random_range(-3.0..3.0), rng.random_range(-2.0..2.0)])?;
+                    let t0 = rng.random_range(0.0..3.0f32);
+                    Some(TimedCell {
+                        cell: c,
+                        t0,
+                        t1: t0 + rng.random_range(0.0..1.0f32),
+                    })
+                })
+                .collect();
+            occ.set_timed(&timed).unwrap();
+        }
+        table.query(&occ, 0, &mut scratch, &mut want).unwrap();
+        assert_every_path_agrees(&table, &occ, &want);
+    }
+}
+
 #[test]
 fn table_is_never_late_and_at_most_one_cell_early() {
     let cases = env("RADHAR_TEST_CASES", 600);
@@ -162,6 +259,7 @@ fn table_is_never_late_and_at_most_one_cell_early() {
         table
             .query(&occ, 0, &mut QueryScratch::default(), &mut out)
             .unwrap();
+        assert_every_path_agrees(&table, &occ, &out);
         for (k, p) in paths.paths().iter().enumerate() {
             let t = out[k] as f64;
             let exact = first_contact(p, &fp, &boxes, 0.0, 0.0);
@@ -226,6 +324,7 @@ fn timed_cells_block_only_inside_their_window() {
         table
             .query(&occ, 0, &mut QueryScratch::default(), &mut out)
             .unwrap();
+        assert_every_path_agrees(&table, &occ, &out);
         let boxes = [spec.cell_box(cell)];
         for (k, p) in paths.paths().iter().enumerate() {
             let t = out[k] as f64;

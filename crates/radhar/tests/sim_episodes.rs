@@ -214,3 +214,28 @@ fn the_arm_out_of_the_chair_does_not_pass_a_door_the_chair_passes() {
         assert!(ep.chair().pose.x > 2.5, "went on through the door");
     }
 }
+
+/// Every kernel path (collision query, ray walk, cell binning) drives the same
+/// episode, bit for bit: a policy on, people walking, 15 s of the corridor.
+#[test]
+fn every_kernel_path_drives_the_same_episode() {
+    use radhar::kernel;
+    let s = scenario("corridor");
+    let cfg = EpisodeConfig {
+        seed: 3,
+        ..EpisodeConfig::default()
+    };
+    let mut runs = Vec::new();
+    for k in kernel::available() {
+        kernel::set_active(k).unwrap();
+        let (outs, ep) = run(&s, cfg.clone(), 1500);
+        // Debug prints every float exactly (the shortest form that reads back).
+        runs.push((k, format!("{outs:?}"), format!("{:?}", ep.metrics())));
+    }
+    kernel::set_active(kernel::best()).unwrap();
+    let (k0, outs0, m0) = &runs[0];
+    for (k, outs, m) in &runs[1..] {
+        assert!(outs == outs0, "{k} drives another episode than {k0}");
+        assert_eq!(m, m0, "{k} vs {k0}");
+    }
+}

@@ -186,3 +186,64 @@ fn beyond_the_grid_nothing_is_known() {
         "{e}"
     );
 }
+
+/// A file spoiled behind a valid checksum (a writer's bug, or one made on purpose) is
+/// refused by the loader's checks, or else loads as a table whose queries stay in
+/// bounds on every kernel path: never undefined behaviour. Bytes of the arrays are
+/// flipped at random and the checksum written anew.
+#[test]
+fn spoiled_arrays_behind_a_valid_checksum_are_refused_or_harmless() {
+    use rand::{RngExt, SeedableRng};
+    let (p, f, s) = small();
+    let t = CollisionTable::build(&p, &f, &s).unwrap();
+    let d = tmp("spoiled-crc");
+    let file = d.join("t.rct");
+    t.save(&file).unwrap();
+    let bytes = std::fs::read(&file).unwrap();
+    let hlen = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let arrays = 16 + hlen..bytes.len() - 4;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
+    let all: Vec<u32> = (0..s.cells() as u32).collect();
+    let occ = Occupancy::from_cells(&s, &all).unwrap();
+    let ring: Vec<u32> = all
+        .iter()
+        .copied()
+        .filter(|&c| {
+            let b = s.cell_box(c);
+            b[0].abs().max(b[2].abs()) > 1.0 || b[1].abs().max(b[3].abs()) > 0.8
+        })
+        .collect();
+    let ring = Occupancy::from_cells(&s, &ring).unwrap();
+    let (mut refused, mut loaded) = (0, 0);
+    for _ in 0..400 {
+        let mut b = bytes.clone();
+        for _ in 0..rng.random_range(1..4) {
+            let at = rng.random_range(arrays.clone());
+            b[at] ^= 1 << rng.random_range(0..8);
+        }
+        let n = b.len();
+        let crc = crc32fast::hash(&b[..n - 4]);
+        b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+        std::fs::write(&file, &b).unwrap();
+        match CollisionTable::load(&file) {
+            Err(TableIoError::Corrupt { .. }) => refused += 1,
+            Err(e) => panic!("{e}"),
+            Ok(u) => {
+                loaded += 1;
+                let mut out = vec![0f32; u.len()];
+                for k in radhar::kernel::available() {
+                    for o in [&occ, &ring] {
+                        for fp in 0..u.footprints().len() {
+                            u.query_on(k, o, fp, &mut QueryScratch::default(), &mut out)
+                                .unwrap();
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        refused > 100 && loaded > 10,
+        "{refused} refused, {loaded} loaded"
+    );
+}

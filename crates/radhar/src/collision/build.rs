@@ -3,7 +3,8 @@
 use rayon::prelude::*;
 
 use super::{
-    dwell_coordinate, CollisionTable, Dwell, Layer, DWELL_ALL, DWELL_BINS, MAX_STEPS, PAD, WINDOW,
+    dwell_coordinate, CollisionTable, Dwell, Layer, ABSENT, DWELL_ALL, DWELL_BINS, MAX_STEPS, PAD,
+    WINDOW,
 };
 use crate::geometry::{Footprint, Point};
 use crate::grid::raster::{spans_of_piece, Coverage, RowRanges, Span};
@@ -338,49 +339,37 @@ fn encode_cell(ent_path: &[u16], ent_step: &[i16], data: &mut Vec<u8>) -> Result
     if ent_path.is_empty() {
         return Ok(());
     }
-    let (a, b) = (0, ent_path.len());
+    let n = ent_path.len();
     let base = *ent_step.iter().min().expect("non-empty") as u16;
-    let narrow = |i: usize| (ent_step[i] as u16 - base) < 255;
-    let mut wins: Vec<(u16, u32, usize, usize)> = Vec::new();
-    let mut i = a;
-    while i < b {
-        if !narrow(i) {
-            i += 1;
-            continue;
-        }
+    // Steps up to 254 above the base fit a byte; 255 is `ABSENT`.
+    let narrow = |i: usize| (ent_step[i] as u16 - base) < ABSENT as u16;
+    let mut wins: Vec<(u16, [u8; WINDOW])> = Vec::new();
+    for i in (0..n).filter(|&i| narrow(i)) {
         // Windows sit on 32-path blocks, so that the query's vector loads and stores
         // of the paths' steps are whole, aligned blocks.
         let first = ent_path[i] / WINDOW as u16 * WINDOW as u16;
-        let (mut mask, start) = (0u32, i);
-        while i < b && (ent_path[i] as usize) < first as usize + WINDOW {
-            if narrow(i) {
-                mask |= 1 << (ent_path[i] - first);
-            }
-            i += 1;
+        if wins.last().is_none_or(|w| w.0 != first) {
+            wins.push((first, [ABSENT; WINDOW]));
         }
-        wins.push((first, mask, start, i));
+        let w = wins.last_mut().expect("pushed");
+        w.1[(ent_path[i] - first) as usize] = (ent_step[i] as u16 - base) as u8;
     }
-    let wide: Vec<usize> = (a..b).filter(|&i| !narrow(i)).collect();
+    let wide: Vec<usize> = (0..n).filter(|&i| !narrow(i)).collect();
     if wins.len() > u16::MAX as usize || wide.len() > u16::MAX as usize {
-        return Err(BuildError::TooLarge(b - a));
+        return Err(BuildError::TooLarge(n));
     }
     data.extend_from_slice(&base.to_le_bytes());
     data.extend_from_slice(&(wins.len() as u16).to_le_bytes());
     data.extend_from_slice(&(wide.len() as u16).to_le_bytes());
-    for &(first, mask, _, _) in &wins {
+    for (first, _) in &wins {
         data.extend_from_slice(&first.to_le_bytes());
-        data.extend_from_slice(&mask.to_le_bytes());
     }
     for &i in &wide {
         data.extend_from_slice(&ent_path[i].to_le_bytes());
         data.extend_from_slice(&ent_step[i].to_le_bytes());
     }
-    for &(_, _, s0, s1) in &wins {
-        data.extend(
-            (s0..s1)
-                .filter(|&i| narrow(i))
-                .map(|i| (ent_step[i] as u16 - base) as u8),
-        );
+    for (_, bytes) in &wins {
+        data.extend_from_slice(bytes);
     }
     Ok(())
 }

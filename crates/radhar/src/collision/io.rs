@@ -9,14 +9,14 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use super::{BuildError, CollisionTable, Dwell, Layer, DWELL_BINS, MAX_STEPS, PAD, WINDOW};
+use super::{BuildError, CollisionTable, Dwell, Layer, ABSENT, DWELL_BINS, MAX_STEPS, PAD, WINDOW};
 use crate::geometry::{Footprint, Point, Polygon};
 use crate::grid::GridSpec;
 use crate::paths::PathSet;
 
 const MAGIC: &[u8; 8] = b"RADHARCT";
 /// Version of the file layout; bump it whenever the layout or the build changes.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Errors of reading, writing and caching table files; each names the file.
 #[derive(Debug, thiserror::Error)]
@@ -422,9 +422,11 @@ fn validate_layer(
         }
         let u16_at = |p: usize| u16::from_le_bytes([rec[p], rec[p + 1]]);
         let (base, nwin, nwide) = (u16_at(0) as i32, u16_at(2) as usize, u16_at(4) as usize);
-        let heads = 6 + 6 * nwin + 4 * nwide;
-        if nwin + nwide == 0 || rec.len() < heads {
-            return Err(format!("cell {c}: headers cut short"));
+        let heads = 6 + 2 * nwin + 4 * nwide;
+        if nwin + nwide == 0 || rec.len() != heads + WINDOW * nwin {
+            return Err(format!(
+                "cell {c}: record length does not match its headers"
+            ));
         }
         let check = |k: usize, s: i32| -> Result<(), String> {
             if k >= np || s < 0 || s >= steps[k] as i32 {
@@ -432,31 +434,26 @@ fn validate_layer(
             }
             Ok(())
         };
-        let mut at = heads;
-        for h in rec[6..6 + 6 * nwin].chunks_exact(6) {
+        for (h, w) in rec[6..6 + 2 * nwin]
+            .chunks_exact(2)
+            .zip(rec[heads..].chunks_exact(WINDOW))
+        {
             let first = u16::from_le_bytes([h[0], h[1]]) as usize;
-            let mask = u32::from_le_bytes([h[2], h[3], h[4], h[5]]);
-            let n = mask.count_ones() as usize;
-            // The kernel reads and writes the window's whole block of 32 paths.
-            if mask == 0 || rec.len() - at < n || !first.is_multiple_of(WINDOW) || first >= np {
+            // The kernels read and write the window's whole block of 32 paths.
+            if !first.is_multiple_of(WINDOW) || first >= np || w.iter().all(|&b| b == ABSENT) {
                 return Err(format!("cell {c}: window out of range"));
             }
-            let mut bits = mask;
-            for m in 0..n {
-                let k = first + bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                check(k, base + rec[at + m] as i32)?;
+            for (m, &b) in w.iter().enumerate() {
+                if b != ABSENT {
+                    check(first + m, base + b as i32)?;
+                }
             }
-            at += n;
         }
-        for w in rec[6 + 6 * nwin..heads].chunks_exact(4) {
+        for w in rec[6 + 2 * nwin..heads].chunks_exact(4) {
             check(
                 u16::from_le_bytes([w[0], w[1]]) as usize,
                 i16::from_le_bytes([w[2], w[3]]) as i32,
             )?;
-        }
-        if at != rec.len() {
-            return Err(format!("cell {c}: {} stray bytes", rec.len() - at));
         }
     }
     Ok(Layer {

@@ -14,12 +14,14 @@
 mod build;
 mod clearance;
 mod io;
+mod plain;
 mod query;
 pub mod reference;
 
 pub use build::BuildError;
 pub use clearance::ClearanceScratch;
 pub use io::{CacheStatus, TableIoError};
+pub use plain::PlainTable;
 pub use query::{QueryError, QueryScratch};
 
 use crate::geometry::Footprint;
@@ -51,12 +53,15 @@ pub struct CollisionTable {
 /// The part of a table for one footprint.
 ///
 /// Cell c's record is `data[offsets[c]..offsets[c+1]]`: empty, or
-/// `[base: u16][windows: u16][wide: u16]`, the window headers, the wide entries, then
-/// the windows' steps. A window header `[first internal path: u16][mask: u32]` covers
-/// paths `first..first+32`; bit m of `mask` says path `first + m` crosses the cell,
-/// and each such path has one step byte above the base, in order. A wide entry
-/// `[path: u16][step: i16]` holds a step too far above the base for a byte. Headers
-/// come first so that the query reads them without chasing lengths. Little-endian.
+/// `[base: u16][windows: u16][wide: u16]`, the window headers `[first internal path:
+/// u16]`, the wide entries, then the windows' bytes, [`WINDOW`] per window. A window
+/// covers the aligned block of paths `first..first+32`: its byte m is the step of
+/// path `first + m` above the base, or [`ABSENT`] when that path does not cross the
+/// cell. A wide entry `[path: u16][step: i16]` holds a step too far above the base
+/// for a byte. Little-endian. One byte per path, unpacked, so that every kernel
+/// path folds a window with plain widening, compare and min operations (a packed
+/// window, one byte per crossing path behind a mask, is cheap to expand only with
+/// AVX-512 VBMI2).
 #[derive(Debug, Clone, PartialEq, Default)]
 struct Layer {
     /// Cells that meet the footprint at the start pose: every path collides at t = 0.
@@ -77,7 +82,10 @@ struct Layer {
 
 /// Paths one window spans (one 32-lane vector operation).
 const WINDOW: usize = 32;
-/// Zero bytes after a layer's data, so that a window's bytes load as one vector.
+/// A window's byte for a path that does not cross the cell.
+const ABSENT: u8 = u8::MAX;
+/// Zero bytes after a layer's data, so that an 8-byte header load past a record's
+/// end never leaves the data.
 const PAD: usize = 32;
 /// Bins of [`Dwell`] per path.
 const DWELL_BINS: usize = 64;
@@ -115,13 +123,13 @@ impl Layer {
             + (self.dwell.moving.len() + self.dwell.zero.len() + self.visible.len()) * 2
     }
 
-    /// Calls `win(base, first path, mask, step bytes)` for each window of cell `c` and
+    /// Calls `win(base, first path, window bytes)` for each window of cell `c` and
     /// `wide(path, step)` for each wide entry.
     #[inline]
     fn visit(
         &self,
         c: u32,
-        mut win: impl FnMut(u16, usize, u32, &[u8]),
+        mut win: impl FnMut(u16, usize, &[u8; WINDOW]),
         mut wide: impl FnMut(usize, i16),
     ) {
         let rec =
@@ -131,15 +139,15 @@ impl Layer {
         }
         let u16_at = |p: usize| u16::from_le_bytes([rec[p], rec[p + 1]]);
         let (base, nwin, nwide) = (u16_at(0), u16_at(2) as usize, u16_at(4) as usize);
-        let mut at = 6 + 6 * nwin + 4 * nwide;
-        for h in rec[6..6 + 6 * nwin].chunks_exact(6) {
+        let bytes = 6 + 2 * nwin + 4 * nwide;
+        for (h, w) in rec[6..6 + 2 * nwin]
+            .chunks_exact(2)
+            .zip(rec[bytes..].chunks_exact(WINDOW))
+        {
             let first = u16::from_le_bytes([h[0], h[1]]) as usize;
-            let mask = u32::from_le_bytes([h[2], h[3], h[4], h[5]]);
-            let n = mask.count_ones() as usize;
-            win(base, first, mask, &rec[at..at + n]);
-            at += n;
+            win(base, first, w.try_into().expect("a whole window"));
         }
-        for w in rec[6 + 6 * nwin..6 + 6 * nwin + 4 * nwide].chunks_exact(4) {
+        for w in rec[6 + 2 * nwin..bytes].chunks_exact(4) {
             wide(
                 u16::from_le_bytes([w[0], w[1]]) as usize,
                 i16::from_le_bytes([w[2], w[3]]),
@@ -149,24 +157,24 @@ impl Layer {
 
     /// Calls `f(internal path, step)` for every entry of cell `c`.
     fn entries(&self, c: u32, mut f: impl FnMut(usize, i16)) {
-        let narrow =
-            |base: u16, first: usize, mask: u32, bytes: &[u8], f: &mut dyn FnMut(usize, i16)| {
-                let mut bits = mask;
-                for &b in bytes {
-                    f(
-                        first + bits.trailing_zeros() as usize,
-                        (base + b as u16) as i16,
-                    );
-                    bits &= bits - 1;
-                }
-            };
         let f = std::cell::RefCell::new(&mut f);
         self.visit(
             c,
-            |base, first, mask, bytes| narrow(base, first, mask, bytes, &mut *f.borrow_mut()),
+            |base, first, bytes| {
+                for (m, &b) in bytes.iter().enumerate() {
+                    if b != ABSENT {
+                        (f.borrow_mut())(first + m, (base + b as u16) as i16);
+                    }
+                }
+            },
             |k, s| (f.borrow_mut())(k, s),
         );
     }
+}
+
+/// Paths of a window that cross its cell.
+fn crossing(w: &[u8; WINDOW]) -> usize {
+    w.iter().filter(|&&b| b != ABSENT).count()
 }
 
 /// The bitmap over `cells` grid cells of the sorted `zero` cells.
@@ -241,9 +249,9 @@ impl CollisionTable {
             for c in 0..l.offsets.len() as u32 - 1 {
                 l.visit(
                     c,
-                    |_, _, m, _| {
+                    |_, _, w| {
                         windows += 1;
-                        narrow += m.count_ones() as usize;
+                        narrow += crossing(w);
                     },
                     |_, _| wide += 1,
                 );
@@ -265,9 +273,9 @@ impl CollisionTable {
             for &c in cells.iter().filter(|&&c| (c as usize) < self.spec.cells()) {
                 l.visit(
                     c,
-                    |_, _, m, _| {
+                    |_, _, w| {
                         windows += 1;
-                        narrow += m.count_ones() as usize;
+                        narrow += crossing(w);
                     },
                     |_, _| wide += 1,
                 );

@@ -1,8 +1,9 @@
 //! Online query: every path's collision-free time from the occupied cells.
 
 use super::build::dwell_bin;
-use super::{dwell_coordinate, CollisionTable, Layer, DWELL_ALL, DWELL_BINS, WINDOW};
+use super::{dwell_coordinate, CollisionTable, Layer, ABSENT, DWELL_ALL, DWELL_BINS, WINDOW};
 use crate::grid::{GridSpec, Occupancy};
+use crate::kernel::{self, Kernel, KernelError};
 
 /// Errors of a query; the control loop gets them as values, never as panics.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -23,6 +24,9 @@ pub enum QueryError {
         /// One value per path.
         want: usize,
     },
+    /// The kernel path asked for cannot run on this CPU.
+    #[error(transparent)]
+    Kernel(#[from] KernelError),
     /// The occupancy was made for another grid.
     #[error("occupancy is on grid {got:?}, the table on {want:?}; cut the local grid with the table's spec")]
     GridMismatch {
@@ -71,7 +75,8 @@ impl CollisionTable {
     /// when it stays free: never later than the exact contact, at most one cell of
     /// margin earlier. A path whose footprint would reach past the local grid before
     /// its horizon is free at most until then: beyond the grid nothing is known. Timed cells block a path only if it covers them inside their
-    /// window. Allocates nothing once `scratch` has served one query.
+    /// window. Allocates nothing once `scratch` has served one query. Runs the
+    /// kernel path [`kernel::active`]; every path gives the same times bit for bit.
     pub fn query(
         &self,
         occ: &Occupancy,
@@ -79,6 +84,22 @@ impl CollisionTable {
         scratch: &mut QueryScratch,
         out: &mut [f32],
     ) -> Result<(), QueryError> {
+        self.query_on(kernel::active(), occ, footprint, scratch, out)
+    }
+
+    /// [`CollisionTable::query`] on the kernel path `kernel` (for tests and
+    /// benchmarks); [`QueryError::Kernel`] when this CPU lacks it.
+    pub fn query_on(
+        &self,
+        kernel: Kernel,
+        occ: &Occupancy,
+        footprint: usize,
+        scratch: &mut QueryScratch,
+        out: &mut [f32],
+    ) -> Result<(), QueryError> {
+        if !kernel.is_available() {
+            Kernel::parse(kernel.name())?;
+        }
         let layer = self.layer(footprint)?;
         if occ.spec() != &self.spec {
             return Err(QueryError::GridMismatch {
@@ -107,7 +128,7 @@ impl CollisionTable {
                 } else {
                     occ.cells()
                 };
-            static_kernel(layer, cells, &mut scratch.blocks);
+            static_kernel(kernel, layer, cells, &mut scratch.blocks);
             false
         };
         let steps = &as_steps(&mut scratch.blocks)[..np];
@@ -331,84 +352,153 @@ fn blocked_at_start(layer: &Layer, cells: &[u32]) -> bool {
 }
 
 /// Algorithm 1 over the static cells, none of them under the footprint now:
-/// `steps[k]` becomes the first step at which internal path k meets one.
-fn static_kernel(layer: &Layer, cells: &[u32], steps: &mut [Block]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512bw")
-            && std::arch::is_x86_feature_detected!("avx512vl")
-            && std::arch::is_x86_feature_detected!("avx512vbmi2")
-        {
-            // SAFETY: the CPU has the features, checked just above.
-            unsafe { avx512::static_kernel(layer, cells, steps) };
-            return;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: as above.
-            unsafe { static_kernel_avx2(layer, cells, steps) };
-            return;
-        }
+/// `steps[k]` becomes the first step at which internal path k meets one. `kernel`
+/// must be available (the caller checked).
+fn static_kernel(kernel: Kernel, layer: &Layer, cells: &[u32], steps: &mut [Block]) {
+    let sparse = sparse(cells);
+    match kernel {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the caller checked that the CPU has the path's features; the layer
+        // is sound (built, or loaded and validated).
+        Kernel::Avx512 => unsafe { avx512::static_kernel(layer, cells, steps, sparse) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        Kernel::Avx2 => unsafe { static_kernel_avx2(layer, cells, steps, sparse) },
+        _ => static_kernel_portable(layer, cells, steps),
     }
-    static_kernel_generic(layer, cells, steps)
 }
 
+/// Whether the occupied cells (sorted) are sparse: their records are then scattered
+/// over megabytes, and the kernels that can fetch the offsets and records some cells
+/// ahead do, so that the misses overlap. Runs of neighbouring cells (walls) stream
+/// well without it.
+fn sparse(cells: &[u32]) -> bool {
+    match (cells.first(), cells.last()) {
+        (Some(&a), Some(&b)) => (b - a) as usize > SPARSE_GAP * cells.len(),
+        _ => false,
+    }
+}
+
+/// Mean index gap between occupied cells above which they count as sparse.
+const SPARSE_GAP: usize = 4;
+/// How many cells ahead the offsets, then the records, are prefetched.
+const PREFETCH_OFFSETS: usize = 24;
+const PREFETCH_RECORDS: usize = 8;
+
+/// The portable kernel: plain Rust, vectorised by the compiler for the build target.
+fn static_kernel_portable(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
+    static_kernel_generic(layer, cells, blocks, |_| {})
+}
+
+/// The portable kernel compiled for AVX2, with prefetches of sparse cells.
+///
+/// # Safety
+/// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn static_kernel_avx2(layer: &Layer, cells: &[u32], steps: &mut [Block]) {
-    static_kernel_generic(layer, cells, steps)
+#[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
+unsafe fn static_kernel_avx2(layer: &Layer, cells: &[u32], blocks: &mut [Block], sparse: bool) {
+    use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+    if sparse {
+        let (data, offsets) = (layer.data.as_ptr(), layer.offsets.as_ptr());
+        let n = cells.len();
+        static_kernel_generic(layer, cells, blocks, |i| {
+            // SAFETY: prefetches never fault; the indices are in bounds anyway (cells
+            // of the grid, offsets into the data).
+            unsafe {
+                if i + PREFETCH_OFFSETS < n {
+                    let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
+                    _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
+                }
+                if i + PREFETCH_RECORDS < n {
+                    let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
+                    let rec = data.wrapping_add(*offsets.add(c) as usize) as *const i8;
+                    _mm_prefetch::<_MM_HINT_T0>(rec);
+                    _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
+                }
+            }
+        })
+    } else {
+        static_kernel_generic(layer, cells, blocks, |_| {})
+    }
 }
 
+/// Folds one window into its block: lane m takes the step `base + bytes[m]` where
+/// the byte is not [`ABSENT`]. Straight-line lane code that compilers vectorise on
+/// any target: an absent byte widens to `0x7fff` (its compare mask as the high
+/// byte), which the saturating add of the base keeps at `i16::MAX`, so no lane
+/// needs a select (SSE2 has no blend). Steps are below `i16::MAX` (validated), so
+/// the add saturates only absent lanes.
 #[inline(always)]
-fn static_kernel_generic(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
-    let steps = as_steps(blocks);
-    for &c in cells {
-        let steps = std::cell::RefCell::new(&mut *steps);
-        layer.visit(
-            c,
-            |base, first, mask, bytes| {
-                let mut t = steps.borrow_mut();
-                let mut bits = mask;
-                for &b in bytes {
-                    let k = first + bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    t[k] = t[k].min((base + b as u16) as i16);
-                }
-            },
-            |k, s| {
-                let mut t = steps.borrow_mut();
-                t[k] = t[k].min(s);
-            },
+fn fold_window(t: &mut [i16; WINDOW], base: i16, bytes: &[u8; WINDOW]) {
+    for (t, &b) in t.iter_mut().zip(bytes) {
+        let hi = ((b == ABSENT) as u16) * 0x7f00;
+        let v = ((hi | b as u16) as i16).saturating_add(base);
+        *t = (*t).min(v);
+    }
+}
+
+/// The kernels' loop over the occupied cells; `prefetch(i)` runs before cell `i`.
+#[inline(always)]
+fn static_kernel_generic(
+    layer: &Layer,
+    cells: &[u32],
+    blocks: &mut [Block],
+    mut prefetch: impl FnMut(usize),
+) {
+    let (data, offsets) = (&layer.data[..], &layer.offsets[..]);
+    for (i, &c) in cells.iter().enumerate() {
+        prefetch(i);
+        let (a, b) = (
+            offsets[c as usize] as usize,
+            offsets[c as usize + 1] as usize,
         );
+        if a == b {
+            continue;
+        }
+        // [base: u16][windows: u16][wide: u16] in one load (the data is padded).
+        let head = u64::from_le_bytes(data[a..a + 8].try_into().expect("8 bytes"));
+        let base = head as u16 as i16;
+        let nwin = (head >> 16) as u16 as usize;
+        let nwide = (head >> 32) as u16 as usize;
+        let (hdr, rest) = data[a + 6..b].split_at(2 * nwin);
+        let (wide, wins) = rest.split_at(4 * nwide);
+        for (h, w) in hdr.chunks_exact(2).zip(wins.chunks_exact(WINDOW)) {
+            let first = u16::from_le_bytes([h[0], h[1]]) as usize;
+            fold_window(
+                &mut blocks[first / WINDOW].0,
+                base,
+                w.try_into().expect("a whole window"),
+            );
+        }
+        let steps = as_steps(blocks);
+        for e in wide.chunks_exact(4) {
+            let k = u16::from_le_bytes([e[0], e[1]]) as usize;
+            let s = i16::from_le_bytes([e[2], e[3]]);
+            steps[k] = steps[k].min(s);
+        }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{Block, Layer};
+    use super::{Block, Layer, PREFETCH_OFFSETS, PREFETCH_RECORDS, WINDOW};
     use std::arch::x86_64::*;
 
-    /// How many cells ahead the offsets, then the records, are prefetched.
-    const PREFETCH_OFFSETS: usize = 24;
-    const PREFETCH_RECORDS: usize = 8;
-
-    /// The static kernel with one 32-lane operation per window: the window's step
-    /// bytes are expanded into the lanes of its mask (VBMI2), widened, offset by the
-    /// cell's base and folded into its block of path steps by a masked min, stored
-    /// whole.
+    /// The static kernel with one 32-lane operation per window: the window's bytes
+    /// are widened, offset by the cell's base and folded into its block of path
+    /// steps by a min masked to the bytes that are not `ABSENT`, stored whole.
     ///
     /// # Safety
-    /// The CPU must support AVX-512F/BW/VL/VBMI2. The layer must be sound (built, or
+    /// The CPU must support AVX-512F/BW/VL. The layer must be sound (built, or
     /// loaded and validated): every window lies inside its record and on a block
     /// inside `blocks`.
-    #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi2,popcnt")]
-    pub(super) unsafe fn static_kernel(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
-        // The records of sparse cells are scattered over megabytes: then fetch the
-        // offsets and records some cells ahead, so that the misses overlap. Runs of
-        // neighbouring cells (walls) stream well without it.
-        let sparse = match (cells.first(), cells.last()) {
-            (Some(&a), Some(&b)) => (b - a) as usize > SPARSE_GAP * cells.len(),
-            _ => false,
-        };
+    #[target_feature(enable = "avx512f,avx512bw,avx512vl,popcnt")]
+    pub(super) unsafe fn static_kernel(
+        layer: &Layer,
+        cells: &[u32],
+        blocks: &mut [Block],
+        sparse: bool,
+    ) {
         // SAFETY: as this function's.
         unsafe {
             if sparse {
@@ -419,22 +509,19 @@ mod avx512 {
         }
     }
 
-    /// Mean index gap between occupied cells above which they count as sparse.
-    const SPARSE_GAP: usize = 4;
-
-    #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512vbmi2,popcnt")]
+    #[target_feature(enable = "avx512f,avx512bw,avx512vl,popcnt")]
     unsafe fn kernel<const PREFETCH: bool>(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
         let t = blocks.as_mut_ptr() as *mut i16;
         let data = layer.data.as_ptr();
         let offsets = layer.offsets.as_ptr();
         let n = cells.len();
+        let absent = _mm256_set1_epi8(-1);
         // SAFETY (whole loop): every cell of `cells` is on the grid (the occupancy's
         // spec is the table's), so `offsets[c + 1]` exists. A record, its headers and
-        // bytes lie inside `data`, which is padded by `PAD` zero bytes, so that the
-        // 8-byte header loads and the 32-byte step load never leave it. Every
-        // window's block of 32 paths lies inside `blocks` (the layer's soundness,
-        // checked at build or load); its whole store rewrites the lanes outside the
-        // mask with their own values.
+        // windows lie inside `data`, which is padded by `PAD` zero bytes, so that the
+        // 8-byte header load never leaves it. Every window's block of 32 paths lies
+        // inside `blocks` (the layer's soundness, checked at build or load); its
+        // whole store rewrites the lanes outside the mask with their own values.
         unsafe {
             for i in 0..n {
                 if PREFETCH && i + PREFETCH_OFFSETS < n {
@@ -460,24 +547,20 @@ mod avx512 {
                 let nwin = (head >> 16) as u16 as usize;
                 let nwide = (head >> 32) as u16 as usize;
                 let hdr = rec.add(6);
-                let wide = hdr.add(6 * nwin);
-                let mut p = wide.add(4 * nwide);
+                let wide = hdr.add(2 * nwin);
+                let wins = wide.add(4 * nwide);
                 for w in 0..nwin {
-                    // [first: u16][mask: u32] in one load.
-                    let h = u64::from_le((hdr.add(6 * w) as *const u64).read_unaligned());
-                    let first = h as u16 as usize;
-                    let k: __mmask32 = (h >> 16) as u32;
+                    let first = u16::from_le((hdr.add(2 * w) as *const u16).read_unaligned());
                     // A whole aligned block of 32 paths.
-                    let dst = t.add(first) as *mut __m512i;
+                    let dst = t.add(first as usize) as *mut __m512i;
                     let cur = _mm512_load_si512(dst);
-                    // Unmasked load (the data is padded past its end), register expand.
-                    let d8 = _mm256_maskz_expand_epi8(k, _mm256_loadu_si256(p as *const __m256i));
-                    p = p.add(k.count_ones() as usize);
+                    let d8 = _mm256_loadu_si256(wins.add(WINDOW * w) as *const __m256i);
+                    let k = _mm256_cmpneq_epi8_mask(d8, absent);
                     let val = _mm512_add_epi16(_mm512_cvtepu8_epi16(d8), base);
                     let mut v = _mm512_mask_min_epi16(cur, k, cur, val);
                     // The store must be whole: it then forwards to the next cell's
                     // load of this block, where a masked store stalls that load
-                    // until it reaches the cache (the corridor query is 1.25× slower
+                    // until it reaches the cache (the corridor query was 1.25× slower
                     // so). The empty asm hides from LLVM that the lanes outside the
                     // mask are unchanged, or it would emit the masked store.
                     std::arch::asm!("/* {v} */", v = inout(zmm_reg) v,
@@ -558,7 +641,7 @@ mod tests {
             let mut blocks = vec![Block([i16::MAX; WINDOW]); t.len().div_ceil(WINDOW)];
             as_steps(&mut blocks)[..t.len()].copy_from_slice(&layer.visible);
             assert!(!blocked_at_start(layer, &cells));
-            static_kernel_generic(layer, &cells, &mut blocks);
+            static_kernel_portable(layer, &cells, &mut blocks);
             let all = as_steps(&mut blocks);
             for k in 0..t.len() {
                 let want = if all[k] == t.steps[k] {

@@ -120,7 +120,9 @@ impl LocalGridBuilder {
 fn mark(idx: &[u32], bits: &mut [u64], marked: &mut [u8]) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("bmi2") {
+        if crate::kernel::active() != crate::kernel::Kernel::Portable
+            && std::arch::is_x86_feature_detected!("bmi2")
+        {
             // SAFETY: the CPU has the feature, checked just above.
             return unsafe { mark_bmi(idx, bits, marked) };
         }
@@ -175,7 +177,8 @@ fn collect(bits: &mut [u64], marked: &mut [u8], words: usize, out: &mut [u32]) -
     );
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("popcnt")
+        if crate::kernel::active() != crate::kernel::Kernel::Portable
+            && std::arch::is_x86_feature_detected!("popcnt")
             && std::arch::is_x86_feature_detected!("bmi1")
             && std::arch::is_x86_feature_detected!("bmi2")
         {
@@ -252,20 +255,32 @@ fn outside_index(n: [u32; 2]) -> u32 {
 /// The grid cell of each point (x, y) under the affine map `m` (to cell units),
 /// [`outside_index`] outside the grid of `n` = [nx, ny] cells.
 fn cells_of(xs: &[f32], ys: &[f32], out: &mut [u32], m: [f32; 6], n: [u32; 2]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has the feature, checked just above.
-            unsafe { cells_of_avx512(xs, ys, out, m, n) };
-            return;
+    cells_of_on(crate::kernel::active(), xs, ys, out, m, n)
+}
+
+/// [`cells_of`] on the kernel path `kernel` (the portable one when the CPU lacks it).
+fn cells_of_on(
+    kernel: crate::kernel::Kernel,
+    xs: &[f32],
+    ys: &[f32],
+    out: &mut [u32],
+    m: [f32; 6],
+    n: [u32; 2],
+) {
+    use crate::kernel::Kernel;
+    match kernel {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 if kernel.is_available() => {
+            // SAFETY: the CPU has the features, checked just above.
+            unsafe { cells_of_avx512(xs, ys, out, m, n) }
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 if kernel.is_available() => {
             // SAFETY: as above.
-            unsafe { cells_of_avx2(xs, ys, out, m, n) };
-            return;
+            unsafe { cells_of_avx2(xs, ys, out, m, n) }
         }
+        _ => cells_of_generic(xs, ys, out, m, n),
     }
-    cells_of_generic(xs, ys, out, m, n);
 }
 
 /// [`cells_of`] compiled for AVX-512: the same code, vectorised 16 points at a time.
@@ -328,9 +343,12 @@ mod tests {
             -spec.j_min as f32,
         ];
         let (mut fast, mut plain) = (vec![0; xs.len()], vec![0; xs.len()]);
-        cells_of(&xs, &ys, &mut fast, m, [spec.nx, spec.ny]);
         cells_of_generic(&xs, &ys, &mut plain, m, [spec.nx, spec.ny]);
-        assert_eq!(fast, plain);
+        // Every kernel path bins alike, bit for bit.
+        for k in crate::kernel::available() {
+            cells_of_on(k, &xs, &ys, &mut fast, m, [spec.nx, spec.ny]);
+            assert_eq!(fast, plain, "{k}");
+        }
         let mut checked = 0;
         let outside = outside_index([spec.nx, spec.ny]);
         for ((&x, &y), &k) in xs.iter().zip(&ys).zip(&fast) {

@@ -5,6 +5,7 @@ use crate::geometry::{Footprint, Point, Pose2};
 use crate::grid::map::OccupancyMap;
 use crate::grid::raster::{spans_of_piece, RowRanges};
 use crate::grid::{distance_transform, DistanceScratch, GridSpec};
+use crate::kernel::{self, Kernel};
 
 use super::scenario::Scenario;
 use super::SimError;
@@ -230,18 +231,35 @@ impl World {
 
     /// Ranges [m] of many rays from `p` [m] along the unit vectors `dirs`, into `out`:
     /// the same as [`World::raycast_dir`] for each, computed several rays at a time
-    /// so that their memory look-ups overlap (one ray alone waits on each of them);
-    /// with AVX-512, the jumps through free space go sixteen rays at a time and the
-    /// walks near obstacles eight.
+    /// so that their memory look-ups overlap (one ray alone waits on each of them).
+    /// The long jumps through free space go sixteen rays at a time in f32 (the same
+    /// arithmetic on every kernel path, a fused multiply-add included); the walks near
+    /// obstacles then go on in f64, eight rays to a register with AVX-512, else
+    /// one ray at a time, interleaved. Runs the kernel path [`kernel::active`]; every
+    /// path gives the same ranges bit for bit.
     pub fn raycast_many(&self, p: Point, dirs: &[Point], max_range: f64, out: &mut [f64]) {
+        self.raycast_many_on(kernel::active(), p, dirs, max_range, out)
+    }
+
+    /// [`World::raycast_many`] on the kernel path `kernel` (the portable one when this
+    /// CPU lacks it).
+    pub fn raycast_many_on(
+        &self,
+        kernel: Kernel,
+        p: Point,
+        dirs: &[Point],
+        max_range: f64,
+        out: &mut [f64],
+    ) {
         const LANES: usize = 16;
         // Rays walked together: the vector walk refills a finished lane from them.
         const BATCH: usize = 4 * LANES;
+        let kernel = if kernel.is_available() {
+            kernel
+        } else {
+            Kernel::Portable
+        };
         let g = self.ray_grid(p, max_range);
-        #[cfg(target_arch = "x86_64")]
-        let simd = std::arch::is_x86_feature_detected!("avx512f");
-        #[cfg(target_arch = "x86_64")]
-        let simd_walk = simd && std::arch::is_x86_feature_detected!("avx512dq");
         // One buffer for every batch: `Ray::new` sets a ray whole, so a batch needs
         // no clearing (clearing 64 rays per batch was a tenth of a scan).
         let mut buffer = [Ray::default(); BATCH];
@@ -250,36 +268,38 @@ impl World {
             for (ray, d) in rays.iter_mut().zip(dirs) {
                 *ray = Ray::new(*d);
             }
-            // The long jumps through free space, sixteen rays in one register; the
-            // walks near obstacles then go on eight rays at a time in a register,
-            // or one ray at a time, interleaved.
-            #[cfg(target_arch = "x86_64")]
-            if simd {
-                for group in rays.chunks_exact_mut(LANES) {
-                    let group: &mut [Ray; LANES] = group.try_into().expect("16 rays");
-                    // SAFETY: the CPU has AVX-512F (checked above); `jumps` reads
-                    // `skip` only at indices of cells inside the raster.
-                    let t = unsafe { avx512::jumps(&g, group) };
-                    for (ray, &t) in group.iter_mut().zip(&t) {
-                        ray.t = t as f64;
-                    }
+            // The long jumps through free space, whole groups of sixteen rays.
+            for group in rays.chunks_exact_mut(LANES) {
+                let group: &mut [Ray; LANES] = group.try_into().expect("16 rays");
+                let t = match kernel {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: the CPU has AVX-512F (the path is available); `jumps`
+                    // reads `skip` only at indices of cells inside the raster.
+                    Kernel::Avx512 => unsafe { avx512::jumps(&g, group) },
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: the CPU has AVX2 and FMA (the path is available).
+                    Kernel::Avx2 => unsafe { jumps_fma(&g, group) },
+                    _ => jumps(&g, group),
+                };
+                for (ray, &t) in group.iter_mut().zip(&t) {
+                    ray.t = t as f64;
                 }
             }
             #[cfg(target_arch = "x86_64")]
-            if simd_walk {
-                // SAFETY: the CPU has AVX-512F and DQ (checked above); the walk
-                // reads `skip` only at cells inside the raster.
+            if kernel == Kernel::Avx512 {
+                // SAFETY: the CPU has AVX-512F and DQ (the path is available); the
+                // walk reads `skip` only at cells inside the raster.
                 unsafe { avx512::walk(&g, rays) };
             }
-            let mut active = rays.iter().filter(|r| !r.done).count();
-            while active > 0 {
-                for ray in rays.iter_mut() {
-                    if !ray.done {
-                        g.advance(ray);
-                        active -= ray.done as usize;
-                    }
-                }
+            #[cfg(target_arch = "x86_64")]
+            if kernel == Kernel::Avx2 {
+                // SAFETY: the CPU has AVX2 (the path is available).
+                unsafe { walk_avx2(&g, rays) };
+            } else {
+                walk(&g, rays);
             }
+            #[cfg(not(target_arch = "x86_64"))]
+            walk(&g, rays);
             for (o, ray) in out.iter_mut().zip(rays.iter()) {
                 *o = ray.range;
             }
@@ -475,11 +495,91 @@ impl RayGrid<'_> {
     }
 }
 
+/// Every unfinished ray of `rays` walked to its end, one step of each in turn, so
+/// that their memory look-ups overlap.
+#[inline(always)]
+fn walk(g: &RayGrid<'_>, rays: &mut [Ray]) {
+    let mut active = rays.iter().filter(|r| !r.done).count();
+    while active > 0 {
+        for ray in rays.iter_mut() {
+            if !ray.done {
+                g.advance(ray);
+                active -= ray.done as usize;
+            }
+        }
+    }
+}
+
+/// [`walk`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn walk_avx2(g: &RayGrid<'_>, rays: &mut [Ray]) {
+    walk(g, rays)
+}
+
+/// For 16 rays from the grid's origin: how far [cells] each may jump through free
+/// space before a walk must take over (as [`RayGrid::advance`] jumps: by the
+/// distance field less √2 cells, while it exceeds 2.5 cells). A ray stops where it
+/// leaves the raster or passes its range; the walk then finishes it. In f32 with a
+/// fused multiply-add, lane by lane the arithmetic of the AVX-512 path, so that every
+/// path starts the walks at the same points, bit for bit.
+#[inline(always)]
+fn jumps(g: &RayGrid<'_>, rays: &[Ray; 16]) -> [f32; 16] {
+    let (gx0, gy0) = (g.gx0 as f32, g.gy0 as f32);
+    let (nx, ny) = (g.nx as f32, g.ny as f32);
+    let nxi = g.nx as i32;
+    let t_max = g.t_max as f32;
+    // √2 cells and a hair more than the scalar walk's: f32 positions of up to 2¹²
+    // cells are off by less than 10⁻³ cells.
+    let margin = JUMP_MARGIN_F32;
+    let mut out = [0f32; 16];
+    // Lane by lane: each lane's loop is independent; the CPU overlaps them.
+    for (t_out, r) in out.iter_mut().zip(rays) {
+        let (dx, dy) = (r.dx as f32, r.dy as f32);
+        let mut t = 0f32;
+        loop {
+            let gx = t.mul_add(dx, gx0);
+            let gy = t.mul_add(dy, gy0);
+            if !(gx >= 0.0 && gy >= 0.0 && gx < nx && gy < ny) {
+                break;
+            }
+            // Truncations of values in [0, n): the conversions are exact.
+            let idx = (gy as i32).wrapping_mul(nxi).wrapping_add(gx as i32);
+            let d = g.skip[idx as usize];
+            if !(d > JUMP_BEYOND) {
+                break;
+            }
+            t += d - margin;
+            if !(t <= t_max) {
+                break;
+            }
+        }
+        *t_out = t;
+    }
+    out
+}
+
+/// [`jumps`] compiled for AVX2 and FMA (the fused multiply-add is one instruction).
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn jumps_fma(g: &RayGrid<'_>, rays: &[Ray; 16]) -> [f32; 16] {
+    jumps(g, rays)
+}
+
+/// The jumps' margin [cells]: see [`jumps`].
+const JUMP_MARGIN_F32: f32 = 1.4153;
+
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use std::arch::x86_64::*;
 
-    use super::{Ray, RayGrid, JUMP_BEYOND, JUMP_MARGIN};
+    use super::{Ray, RayGrid, JUMP_BEYOND, JUMP_MARGIN, JUMP_MARGIN_F32};
 
     /// [`RayGrid::advance`] to the end for every ray of `rays`: lane by lane the same
     /// arithmetic in the same order, so that every range is the scalar walk's, bit
@@ -740,9 +840,7 @@ mod avx512 {
         let zero = _mm512_setzero_ps();
         let t_max = _mm512_set1_ps(g.t_max as f32);
         let far = _mm512_set1_ps(JUMP_BEYOND);
-        // √2 cells and a hair more than the scalar walk's: f32 positions of up to
-        // 2¹² cells are off by less than 10⁻³ cells.
-        let margin = _mm512_set1_ps(1.4153);
+        let margin = _mm512_set1_ps(JUMP_MARGIN_F32);
         let mut t = zero;
         let mut active: __mmask16 = 0xffff;
         while active != 0 {
@@ -814,6 +912,21 @@ mod tests {
         }
     }
 
+    /// Every kernel path gives the ranges `want`, bit for bit.
+    fn assert_same_on_every_path(w: &World, p: Point, dirs: &[Point], range: f64, want: &[f64]) {
+        for k in crate::kernel::available() {
+            let mut got = vec![0.0; dirs.len()];
+            w.raycast_many_on(k, p, dirs, range, &mut got);
+            for (i, (g, w)) in got.iter().zip(want).enumerate() {
+                assert_eq!(
+                    g.to_bits(),
+                    w.to_bits(),
+                    "{k}, ray {i} from {p:?}: {g} vs {w}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn many_rays_at_once_match_one_at_a_time() {
         let w = room();
@@ -826,6 +939,7 @@ mod tests {
         for (p, range) in [([0.31, -0.27], 10.0), ([1.5, 1.2], 0.8), ([-1.9, 0.0], 3.0)] {
             let mut many = vec![0.0; dirs.len()];
             w.raycast_many(p, &dirs, range, &mut many);
+            assert_same_on_every_path(&w, p, &dirs, range, &many);
             for (d, &m) in dirs.iter().zip(&many) {
                 let one = w.raycast_dir(p, *d, range);
                 assert!(
@@ -860,6 +974,7 @@ mod tests {
             for n in [1, 7, 8, 9, 16, 17, dirs.len()] {
                 let mut many = vec![0.0; n];
                 w.raycast_many(p, &dirs[..n], range, &mut many);
+                assert_same_on_every_path(&w, p, &dirs[..n], range, &many);
                 for (d, &m) in dirs.iter().zip(&many) {
                     let one = w.raycast_dir(p, *d, range);
                     assert!(
