@@ -6,7 +6,7 @@ use std::time::Instant;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
-use radhar::collision::{CollisionTable, QueryScratch};
+use radhar::collision::{CollisionTable, PlainTable, QueryScratch};
 use radhar::grid::Occupancy;
 
 use crate::arrays::with_cells;
@@ -14,6 +14,7 @@ use crate::collision::{build_table, PyCollisionTable};
 use crate::errors::{self, QueryError};
 use crate::geometry::footprints_arg;
 use crate::grid::{grid_err, PyGridSpec};
+use crate::kernel::kernel_arg;
 use crate::paths::PyPathSet;
 
 const MIB: usize = 1 << 20;
@@ -80,9 +81,11 @@ pub fn cache_eviction_bytes() -> usize {
 /// After one untimed warm-up query, with `cold` each timed query is preceded by a
 /// read-and-write pass over a scratch buffer of `evict_bytes` bytes (default
 /// `cache_eviction_bytes()`: 2 × the last-level cache, 256 MiB … 1 GiB, allocated once
-/// per call) so that the table is not in any cache. Runs without the GIL.
+/// per call) so that the table is not in any cache. `kernel` names the kernel path
+/// (default: the active one). Runs without the GIL.
 #[pyfunction]
-#[pyo3(signature = (table, cells, footprint = 0, repeats = 1000, cold = false, evict_bytes = None))]
+#[pyo3(signature = (table, cells, footprint = 0, repeats = 1000, cold = false, evict_bytes = None, kernel = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn time_queries<'py>(
     py: Python<'py>,
     table: PyRef<'py, PyCollisionTable>,
@@ -91,8 +94,13 @@ pub fn time_queries<'py>(
     repeats: i64,
     cold: bool,
     evict_bytes: Option<i64>,
+    kernel: Option<&str>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let t: &CollisionTable = &table.table;
+    let kernel = match kernel {
+        Some(k) => kernel_arg(k)?,
+        None => radhar::kernel::active(),
+    };
     let fp = usize::try_from(footprint)
         .ok()
         .filter(|&f| f < t.footprints().len())
@@ -115,7 +123,7 @@ pub fn time_queries<'py>(
         errors::guard::<QueryError, _>("time_queries", || {
             let mut scratch = QueryScratch::default();
             let mut out = vec![0f32; t.len()];
-            t.query(&occ, fp, &mut scratch, &mut out)
+            t.query_on(kernel, &occ, fp, &mut scratch, &mut out)
                 .map_err(errors::query)?;
             let mut flush = if cold {
                 vec![0u64; evict_len / 8]
@@ -128,7 +136,7 @@ pub fn time_queries<'py>(
                     evict(&mut flush, r as u64 + 1);
                 }
                 let start = Instant::now();
-                let res = t.query(&occ, fp, &mut scratch, &mut out);
+                let res = t.query_on(kernel, &occ, fp, &mut scratch, &mut out);
                 let dt = start.elapsed();
                 res.map_err(errors::query)?;
                 std::hint::black_box(&out);
@@ -155,4 +163,61 @@ pub fn time_build(
     let s = start.elapsed().as_secs_f64();
     drop(t);
     Ok(s)
+}
+
+/// Wall time of each of `repeats` hot queries [µs], float64, of the plain Algorithm 1
+/// on `table`'s entries (a list of (path, first step) per cell, the least step per
+/// path over the occupied cells: no windows, no vectors), on the same `cells`; and
+/// whether it gave the table's free times bit for bit. The baseline that
+/// `radhar bench collision` times the kernels against. Runs without the GIL.
+#[pyfunction]
+#[pyo3(signature = (table, cells, footprint = 0, repeats = 1000))]
+pub fn time_plain_queries<'py>(
+    py: Python<'py>,
+    table: PyRef<'py, PyCollisionTable>,
+    cells: &Bound<'py, PyAny>,
+    footprint: i64,
+    repeats: i64,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, bool)> {
+    let t: &CollisionTable = &table.table;
+    let fp = usize::try_from(footprint)
+        .ok()
+        .filter(|&f| f < t.footprints().len())
+        .ok_or_else(|| {
+            errors::err::<QueryError>(format!("footprint {footprint} is not in the table"))
+        })?;
+    let repeats = usize::try_from(repeats)
+        .map_err(|_| errors::err::<QueryError>(format!("repeats = {repeats} must be ≥ 0")))?;
+    let mut buf = Vec::new();
+    let occ = with_cells(cells, "cells", grid_err, &mut buf, |c| {
+        Occupancy::from_cells(t.spec(), c)
+    })?
+    .map_err(|e| errors::grid("cells", e))?;
+    let (times, same) = py.detach(|| {
+        errors::guard::<QueryError, _>("time_plain_queries", || {
+            let plain = PlainTable::new(t, fp).map_err(errors::query)?;
+            let (mut steps, mut out, mut want) =
+                (Vec::new(), vec![0f32; t.len()], vec![0f32; t.len()]);
+            t.query(&occ, fp, &mut QueryScratch::default(), &mut want)
+                .map_err(errors::query)?;
+            plain
+                .query(&occ, &mut steps, &mut out)
+                .map_err(errors::query)?;
+            let same = out
+                .iter()
+                .zip(&want)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            let mut times = Vec::with_capacity(repeats);
+            for _ in 0..repeats {
+                let start = Instant::now();
+                let res = plain.query(&occ, &mut steps, &mut out);
+                let dt = start.elapsed();
+                res.map_err(errors::query)?;
+                std::hint::black_box(&out);
+                times.push(dt.as_secs_f64() * 1e6);
+            }
+            Ok((times, same))
+        })
+    })?;
+    Ok((PyArray1::from_vec(py, times), same))
 }

@@ -46,6 +46,12 @@ pyo3::create_exception!(
 );
 pyo3::create_exception!(
     radhar,
+    KernelError,
+    PyValueError,
+    "A kernel path (RADHAR_KERNEL, set_kernel) that is unknown or that this CPU lacks."
+);
+pyo3::create_exception!(
+    radhar,
     MapError,
     PyOSError,
     "A world map (map_server YAML + image) cannot be read; the message names the file."
@@ -169,6 +175,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GridError", py.get_type::<GridError>())?;
     m.add("BuildError", py.get_type::<BuildError>())?;
     m.add("QueryError", py.get_type::<QueryError>())?;
+    m.add("KernelError", py.get_type::<KernelError>())?;
     m.add("MapError", py.get_type::<MapError>())?;
     m.add("TableFileError", py.get_type::<TableFileError>())?;
     Ok(())

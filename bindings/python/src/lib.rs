@@ -13,6 +13,7 @@ mod control;
 mod errors;
 mod geometry;
 mod grid;
+mod kernel;
 mod map;
 mod paths;
 mod recognition;
@@ -36,6 +37,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(bench::time_queries, m)?)?;
     m.add_function(wrap_pyfunction!(bench::time_build, m)?)?;
     m.add_function(wrap_pyfunction!(bench::cache_eviction_bytes, m)?)?;
+    m.add_function(wrap_pyfunction!(bench::time_plain_queries, m)?)?;
+    m.add_function(wrap_pyfunction!(kernel::kernel, m)?)?;
+    m.add_function(wrap_pyfunction!(kernel::kernels, m)?)?;
+    m.add_function(wrap_pyfunction!(kernel::set_kernel, m)?)?;
+    m.add_function(wrap_pyfunction!(kernel::kernel_from_env, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

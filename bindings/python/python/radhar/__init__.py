@@ -28,6 +28,13 @@ Errors are named exceptions: :class:`GeometryError`, :class:`PathError`,
 :class:`RecognitionError` and :class:`ControlError` too;
 :class:`MapError` and :class:`TableFileError` subclass ``OSError``.
 
+The hot kernels (the collision query, the scanners' ray walk, the local grid's
+binning) run one of several code paths, all with the same results bit for bit:
+:func:`kernels` lists those this CPU runs ("avx512", "avx2", "portable"), :func:`kernel`
+names the one running, :func:`set_kernel` (or ``RADHAR_KERNEL`` in the environment)
+forces one; :class:`KernelError` (a ``ValueError``) refuses an unknown one or one the
+CPU lacks.
+
 Example::
 
     import numpy as np
@@ -59,6 +66,7 @@ from radhar._core import (
     HapticGuidance,
     Joystick,
     JoystickMap,
+    KernelError,
     MapError,
     OccupancyMap,
     PathError,
@@ -73,6 +81,9 @@ from radhar._core import (
     World,
     __version__,
     first_contact,
+    kernel,
+    kernels,
+    set_kernel,
     visual_guidance,
 )
 
@@ -96,6 +107,7 @@ __all__ = [
     "HapticGuidance",
     "Joystick",
     "JoystickMap",
+    "KernelError",
     "MapError",
     "OccupancyMap",
     "PathError",
@@ -110,5 +122,8 @@ __all__ = [
     "World",
     "__version__",
     "first_contact",
+    "kernel",
+    "kernels",
+    "set_kernel",
     "visual_guidance",
 ]

@@ -34,6 +34,7 @@ __all__ = [
     "HapticGuidance",
     "Joystick",
     "JoystickMap",
+    "KernelError",
     "MapError",
     "OccupancyMap",
     "PathError",
@@ -53,7 +54,12 @@ __all__ = [
     "default_user_model",
     "driver_params",
     "first_contact",
+    "kernel",
+    "kernel_from_env",
+    "kernels",
+    "set_kernel",
     "time_build",
+    "time_plain_queries",
     "time_queries",
     "visual_guidance",
 ]
@@ -438,6 +444,7 @@ def time_queries(
     repeats: int = 1000,
     cold: bool = False,
     evict_bytes: int | None = None,
+    kernel: str | None = None,
 ) -> _F64:
     """Wall time of each of ``repeats`` queries [µs], float64, measured with a monotonic
     clock around the core query alone (no Python, no argument conversion), on the
@@ -446,8 +453,39 @@ def time_queries(
     After one untimed warm-up query, with ``cold`` each timed query is preceded by a
     read-and-write pass over a scratch buffer of ``evict_bytes`` bytes (default
     ``cache_eviction_bytes()``: 2 × the last-level cache, 256 MiB … 1 GiB, allocated
-    once per call) so that the table is not in any cache. Runs without the GIL.
+    once per call) so that the table is not in any cache. ``kernel`` names the kernel
+    path (default: the active one; ``KernelError`` for one this CPU lacks). Runs
+    without the GIL.
     """
+
+def time_plain_queries(
+    table: CollisionTable, cells: npt.ArrayLike, footprint: int = 0, repeats: int = 1000
+) -> tuple[_F64, bool]:
+    """Wall time of each of ``repeats`` hot queries [µs], float64, of the plain
+    Algorithm 1 on ``table``'s entries (a list of (path, first step) per cell, the least
+    step per path over the occupied cells: no windows, no vectors), on the same
+    ``cells``; and whether it gave the table's free times bit for bit. The baseline
+    that ``radhar bench collision`` times the kernels against. Runs without the GIL."""
+
+class KernelError(ValueError):
+    """A kernel path (``RADHAR_KERNEL``, ``set_kernel``) that is unknown or that this
+    CPU lacks."""
+
+def kernel() -> str:
+    """The kernel path the core runs now: "avx512", "avx2" or "portable"."""
+
+def kernels() -> list[str]:
+    """The kernel paths this CPU runs, fastest first."""
+
+def set_kernel(name: str) -> None:
+    """Makes every later kernel call of this process run the path ``name``; raises
+    KernelError for an unknown name or a path this CPU lacks. Every path gives the same
+    results bit for bit."""
+
+def kernel_from_env() -> str | None:
+    """The path ``RADHAR_KERNEL`` asks for (None when unset); raises KernelError when it
+    names an unknown path or one this CPU lacks (the library then warns and runs the
+    default path; the command line refuses)."""
 
 def time_build(paths: PathSet, footprints: Footprint | Sequence[Footprint], spec: GridSpec) -> float:
     """Wall time of building the table of ``paths`` × ``footprints`` on ``spec`` [s],

@@ -543,6 +543,9 @@ def _run(argv: Sequence[str] | None) -> int:
         prog = getattr(args, "prog", parser.prog)
         raise UsageError(f"unrecognized arguments: {' '.join(rest)} (see '{prog} --help')")
     args.rest = rest
+    # A RADHAR_KERNEL that names no path, or one this CPU lacks: refuse (the library
+    # alone would warn and run the default path). Raises KernelError (a ValueError).
+    radhar._core.kernel_from_env()
     handler: Handler = args.handler
     return handler(args)
 

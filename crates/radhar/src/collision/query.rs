@@ -364,7 +364,7 @@ fn static_kernel(kernel: Kernel, layer: &Layer, cells: &[u32], steps: &mut [Bloc
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above.
         Kernel::Avx2 => unsafe { static_kernel_avx2(layer, cells, steps, sparse) },
-        _ => static_kernel_portable(layer, cells, steps),
+        _ => static_kernel_portable(layer, cells, steps, sparse),
     }
 }
 
@@ -386,8 +386,24 @@ const PREFETCH_OFFSETS: usize = 24;
 const PREFETCH_RECORDS: usize = 8;
 
 /// The portable kernel: plain Rust, vectorised by the compiler for the build target.
-fn static_kernel_portable(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
-    static_kernel_generic(layer, cells, blocks, |_| {})
+/// For sparse cells it reads the offsets, then the records, of cells some way ahead
+/// (plain loads where there are no prefetch instructions), so that the CPU starts
+/// their misses early and several overlap.
+fn static_kernel_portable(layer: &Layer, cells: &[u32], blocks: &mut [Block], sparse: bool) {
+    if !sparse {
+        return static_kernel_generic(layer, cells, blocks, |_| {});
+    }
+    let (data, offsets) = (&layer.data[..], &layer.offsets[..]);
+    let mut sink = 0u32;
+    static_kernel_generic(layer, cells, blocks, |i| {
+        if let Some(&c) = cells.get(i + PREFETCH_OFFSETS) {
+            sink ^= offsets[c as usize];
+        }
+        if let Some(&c) = cells.get(i + PREFETCH_RECORDS) {
+            sink ^= data[offsets[c as usize] as usize] as u32;
+        }
+    });
+    std::hint::black_box(sink);
 }
 
 /// The portable kernel compiled for AVX2, with prefetches of sparse cells.
@@ -641,7 +657,7 @@ mod tests {
             let mut blocks = vec![Block([i16::MAX; WINDOW]); t.len().div_ceil(WINDOW)];
             as_steps(&mut blocks)[..t.len()].copy_from_slice(&layer.visible);
             assert!(!blocked_at_start(layer, &cells));
-            static_kernel_portable(layer, &cells, &mut blocks);
+            static_kernel_portable(layer, &cells, &mut blocks, false);
             let all = as_steps(&mut blocks);
             for k in 0..t.len() {
                 let want = if all[k] == t.steps[k] {

@@ -549,11 +549,15 @@ fn jumps(g: &RayGrid<'_>, rays: &[Ray; 16]) -> [f32; 16] {
             // Truncations of values in [0, n): the conversions are exact.
             let idx = (gy as i32).wrapping_mul(nxi).wrapping_add(gx as i32);
             let d = g.skip[idx as usize];
-            if !(d > JUMP_BEYOND) {
+            // NaN never jumps: as the AVX-512 compare (ordered) says.
+            if d.partial_cmp(&JUMP_BEYOND) != Some(std::cmp::Ordering::Greater) {
                 break;
             }
             t += d - margin;
-            if !(t <= t_max) {
+            if !matches!(
+                t.partial_cmp(&t_max),
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            ) {
                 break;
             }
         }

@@ -66,6 +66,17 @@ def data_dir(arg: Path | None) -> Path:
     return Path(__file__).resolve().parents[5].parent / "shared" / "data"
 
 
+def cpu_name() -> str:
+    """The CPU's model name (Linux's /proc/cpuinfo), else what Python's platform says."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def _stats(us: np.ndarray) -> dict[str, float]:
     return {"min": float(np.min(us)), "median": float(np.median(us)), "max": float(np.max(us))}
 
@@ -147,12 +158,43 @@ def room(
 
 
 def measure(
+    table: radhar.CollisionTable,
+    cells: np.ndarray,
+    repeats: int,
+    cold_repeats: int,
+    kernel: str | None = None,
+) -> dict[str, Any]:
+    """Hot and cold query times [µs] of one scene on the kernel path ``kernel`` (default:
+    the active one), measured in Rust around the query."""
+    hot = radhar._core.time_queries(table, cells, 0, repeats, False, kernel=kernel)
+    cold = radhar._core.time_queries(table, cells, 0, cold_repeats, True, kernel=kernel)
+    return {"query_us": _stats(hot), "query_cold_us": _stats(cold)}
+
+
+def measure_kernels(
     table: radhar.CollisionTable, cells: np.ndarray, repeats: int, cold_repeats: int
 ) -> dict[str, Any]:
-    """Hot and cold query times [µs] of one scene, measured in Rust around the query."""
-    hot = radhar._core.time_queries(table, cells, 0, repeats, False)
-    cold = radhar._core.time_queries(table, cells, 0, cold_repeats, True)
-    return {"query_us": _stats(hot), "query_cold_us": _stats(cold)}
+    """One scene on every kernel path this CPU runs, and the plain Algorithm 1 (hot), in
+    the same run: ``{"kernels": {path: {"query_us", "query_cold_us"}}, "plain": {...}}``.
+    The hot runs go in rounds over the paths (the median of each path's rounds' medians),
+    so that the machine's drift affects every path alike."""
+    names = radhar.kernels()
+    rounds = 3
+    per = max(1, repeats // rounds)
+    hot: dict[str, list[np.ndarray]] = {k: [] for k in [*names, "plain"]}
+    same = True
+    for _ in range(rounds):
+        for k in names:
+            hot[k].append(radhar._core.time_queries(table, cells, 0, per, False, kernel=k))
+        times, ok = radhar._core.time_plain_queries(table, cells, 0, per)
+        hot["plain"].append(times)
+        same = same and ok
+    out: dict[str, Any] = {"kernels": {}}
+    for k in names:
+        cold = radhar._core.time_queries(table, cells, 0, cold_repeats, True, kernel=k)
+        out["kernels"][k] = {"query_us": _stats(np.concatenate(hot[k])), "query_cold_us": _stats(cold)}
+    out["plain"] = {"query_us": _stats(np.concatenate(hot["plain"])), "same_free_times": same}
+    return out
 
 
 def python_overhead(table: radhar.CollisionTable, cells: np.ndarray, calls: int = 5000) -> dict[str, float]:
@@ -244,8 +286,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         table, build_s = tables[n]
         for name, cells in scenes.items():
             log(f"{n} paths, {name} ({len(cells)} cells) ...")
-            row = {"name": name, "paths": n, "occupied_cells": len(cells)}
-            row.update(measure(table, cells, repeats, cold_repeats))
+            row: dict[str, Any] = {"name": name, "paths": n, "occupied_cells": len(cells)}
+            row.update(measure_kernels(table, cells, repeats, cold_repeats))
+            # The active path's figures at the top level, as before there were paths.
+            row["kernel"] = radhar.kernel()
+            row.update(row["kernels"][radhar.kernel()])
             row.update({"build_s": build_s, "table_bytes": table.nbytes})
             visits = table.stats()
             row["table_entries"] = int(visits["entries"])
@@ -294,9 +339,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "radhar_version": radhar.__version__,
         "machine": {
             "platform": platform.platform(),
+            "cpu": cpu_name(),
             "cpus": os.cpu_count(),
             "python": platform.python_version(),
         },
+        "kernel": radhar.kernel(),
+        "kernels": radhar.kernels(),
         "config": {
             "resolution": spec.resolution,
             "grid": {"nx": spec.nx, "ny": spec.ny, "extent": list(spec.extent)},
@@ -372,18 +420,38 @@ def report(res: dict[str, Any]) -> str:
         f"grid {res['config']['grid']['nx']}x{res['config']['grid']['ny']} at {res['config']['resolution']} m;"
         f" times in µs, median (min-max) of {res['config']['repeats']} hot / {res['config']['cold_repeats']} cold queries"
     )
+    lines.append(
+        f"cpu {res['machine'].get('cpu', '?')}; kernel paths {', '.join(res.get('kernels', []))}"
+        f" (active: {res.get('kernel', '?')}); 'plain' is Algorithm 1 on lists of (path, step) per cell"
+    )
+    lines.append("'× avx512': hot time over the avx512 path's (or the first path's where it is missing);")
+    lines.append("'plain ×': how many times faster than the plain Algorithm 1, same run")
     lines.append("")
-    hdr = f"{'scene':34} {'paths':>5} {'cells':>7} {'hot µs':>22} {'cold µs':>10} {'build s':>8} {'table MB':>8} {'late':>5}"
+    hdr = (
+        f"{'scene':22} {'paths':>5} {'cells':>7} {'path':>8} {'hot µs':>22} {'cold µs':>10}"
+        f" {'× avx512':>9} {'plain ×':>8} {'build s':>8} {'table MB':>8} {'late':>5}"
+    )
     lines.append(hdr)
     lines.append("-" * len(hdr))
     for s in res["scenes"]:
-        q, c = s["query_us"], s["query_cold_us"]
         late = s.get("reference", {}).get("late_paths", "")
-        lines.append(
-            f"{s['name']:34} {s['paths']:5d} {s['occupied_cells']:7d} "
-            f"{q['median']:9.2f} ({q['min']:.1f}-{q['max']:.1f})".ljust(58)
-            + f" {c['median']:10.2f} {s['build_s']:8.3f} {s['table_bytes'] / 1e6:8.2f} {late!s:>5}"
-        )
+        kernels = s.get("kernels") or {s.get("kernel", "?"): s}
+        plain = s.get("plain", {}).get("query_us", {}).get("median", float("nan"))
+        first = kernels.get("avx512") or next(iter(kernels.values()))
+        fastest = first["query_us"]["median"]
+        rows = [(k, v["query_us"], v["query_cold_us"]["median"]) for k, v in kernels.items()]
+        if "plain" in s:
+            rows.append(("plain", s["plain"]["query_us"], float("nan")))
+        for i, (k, q, cold) in enumerate(rows):
+            head = f"{s['name']:22} {s['paths']:5d} {s['occupied_cells']:7d}" if i == 0 else " " * 36
+            tail = f" {s['build_s']:8.3f} {s['table_bytes'] / 1e6:8.2f} {late!s:>5}" if i == 0 else ""
+            lines.append(
+                f"{head} {k:>8} "
+                + f"{q['median']:9.2f} ({q['min']:.1f}-{q['max']:.1f})".ljust(22)
+                + f" {cold:10.2f} {q['median'] / fastest:9.2f} {plain / q['median']:8.2f}{tail}"
+            )
+        if "plain" in s and not s["plain"]["same_free_times"]:
+            lines.append(f"{'':36} plain Algorithm 1 gave other free times than the table: a bug")
     if res["scaling"]["cells"]:
         lines.append("")
         lines.append("query time against occupied cells (1000 paths, scattered):")

@@ -14,11 +14,13 @@ the shared control, and the motion (chair, people, contacts, metrics).
 
 JSON (``--json``)::
 
-    {"scenarios": [{"name", "tick_hz", "paths", "scanners", "realtime_factor",
+    {"scenarios": [{"name", "kernel", "tick_hz", "paths", "scanners", "realtime_factor",
                     "realtime_factor_runs", "tick_us",
                     "split_us": {"scanners", "local_grid", "query",
                                  "driver_and_control", "motion"}}, ...],
-     "machine": {...}}
+     "kernels": [...], "machine": {...}}
+
+One row per scenario and kernel path (``radhar.kernels()``, or ``--kernel``).
 """
 
 from __future__ import annotations
@@ -26,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 from pathlib import Path
 from typing import Any
@@ -44,6 +45,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per run (default 60)")
     p.add_argument("--repeats", type=int, default=5, help="runs per scenario (default 5)")
     p.add_argument("--tick-hz", type=float, default=100.0, help="control tick (default 100 Hz)")
+    p.add_argument(
+        "--kernel",
+        action="append",
+        help="kernel path to time (repeatable; default: every path this CPU runs)",
+    )
 
 
 def _pin_one_core() -> tuple[str, set[int] | None]:
@@ -69,65 +75,92 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _measure(args: argparse.Namespace, pinned: str) -> dict[str, Any]:
+    """Every scenario on every kernel path this CPU runs (``--kernel`` picks some),
+    the active path restored afterwards."""
+    import radhar
+
     table = sim.default_table()
+    active = radhar.kernel()
+    names = args.kernel or radhar.kernels()
     out = []
-    for name in args.scenario or DEFAULT_SCENARIOS:
-        scen = sim.load_scenario(name)
-        config = {"tick_hz": args.tick_hz}
-        ep = sim.make_episode(scen, config=config, table=table)
-        ep.time_run(min(5.0, args.seconds))  # warm caches and allocations
-        factors = []
-        for _ in range(args.repeats):
-            ep = sim.make_episode(scen, config=config, table=table)
-            simulated, wall = ep.time_run(args.seconds)
-            factors.append(simulated / wall)
-        n_scanners = len(json.loads(ep.config())["scanners"])
-        # The split from runs of its own, so that the timers stay out of the factor.
-        splits = []
-        for _ in range(args.repeats):
-            ep = sim.make_episode(scen, config=config, table=table)
-            ep.set_profiling(True)
-            ep.time_run(args.seconds)
-            times = ep.phase_times()
-            assert times is not None, "profiling was switched on"
-            ticks = max(int(times.pop("ticks")), 1)
-            splits.append({k: v / ticks * 1e6 for k, v in times.items()})
-        split = {k: statistics.median(r[k] for r in splits) for k in splits[0]}
-        median = statistics.median(factors)
-        out.append(
-            {
-                "name": scen.name,
-                "tick_hz": args.tick_hz,
-                "paths": len(table),
-                "scanners": n_scanners,
-                "realtime_factor": median,
-                "realtime_factor_runs": factors,
-                "tick_us": 1e6 / (median * args.tick_hz),
-                "split_us": split,
-            }
-        )
+    try:
+        for name in args.scenario or DEFAULT_SCENARIOS:
+            for k in names:
+                radhar.set_kernel(k)
+                row = _measure_one(args, table, name)
+                row["kernel"] = k
+                out.append(row)
+    finally:
+        radhar.set_kernel(active)
     return {
         "scenarios": out,
-        "machine": {"cpu": platform.processor() or platform.machine(), "affinity": pinned},
+        "kernels": names,
+        "machine": {"cpu": _cpu_name(), "affinity": pinned},
+    }
+
+
+def _cpu_name() -> str:
+    from radhar.bench.collision import cpu_name
+
+    return cpu_name()
+
+
+def _measure_one(args: argparse.Namespace, table: Any, name: str) -> dict[str, Any]:
+    """One scenario on the active kernel path."""
+    scen = sim.load_scenario(name)
+    config = {"tick_hz": args.tick_hz}
+    ep = sim.make_episode(scen, config=config, table=table)
+    ep.time_run(min(5.0, args.seconds))  # warm caches and allocations
+    factors = []
+    for _ in range(args.repeats):
+        ep = sim.make_episode(scen, config=config, table=table)
+        simulated, wall = ep.time_run(args.seconds)
+        factors.append(simulated / wall)
+    n_scanners = len(json.loads(ep.config())["scanners"])
+    # The split from runs of its own, so that the timers stay out of the factor.
+    splits = []
+    for _ in range(args.repeats):
+        ep = sim.make_episode(scen, config=config, table=table)
+        ep.set_profiling(True)
+        ep.time_run(args.seconds)
+        times = ep.phase_times()
+        assert times is not None, "profiling was switched on"
+        ticks = max(int(times.pop("ticks")), 1)
+        splits.append({k: v / ticks * 1e6 for k, v in times.items()})
+    split = {k: statistics.median(r[k] for r in splits) for k in splits[0]}
+    median = statistics.median(factors)
+    return {
+        "name": scen.name,
+        "tick_hz": args.tick_hz,
+        "paths": len(table),
+        "scanners": n_scanners,
+        "realtime_factor": median,
+        "realtime_factor_runs": factors,
+        "tick_us": 1e6 / (median * args.tick_hz),
+        "split_us": split,
     }
 
 
 def report(res: dict[str, Any]) -> str:
     """The results as a table."""
     lines = [
-        f"{'scenario':<12} {'tick':>7} {'paths':>6} {'scanners':>8} {'× real time':>12} {'µs/tick':>9}",
+        f"cpu {res['machine']['cpu']}; kernel paths {', '.join(res.get('kernels', []))}",
+        f"{'scenario':<12} {'path':>8} {'tick':>7} {'paths':>6} {'scanners':>8} {'× real time':>12} {'µs/tick':>9}",
     ]
     for s in res["scenarios"]:
         lines.append(
-            f"{s['name']:<12} {s['tick_hz']:>5.0f}Hz {s['paths']:>6} {s['scanners']:>8} "
+            f"{s['name']:<12} {s.get('kernel', '?'):>8} {s['tick_hz']:>5.0f}Hz {s['paths']:>6} {s['scanners']:>8} "
             f"{s['realtime_factor']:>12.0f} {s['tick_us']:>9.1f}"
         )
     lines.append(f"(median of runs, one thread, {res['machine']['affinity']})")
     lines.append("")
     phases = list(res["scenarios"][0]["split_us"]) if res["scenarios"] else []
-    lines.append(f"{'µs per tick':<12} " + " ".join(f"{p:>18}" for p in phases))
+    lines.append(f"{'µs per tick':<12} {'path':>8} " + " ".join(f"{p:>18}" for p in phases))
     for s in res["scenarios"]:
-        lines.append(f"{s['name']:<12} " + " ".join(f"{s['split_us'][p]:>18.1f}" for p in phases))
+        lines.append(
+            f"{s['name']:<12} {s.get('kernel', '?'):>8} "
+            + " ".join(f"{s['split_us'][p]:>18.1f}" for p in phases)
+        )
     lines.append("(medians of as many more runs, with the phase timers on)")
     return "\n".join(lines)
 

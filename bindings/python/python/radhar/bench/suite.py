@@ -1055,6 +1055,7 @@ def versions() -> dict[str, str]:
         "numpy": np.__version__,
         "platform": platform.platform(),
         "machine": platform.machine(),
+        "kernel": radhar.kernel(),
     }
 
 
@@ -1276,7 +1277,8 @@ def print_tables(res: Results, console: Any = None) -> None:
         f"{tm['episodes']} episodes in {tm['wall_s']:.1f} s on {tm['workers']} "
         f"{'workers' if tm['engine'] == 'local' else 'Ray CPUs'}: "
         f"{tm['episodes_per_s_per_core']:.2f} episodes/s per core, "
-        f"{tm['simulated_s'] / tm['wall_s']:.0f} simulated s per wall s"
+        f"{tm['simulated_s'] / tm['wall_s']:.0f} simulated s per wall s; "
+        f"kernel path {doc.get('versions', {}).get('kernel', '?')}; digest {doc['digest']}"
     )
 
 

@@ -26,12 +26,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import radhar
 from radhar import sim
+from radhar.bench.collision import cpu_name
 from radhar.bench.sim import _pin_one_core
 
 DEFAULT_SCENARIOS = ("corridor", "elevator")
@@ -73,7 +74,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "paths": len(table),
             "scanners": scanners,
             "scenarios": rows,
-            "machine": {"cpu": platform.processor() or platform.machine(), "affinity": pinned},
+            "kernel": radhar.kernel(),
+            "machine": {"cpu": cpu_name(), "affinity": pinned},
         }
     finally:
         if before is not None:
@@ -90,7 +92,7 @@ def report(res: dict[str, Any]) -> str:
     lines.append(
         f"(one decision tick: local grid from {res['scanners']} scans, {res['paths']} paths checked, "
         f"recognition, safety limiter, haptic force; target p99 ≤ {TARGET_P99_US:.0f} µs; "
-        f"{res['machine']['affinity']})"
+        f"{res['machine']['affinity']}; kernel path {res.get('kernel', '?')}, RADHAR_KERNEL picks another)"
     )
     return "\n".join(lines)
 
