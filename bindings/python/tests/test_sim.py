@@ -541,7 +541,13 @@ def test_cli_bench_sim_json(keep_affinity: Any, capsys: pytest.CaptureFixture[st
     doc = json.loads(capsys.readouterr().out)
     rows = {s["name"]: s for s in doc["scenarios"]}
     assert list(rows) == ["elevator", "corridor"]
-    for s in rows.values():
+    # One row per scenario and kernel path this CPU runs, and the CPU named.
+    assert doc["kernels"] == radhar.kernels()
+    assert [(s["name"], s["kernel"]) for s in doc["scenarios"]] == [
+        (n, k) for n in ("elevator", "corridor") for k in radhar.kernels()
+    ]
+    assert doc["machine"]["cpu"]
+    for s in doc["scenarios"]:
         assert s["tick_hz"] == 100.0
         assert s["paths"] == 1000
         assert s["scanners"] == 3
