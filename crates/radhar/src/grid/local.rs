@@ -267,15 +267,14 @@ fn cells_of_on(
     m: [f32; 6],
     n: [u32; 2],
 ) {
-    use crate::kernel::Kernel;
     match kernel {
         #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 if kernel.is_available() => {
+        crate::kernel::Kernel::Avx512 if kernel.is_available() => {
             // SAFETY: the CPU has the features, checked just above.
             unsafe { cells_of_avx512(xs, ys, out, m, n) }
         }
         #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2 if kernel.is_available() => {
+        crate::kernel::Kernel::Avx2 if kernel.is_available() => {
             // SAFETY: as above.
             unsafe { cells_of_avx2(xs, ys, out, m, n) }
         }
