@@ -222,10 +222,14 @@ impl ScanMemory {
                 // `c.pose.transform`, with the rotation taken out of the loop.
                 let (x, y) = (x as f64, y as f64);
                 let q = [c.pose.x + co * x - s * y, c.pose.y + s * x + co * y];
-                if discs
-                    .iter()
-                    .any(|(d, r)| (q[0] - d[0]).hypot(q[1] - d[1]) < *r)
-                {
+                // The square root of the sum of squares, not `hypot` (a libm call
+                // of about 20 ns, paid per point and person every scan): the two
+                // differ by an ulp at most, which moves a comparison only for a point
+                // within 10⁻¹⁵ m of a rim.
+                if discs.iter().any(|(d, r)| {
+                    let (ex, ey) = (q[0] - d[0], q[1] - d[1]);
+                    (ex * ex + ey * ey).sqrt() < *r
+                }) {
                     continue;
                 }
                 slot.xs.push(q[0] as f32);
@@ -258,7 +262,7 @@ impl ScanMemory {
             let dx = self.xs[i] as f64 - sensor.x;
             let dy = self.ys[i] as f64 - sensor.y;
             let (lx, ly) = (c * dx - s * dy, s * dx + c * dy);
-            let r = lx.hypot(ly);
+            let r = (lx * lx + ly * ly).sqrt(); // not `hypot`: see `update`
             let k = ((fast_atan2(ly as f32, lx as f32) as f64 - b.angle_min) * inv).round();
             let seen = r <= b.range_max && k >= 0.0 && (k as usize) < n && {
                 let hit = b.ranges[k as usize] as f64;

@@ -235,8 +235,8 @@ impl World {
     /// The long jumps through free space go sixteen rays at a time in f32 (the same
     /// arithmetic on every kernel path, a fused multiply-add included); the walks near
     /// obstacles then go on in f64, eight rays to a register with AVX-512, else
-    /// one ray at a time, interleaved. Runs the kernel path [`kernel::active`]; every
-    /// path gives the same ranges bit for bit.
+    /// one ray at a time, interleaved. Runs the kernel path [`kernel::active`];
+    /// every path gives the same ranges bit for bit.
     pub fn raycast_many(&self, p: Point, dirs: &[Point], max_range: f64, out: &mut [f64]) {
         self.raycast_many_on(kernel::active(), p, dirs, max_range, out)
     }
@@ -278,7 +278,7 @@ impl World {
                     Kernel::Avx512 => unsafe { avx512::jumps(&g, group) },
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: the CPU has AVX2 and FMA (the path is available).
-                    Kernel::Avx2 => unsafe { jumps_fma(&g, group) },
+                    Kernel::Avx2 => unsafe { jumps_avx2(&g, group) },
                     _ => jumps(&g, group),
                 };
                 for (ray, &t) in group.iter_mut().zip(&t) {
@@ -295,7 +295,7 @@ impl World {
             if kernel == Kernel::Avx2 {
                 // SAFETY: the CPU has AVX2 (the path is available).
                 unsafe { walk_avx2(&g, rays) };
-            } else {
+            } else if kernel == Kernel::Portable {
                 walk(&g, rays);
             }
             #[cfg(not(target_arch = "x86_64"))]
@@ -510,12 +510,14 @@ fn walk(g: &RayGrid<'_>, rays: &mut [Ray]) {
     }
 }
 
-/// [`walk`] compiled for AVX2.
+/// [`walk`] compiled for AVX2. (Four rays to a register in the AVX-512 walk's way,
+/// with gathers, timed no faster than this: without mask registers every step
+/// converts masks both ways, and sixteen lanes' state does not fit the registers.)
 ///
 /// # Safety
-/// The CPU must support AVX2 and FMA.
+/// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
+#[target_feature(enable = "avx2")]
 unsafe fn walk_avx2(g: &RayGrid<'_>, rays: &mut [Ray]) {
     walk(g, rays)
 }
@@ -526,6 +528,11 @@ unsafe fn walk_avx2(g: &RayGrid<'_>, rays: &mut [Ray]) {
 /// leaves the raster or passes its range; the walk then finishes it. In f32 with a
 /// fused multiply-add, lane by lane the arithmetic of the AVX-512 path, so that every
 /// path starts the walks at the same points, bit for bit.
+///
+/// All sixteen lanes take one jump per round, branch-free (a lane that has stopped
+/// keeps its `t` and reads cell 0): a jump waits on its cell's load, and sixteen
+/// independent loads in flight cost about what one does. Lane after lane, each
+/// ray's chain of loads ran alone (the scanners' largest cost without AVX-512).
 #[inline(always)]
 fn jumps(g: &RayGrid<'_>, rays: &[Ray; 16]) -> [f32; 16] {
     let (gx0, gy0) = (g.gx0 as f32, g.gy0 as f32);
@@ -535,45 +542,110 @@ fn jumps(g: &RayGrid<'_>, rays: &[Ray; 16]) -> [f32; 16] {
     // √2 cells and a hair more than the scalar walk's: f32 positions of up to 2¹²
     // cells are off by less than 10⁻³ cells.
     let margin = JUMP_MARGIN_F32;
-    let mut out = [0f32; 16];
-    // Lane by lane: each lane's loop is independent; the CPU overlaps them.
-    for (t_out, r) in out.iter_mut().zip(rays) {
-        let (dx, dy) = (r.dx as f32, r.dy as f32);
-        let mut t = 0f32;
-        loop {
-            let gx = t.mul_add(dx, gx0);
-            let gy = t.mul_add(dy, gy0);
-            if !(gx >= 0.0 && gy >= 0.0 && gx < nx && gy < ny) {
-                break;
-            }
+    let dx: [f32; 16] = std::array::from_fn(|i| rays[i].dx as f32);
+    let dy: [f32; 16] = std::array::from_fn(|i| rays[i].dy as f32);
+    let mut t = [0f32; 16];
+    let mut active = [true; 16];
+    loop {
+        let mut any = false;
+        for l in 0..16 {
+            let gx = t[l].mul_add(dx[l], gx0);
+            let gy = t[l].mul_add(dy[l], gy0);
+            let inside = gx >= 0.0 && gy >= 0.0 && gx < nx && gy < ny;
             // Truncations of values in [0, n): the conversions are exact.
-            let idx = (gy as i32).wrapping_mul(nxi).wrapping_add(gx as i32);
-            let d = g.skip[idx as usize];
+            let idx = if inside {
+                (gy as i32).wrapping_mul(nxi).wrapping_add(gx as i32) as usize
+            } else {
+                0
+            };
+            let d = g.skip[idx];
             // NaN never jumps: as the AVX-512 compare (ordered) says.
-            if d.partial_cmp(&JUMP_BEYOND) != Some(std::cmp::Ordering::Greater) {
-                break;
-            }
-            t += d - margin;
-            if !matches!(
-                t.partial_cmp(&t_max),
-                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-            ) {
-                break;
-            }
+            let jump = active[l] && inside && d > JUMP_BEYOND;
+            let next = t[l] + (d - margin);
+            t[l] = if jump { next } else { t[l] };
+            active[l] = jump && next <= t_max;
+            any |= active[l];
         }
-        *t_out = t;
+        if !any {
+            break;
+        }
     }
-    out
+    t
 }
 
-/// [`jumps`] compiled for AVX2 and FMA (the fused multiply-add is one instruction).
+/// [`jumps`] for AVX2 and FMA: two registers of eight lanes, their cell loads one
+/// gather each; lane by lane the arithmetic of [`jumps`] (and of the AVX-512 path).
 ///
 /// # Safety
 /// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn jumps_fma(g: &RayGrid<'_>, rays: &[Ray; 16]) -> [f32; 16] {
-    jumps(g, rays)
+unsafe fn jumps_avx2(g: &RayGrid<'_>, rays: &[Ray; 16]) -> [f32; 16] {
+    use std::arch::x86_64::*;
+    let xs: [f32; 16] = std::array::from_fn(|i| rays[i].dx as f32);
+    let ys: [f32; 16] = std::array::from_fn(|i| rays[i].dy as f32);
+    // SAFETY: each array holds 16 f32.
+    let (dx, dy) = unsafe {
+        (
+            [
+                _mm256_loadu_ps(xs.as_ptr()),
+                _mm256_loadu_ps(xs.as_ptr().add(8)),
+            ],
+            [
+                _mm256_loadu_ps(ys.as_ptr()),
+                _mm256_loadu_ps(ys.as_ptr().add(8)),
+            ],
+        )
+    };
+    let (gx0, gy0) = (_mm256_set1_ps(g.gx0 as f32), _mm256_set1_ps(g.gy0 as f32));
+    let (nx, ny) = (_mm256_set1_ps(g.nx as f32), _mm256_set1_ps(g.ny as f32));
+    let nxi = _mm256_set1_epi32(g.nx as i32);
+    let zero = _mm256_setzero_ps();
+    let t_max = _mm256_set1_ps(g.t_max as f32);
+    let far = _mm256_set1_ps(JUMP_BEYOND);
+    let margin = _mm256_set1_ps(JUMP_MARGIN_F32);
+    let mut t = [zero; 2];
+    let mut active = [_mm256_castsi256_ps(_mm256_set1_epi32(-1)); 2];
+    loop {
+        let mut any = 0;
+        for h in 0..2 {
+            let gx = _mm256_fmadd_ps(t[h], dx[h], gx0);
+            let gy = _mm256_fmadd_ps(t[h], dy[h], gy0);
+            let inside = _mm256_and_ps(
+                _mm256_and_ps(
+                    _mm256_cmp_ps::<_CMP_GE_OQ>(gx, zero),
+                    _mm256_cmp_ps::<_CMP_GE_OQ>(gy, zero),
+                ),
+                _mm256_and_ps(
+                    _mm256_cmp_ps::<_CMP_LT_OQ>(gx, nx),
+                    _mm256_cmp_ps::<_CMP_LT_OQ>(gy, ny),
+                ),
+            );
+            let live = _mm256_and_ps(active[h], inside);
+            let idx = _mm256_add_epi32(
+                _mm256_mullo_epi32(_mm256_cvttps_epi32(gy), nxi),
+                _mm256_cvttps_epi32(gx),
+            );
+            // SAFETY: only lanes inside the raster are read (masked gather), and
+            // their indices are cells of `skip`.
+            let d = unsafe { _mm256_mask_i32gather_ps::<4>(zero, g.skip.as_ptr(), idx, live) };
+            let jump = _mm256_and_ps(live, _mm256_cmp_ps::<_CMP_GT_OQ>(d, far));
+            let next = _mm256_add_ps(t[h], _mm256_sub_ps(d, margin));
+            t[h] = _mm256_blendv_ps(t[h], next, jump);
+            active[h] = _mm256_and_ps(jump, _mm256_cmp_ps::<_CMP_LE_OQ>(t[h], t_max));
+            any |= _mm256_movemask_ps(active[h]);
+        }
+        if any == 0 {
+            break;
+        }
+    }
+    let mut out = [0f32; 16];
+    // SAFETY: `out` holds 16 f32.
+    unsafe {
+        _mm256_storeu_ps(out.as_mut_ptr(), t[0]);
+        _mm256_storeu_ps(out.as_mut_ptr().add(8), t[1]);
+    }
+    out
 }
 
 /// The jumps' margin [cells]: see [`jumps`].
