@@ -406,35 +406,99 @@ fn static_kernel_portable(layer: &Layer, cells: &[u32], blocks: &mut [Block], sp
     std::hint::black_box(sink);
 }
 
-/// The portable kernel compiled for AVX2, with prefetches of sparse cells.
+/// The static kernel for AVX2: per window, its 32 bytes widened in two halves,
+/// offset by the cell's base, an absent byte's lane set to `0xffff` by its compare
+/// mask, and folded into the block by an unsigned minimum. Unsigned is the signed
+/// minimum here: every step is in [0, `i16::MAX`] (validated), and `0xffff` lies above
+/// them all. 14 operations a window against the portable code's 17 (SSE2 has no
+/// unsigned 16-bit minimum, so that one folds with a saturating add instead), and no
+/// bounds checks, as in the AVX-512 kernel.
 ///
 /// # Safety
-/// The CPU must support AVX2.
+/// The CPU must support AVX2. The layer must be sound (built, or loaded and
+/// validated): every window lies inside its record and on a block inside `blocks`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
 unsafe fn static_kernel_avx2(layer: &Layer, cells: &[u32], blocks: &mut [Block], sparse: bool) {
-    use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-    if sparse {
-        let (data, offsets) = (layer.data.as_ptr(), layer.offsets.as_ptr());
-        let n = cells.len();
-        static_kernel_generic(layer, cells, blocks, |i| {
-            // SAFETY: prefetches never fault; the indices are in bounds anyway (cells
-            // of the grid, offsets into the data).
-            unsafe {
-                if i + PREFETCH_OFFSETS < n {
-                    let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
-                    _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
-                }
-                if i + PREFETCH_RECORDS < n {
-                    let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
-                    let rec = data.wrapping_add(*offsets.add(c) as usize) as *const i8;
-                    _mm_prefetch::<_MM_HINT_T0>(rec);
-                    _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
-                }
+    // SAFETY: as this function's.
+    unsafe {
+        if sparse {
+            avx2_kernel::<true>(layer, cells, blocks)
+        } else {
+            avx2_kernel::<false>(layer, cells, blocks)
+        }
+    }
+}
+
+/// [`static_kernel_avx2`]'s loop; `PREFETCH` fetches sparse cells' offsets and
+/// records some cells ahead.
+///
+/// # Safety
+/// As [`static_kernel_avx2`]'s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
+unsafe fn avx2_kernel<const PREFETCH: bool>(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
+    use std::arch::x86_64::*;
+    let t = blocks.as_mut_ptr() as *mut i16;
+    let data = layer.data.as_ptr();
+    let offsets = layer.offsets.as_ptr();
+    let n = cells.len();
+    let absent = _mm256_set1_epi16(ABSENT as i16);
+    // SAFETY (whole loop): as the AVX-512 kernel's. Every cell of `cells` is on the
+    // grid, so `offsets[c + 1]` exists; a record, its headers and windows lie inside
+    // `data`, padded so that the 8-byte header load never leaves it; every window's
+    // block of 32 paths (64 bytes, aligned) lies inside `blocks`.
+    unsafe {
+        for i in 0..n {
+            if PREFETCH && i + PREFETCH_OFFSETS < n {
+                let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
+                _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
             }
-        })
-    } else {
-        static_kernel_generic(layer, cells, blocks, |_| {})
+            if PREFETCH && i + PREFETCH_RECORDS < n {
+                let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
+                let rec = data.add(*offsets.add(c) as usize) as *const i8;
+                _mm_prefetch::<_MM_HINT_T0>(rec);
+                _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
+            }
+            let c = *cells.get_unchecked(i) as usize;
+            let (a, b) = (*offsets.add(c) as usize, *offsets.add(c + 1) as usize);
+            if a == b {
+                continue;
+            }
+            debug_assert!(b - a >= 6);
+            let rec = data.add(a);
+            // [base: u16][windows: u16][wide: u16], little-endian, in one load.
+            let head = u64::from_le((rec as *const u64).read_unaligned());
+            let base = _mm256_set1_epi16(head as u16 as i16);
+            let nwin = (head >> 16) as u16 as usize;
+            let nwide = (head >> 32) as u16 as usize;
+            let hdr = rec.add(6);
+            let wide = hdr.add(2 * nwin);
+            let wins = wide.add(4 * nwide);
+            for w in 0..nwin {
+                let first = u16::from_le((hdr.add(2 * w) as *const u16).read_unaligned());
+                let dst = t.add(first as usize) as *mut __m256i;
+                let d8 = _mm256_loadu_si256(wins.add(WINDOW * w) as *const __m256i);
+                // A macro, not a closure: a closure need not inherit AVX2.
+                macro_rules! fold {
+                    ($dst:expr, $bytes:expr) => {{
+                        let b16 = _mm256_cvtepu8_epi16($bytes);
+                        let v = _mm256_or_si256(
+                            _mm256_add_epi16(b16, base),
+                            _mm256_cmpeq_epi16(b16, absent),
+                        );
+                        _mm256_store_si256($dst, _mm256_min_epu16(_mm256_load_si256($dst), v));
+                    }};
+                }
+                fold!(dst, _mm256_castsi256_si128(d8));
+                fold!(dst.add(1), _mm256_extracti128_si256::<1>(d8));
+            }
+            for e in 0..nwide {
+                let q = u32::from_le((wide.add(4 * e) as *const u32).read_unaligned());
+                let d = t.add(q as u16 as usize);
+                *d = (*d).min((q >> 16) as u16 as i16);
+            }
+        }
     }
 }
 
