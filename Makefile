@@ -20,7 +20,7 @@ SCENARIO ?=
 RUST_SOURCES := $(shell find crates bindings/python/src -name '*.rs') Cargo.toml Cargo.lock \
                 crates/radhar/Cargo.toml bindings/python/Cargo.toml bindings/python/pyproject.toml
 
-.PHONY: help setup develop test lint test-rust test-python test-random bench bench-rust peers browser sim clean
+.PHONY: help setup develop test lint test-rust test-python test-random test-aarch64 bench bench-rust peers browser sim clean
 
 help: ## Show this help
 	@echo "radhar: semi-autonomous wheelchair navigation"
@@ -73,6 +73,21 @@ sim: develop ## Drive the simulated chair yourself in the browser (radhar sim; S
 
 test-random: ## The randomized tests (table vs reference, safety limiter, haptic overrule) with CASES and SEED
 	RADHAR_TEST_CASES=$(CASES) RADHAR_TEST_SEED=$(SEED) cargo test -p radhar --release --test collision_reference --test limiter_safety --test haptic_overrule -- --nocapture
+
+# The core cross-built for 64-bit ARM (wheelchair boards) and its tests run under
+# Debian's qemu-user: there only the portable kernel path exists.
+AARCH64 := aarch64-unknown-linux-gnu
+test-aarch64: ## Build the core for aarch64 and run its tests under qemu-user (installs the cross tools with apt-get and rustup)
+	@if ! command -v aarch64-linux-gnu-gcc >/dev/null || ! command -v qemu-aarch64 >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ]; then apt="$(APT_GET)"; elif command -v sudo >/dev/null; then apt="sudo -n $(APT_GET)"; else apt=""; fi; \
+	  [ -n "$$apt" ] || { echo "radhar: install gcc-aarch64-linux-gnu, libc6-dev-arm64-cross and qemu-user (not root, no sudo)" >&2; exit 1; }; \
+	  ($$apt update -qq && DEBIAN_FRONTEND=noninteractive $$apt install -y -qq gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user >/dev/null) \
+	    || { echo "radhar: apt-get could not install the aarch64 cross tools" >&2; exit 1; }; \
+	fi
+	rustup target add $(AARCH64)
+	CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_LINKER=aarch64-linux-gnu-gcc \
+	CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L /usr/aarch64-linux-gnu" \
+	  cargo test -p radhar --release --target $(AARCH64) --quiet
 
 peers: ## Install the benchmark's peer (MRPT, Debian's libmrpt-nav-dev) if possible
 	@if ! dpkg -s libmrpt-nav-dev >/dev/null 2>&1; then \
