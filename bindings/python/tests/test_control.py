@@ -114,9 +114,22 @@ def test_cli_bench_tick_json(capsys: pytest.CaptureFixture[str]) -> None:
     t = doc["tick_us"]
     assert 0 < t["median"] <= t["p99"] <= t["max"]
     assert [r["name"] for r in doc["scenarios"]] == ["elevator"] and doc["scenarios"][0]["ticks"] == 200
+    # Every path this CPU runs, the top-level figures being the active path's.
+    assert [r["kernel"] for r in doc["per_kernel"]] == radhar.kernels()
+    assert doc["kernel"] == radhar.kernel()
+    top = next(r for r in doc["per_kernel"] if r["kernel"] == doc["kernel"])
+    assert top["tick_us"] == doc["tick_us"] and doc["machine"]["cpu"]
     if before is not None:
         assert os.sched_getaffinity(0) == before, "the caller's CPUs are given back"
     assert cli.main(["bench", "tick", "--ticks", "5"]) == 2
+    # One path forced: its rows only, and the active path is left as it was.
+    active = radhar.kernel()
+    assert cli.main(["bench", "tick", "--ticks", "100", "--scenario", "elevator", "--kernel", "portable", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [r["kernel"] for r in doc["per_kernel"]] == ["portable"] and doc["kernel"] == "portable"
+    assert radhar.kernel() == active
+    assert cli.main(["bench", "tick", "--ticks", "100", "--kernel", "sse9"]) == 2
+    assert "sse9" in capsys.readouterr().err
 
 
 WALL_AHEAD = (

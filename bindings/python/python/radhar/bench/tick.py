@@ -12,13 +12,18 @@ ticks (ray casting, people) is not timed. Target: ≤ 1 ms at the 99th percentil
 one core, so that the whole assistance fits inside a 1 kHz haptic loop. The process
 is pinned to one core where the OS allows.
 
+Every kernel path this CPU runs is timed in turn (``radhar.kernels()``, or
+``--kernel``), the active one restored afterwards.
+
 JSON (``--json``)::
 
-    {"tick_us": {"median", "p99", "max"}, "paths", "scanners",
+    {"tick_us": {"median", "p99", "max"}, "paths", "scanners", "kernel",
      "scenarios": [{"name", "tick_us": {"median", "p99", "max"}, "ticks"}, ...],
+     "per_kernel": [{"kernel", "tick_us", "scenarios"}, ...],
      "machine": {...}}
 
-The top-level ``tick_us`` pools every scenario's ticks.
+The top-level ``tick_us`` pools every scenario's ticks on the path ``kernel`` (the
+active one, or the first timed); ``per_kernel`` has every path's.
 """
 
 from __future__ import annotations
@@ -46,6 +51,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, help="also write tick.json into this folder")
     p.add_argument("--scenario", action="append", help="scenario name or file (repeatable)")
     p.add_argument("--ticks", type=int, default=5000, help="timed ticks per scenario (default 5000)")
+    p.add_argument(
+        "--kernel",
+        action="append",
+        help="kernel path to time (repeatable; default: every path this CPU runs)",
+    )
 
 
 def _stats(us: np.ndarray) -> dict[str, float]:
@@ -56,43 +66,56 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     """Runs the benchmark; returns the results dict."""
     if args.ticks < 100:
         raise ValueError("--ticks must be at least 100")
+    active = radhar.kernel()
+    names = getattr(args, "kernel", None) or radhar.kernels()
     pinned, before = _pin_one_core()
     try:
         table = sim.default_table()
-        rows, pooled = [], []
+        per_kernel = []
         scanners = 0
-        for name in args.scenario or DEFAULT_SCENARIOS:
-            scen = sim.load_scenario(name)
-            ep = sim.make_episode(scen, table=table)
-            ep.time_decision_ticks(200)  # warm caches and allocations
-            us = np.asarray(ep.time_decision_ticks(args.ticks))
-            scanners = len(json.loads(ep.config())["scanners"])
-            rows.append({"name": scen.name, "tick_us": _stats(us), "ticks": len(us)})
-            pooled.append(us)
-        return {
-            "tick_us": _stats(np.concatenate(pooled)),
-            "paths": len(table),
-            "scanners": scanners,
-            "scenarios": rows,
-            "kernel": radhar.kernel(),
-            "machine": {"cpu": cpu_name(), "affinity": pinned},
-        }
+        for k in names:
+            radhar.set_kernel(k)
+            rows, pooled = [], []
+            for name in args.scenario or DEFAULT_SCENARIOS:
+                scen = sim.load_scenario(name)
+                ep = sim.make_episode(scen, table=table)
+                ep.time_decision_ticks(200)  # warm caches and allocations
+                us = np.asarray(ep.time_decision_ticks(args.ticks))
+                scanners = len(json.loads(ep.config())["scanners"])
+                rows.append({"name": scen.name, "tick_us": _stats(us), "ticks": len(us)})
+                pooled.append(us)
+            per_kernel.append({"kernel": k, "tick_us": _stats(np.concatenate(pooled)), "scenarios": rows})
     finally:
+        radhar.set_kernel(active)
         if before is not None:
             os.sched_setaffinity(0, before)
+    main = next((r for r in per_kernel if r["kernel"] == active), per_kernel[0])
+    return {
+        "tick_us": main["tick_us"],
+        "paths": len(table),
+        "scanners": scanners,
+        "scenarios": main["scenarios"],
+        "kernel": main["kernel"],
+        "per_kernel": per_kernel,
+        "machine": {"cpu": cpu_name(), "affinity": pinned},
+    }
 
 
 def report(res: dict[str, Any]) -> str:
-    """The results as a table."""
-    lines = [f"{'scenario':<12} {'ticks':>6} {'median µs':>10} {'p99 µs':>8} {'max µs':>8}"]
-    for r in res["scenarios"] + [{"name": "all", "tick_us": res["tick_us"], "ticks": None}]:
-        t = r["tick_us"]
-        n = "" if r["ticks"] is None else r["ticks"]
-        lines.append(f"{r['name']:<12} {n:>6} {t['median']:>10.1f} {t['p99']:>8.1f} {t['max']:>8.1f}")
+    """The results as a table, one block per kernel path."""
+    lines = [f"{'scenario':<12} {'path':>8} {'ticks':>6} {'median µs':>10} {'p99 µs':>8} {'max µs':>8}"]
+    for pk in res.get("per_kernel") or [res]:
+        k = pk.get("kernel", "?")
+        for r in pk["scenarios"] + [{"name": "all", "tick_us": pk["tick_us"], "ticks": None}]:
+            t = r["tick_us"]
+            n = "" if r["ticks"] is None else r["ticks"]
+            lines.append(
+                f"{r['name']:<12} {k:>8} {n:>6} {t['median']:>10.1f} {t['p99']:>8.1f} {t['max']:>8.1f}"
+            )
     lines.append(
         f"(one decision tick: local grid from {res['scanners']} scans, {res['paths']} paths checked, "
         f"recognition, safety limiter, haptic force; target p99 ≤ {TARGET_P99_US:.0f} µs; "
-        f"{res['machine']['affinity']}; kernel path {res.get('kernel', '?')}, RADHAR_KERNEL picks another)"
+        f"cpu {res['machine']['cpu']}; {res['machine']['affinity']}; --kernel picks the paths)"
     )
     return "\n".join(lines)
 
