@@ -124,7 +124,12 @@ def test_cli_bench_tick_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["bench", "tick", "--ticks", "5"]) == 2
     # One path forced: its rows only, and the active path is left as it was.
     active = radhar.kernel()
-    assert cli.main(["bench", "tick", "--ticks", "100", "--scenario", "elevator", "--kernel", "portable", "--json"]) == 0
+    assert (
+        cli.main(
+            ["bench", "tick", "--ticks", "100", "--scenario", "elevator", "--kernel", "portable", "--json"]
+        )
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     assert [r["kernel"] for r in doc["per_kernel"]] == ["portable"] and doc["kernel"] == "portable"
     assert radhar.kernel() == active
