@@ -112,6 +112,7 @@ def test_bench_recognition_json(capsys: pytest.CaptureFixture[str]) -> None:
     res = json.loads(capsys.readouterr().out)
     assert res["plans"] == 1000
     assert 0 < res["update_us"]["min"] <= res["update_us"]["median"] <= res["update_us"]["max"]
+    assert res["kernel"] == radhar.kernel() and res["machine"]["cpu"]
     names = {(d["name"], d["model"]) for d in res["drivers"]}
     assert names == {("expert", "default"), ("spastic", "default")}
     for d in res["drivers"]:

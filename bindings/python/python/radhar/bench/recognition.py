@@ -18,7 +18,11 @@ JSON (``--json``)::
 
     {"update_us": {"min", "median", "max"}, "update_model", "plans",
      "drivers": [{"name", "scenario", "model", "top1", "top5", "true_plan_mass",
-                  "log_loss", "ticks"}, ...]}
+                  "log_loss", "ticks"}, ...],
+     "kernel", "machine": {"cpu"}}
+
+``kernel`` is the path the drives' collision queries ran (``RADHAR_KERNEL`` picks
+another); the update itself runs none.
 """
 
 from __future__ import annotations
@@ -30,7 +34,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import radhar
 from radhar import recognition, sim
+from radhar.bench.collision import cpu_name
 
 DRIVERS = ("expert", "starter", "spastic", "tremor", "no_left_turn")
 #: Driver groups that also get a learned model (the issue's cases).
@@ -106,6 +112,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "update_model": "default" if timed_model is None else "learned",
         "plans": len(table),
         "drivers": rows,
+        # The update runs no kernel path of its own; the drives' queries do.
+        "kernel": radhar.kernel(),
+        "machine": {"cpu": cpu_name()},
     }
 
 
@@ -134,7 +143,8 @@ def report(res: dict[str, Any]) -> str:
     u = res["update_us"]
     head = (
         f"one update, {res['plans']} plans, {res['update_model']} model: median {u['median']:.1f} µs "
-        f"(min {u['min']:.1f}, max {u['max']:.1f}); target ≤ 200 µs"
+        f"(min {u['min']:.1f}, max {u['max']:.1f}); target ≤ 200 µs; "
+        f"cpu {res['machine']['cpu']}, kernel path {res['kernel']}"
     )
     lines = [
         head,
