@@ -1,13 +1,15 @@
 //! Criterion benchmarks of the collision table on the paper's configuration
 //! (1000 paths, 2 cm, 9.8 m × 7 m). The scene-level benchmark with real maps and the
-//! MRPT peer is `radhar bench collision`; this one tracks the kernel itself.
+//! MRPT peer is `radhar bench collision`; this one tracks the kernel itself, on
+//! every kernel path this CPU runs (each forced) and the plain Algorithm 1.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use radhar::collision::{CollisionTable, QueryScratch};
+use radhar::collision::{CollisionTable, PlainTable, QueryScratch};
 use radhar::geometry::{Footprint, Point};
 use radhar::grid::{GridSpec, Occupancy};
+use radhar::kernel;
 use radhar::paths::PathSet;
 
 /// Walls 0.9 m either side of the chair and a 0.4 m box 2 m ahead.
@@ -67,13 +69,23 @@ fn bench(c: &mut Criterion) {
             "{name}: a cell under the chair blocks every path"
         );
     }
+    // Every kernel path this CPU runs, each forced, and the plain Algorithm 1.
     for (name, occ) in &scenes {
-        c.bench_function(&format!("query_1000_{name}"), |b| {
-            b.iter(|| {
-                table
-                    .query(black_box(occ), 0, &mut scratch, &mut out)
-                    .unwrap()
-            })
+        for k in kernel::available() {
+            c.bench_function(&format!("query_1000_{name}/{k}"), |b| {
+                b.iter(|| {
+                    table
+                        .query_on(k, black_box(occ), 0, &mut scratch, &mut out)
+                        .unwrap()
+                })
+            });
+        }
+    }
+    let plain = PlainTable::new(&table, 0).unwrap();
+    let mut steps = Vec::new();
+    for (name, occ) in &scenes {
+        c.bench_function(&format!("query_1000_{name}/plain"), |b| {
+            b.iter(|| plain.query(black_box(occ), &mut steps, &mut out).unwrap())
         });
     }
     let mut g = c.benchmark_group("build");

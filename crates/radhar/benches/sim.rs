@@ -4,7 +4,8 @@
 //! 1000-path query cycling over grids 0.5 s apart, and a whole tick. `radhar bench
 //! sim` gives the real-time factor and the split of a tick in the loop; this one
 //! times each phase alone, hot, which on a shared machine shows changes of a few per
-//! cent that whole-loop runs hide in their noise.
+//! cent that whole-loop runs hide in their noise. Each kernel path this CPU runs is
+//! forced in turn (a group per path).
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -45,9 +46,17 @@ fn elevator(ticks: usize) -> (Episode, Vec<Occupancy>, Vec<Scans>) {
     (ep, grids, scans)
 }
 
+/// Every phase on every kernel path this CPU runs, each forced in turn.
 fn phases(c: &mut Criterion) {
+    for k in radhar::kernel::available() {
+        radhar::kernel::set_active(k).expect("an available path");
+        phases_on(c, k);
+    }
+}
+
+fn phases_on(c: &mut Criterion, kernel: radhar::kernel::Kernel) {
     let (ep, grids, scans) = elevator(600);
-    let mut g = c.benchmark_group("sim elevator");
+    let mut g = c.benchmark_group(format!("sim elevator/{kernel}"));
 
     // One scan of 682 beams: ray casts, noise, dropout, points.
     let mut scanner: Scanner = ep.scanners()[0].clone();
