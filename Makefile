@@ -98,11 +98,11 @@ peers: ## Install the benchmark's peer (MRPT, Debian's libmrpt-nav-dev) if possi
 	fi
 
 bench: develop peers ## Set everything up, then run the main job (radhar bench: the benchmark of assistance), then bench collision, sim, recognition, tick
-	$(BIN)/radhar bench --out $(BENCH_OUT)
-	$(BIN)/radhar bench collision --out $(BENCH_OUT)
-	$(BIN)/radhar bench sim --out $(BENCH_OUT)
-	$(BIN)/radhar bench recognition --out $(BENCH_OUT)
-	$(BIN)/radhar bench tick --out $(BENCH_OUT)
+	$(BIN)/radhar bench --out $(BENCH_OUT) --force
+	$(BIN)/radhar bench collision --out $(BENCH_OUT) --force
+	$(BIN)/radhar bench sim --out $(BENCH_OUT) --force
+	$(BIN)/radhar bench recognition --out $(BENCH_OUT) --force
+	$(BIN)/radhar bench tick --out $(BENCH_OUT) --force
 
 bench-rust: ## Criterion benchmarks of the core's kernels and of the simulator's phases
 	cargo bench -p radhar --bench collision

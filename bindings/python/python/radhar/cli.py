@@ -41,6 +41,7 @@ import numpy as np
 
 import radhar
 from radhar.io import InputError, load_footprint, read_points_csv
+from radhar.io.outputs import check_file
 from radhar.io.tables import read_paths_csv_lines
 
 __all__ = ["EXIT_FAILURE", "EXIT_INTERRUPTED", "EXIT_USAGE", "main"]
@@ -272,6 +273,8 @@ def _run_episode(args: argparse.Namespace) -> int:
 
     if args.driver not in sim.DRIVER_GROUPS:
         raise UsageError(f"unknown driver {args.driver!r}; choose one of {', '.join(sim.DRIVER_GROUPS)}")
+    if args.log:  # before the episode: a log is never written over by surprise
+        check_file(args.log, force=args.force)
     res = sim.run_episode(args.scenario, driver=args.driver, seed=args.seed, log=args.log)
     if args.json:
         print(json.dumps(res))
@@ -318,6 +321,7 @@ def _learn(args: argparse.Namespace) -> int:
         return 0
     if args.calibration is None or args.out is None:
         raise UsageError("give CALIBRATION.mcap and --out MODEL.json, or --evaluate MODEL.json DRIVE.mcap")
+    check_file(args.out, force=args.force)  # before minutes of fitting, not after
     doc = learn.fit(args.calibration, max_points=args.max_points)
     learn.save_model(doc, args.out)
     diag = doc["diagnostics"]
@@ -482,6 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--driver", default="expert", help="driver group (default expert)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random source (default 0)")
     p.add_argument("--log", metavar="FILE.mcap", help="write the episode log (MCAP)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --log file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=_run_episode, prog=p.prog)
 
@@ -503,6 +508,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("calibration", nargs="?", metavar="CALIBRATION.mcap", help="the calibration drive")
     p.add_argument("--out", metavar="MODEL.json", help="where to write the model")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     p.add_argument("--max-points", type=int, default=600, help="GP training samples (default 600)")
     p.add_argument("--evaluate", nargs=2, metavar=("MODEL.json", "DRIVE.mcap"), help="evaluate a model")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import radhar
+from radhar.io.outputs import check_folder
 
 from . import mrpt
 
@@ -42,6 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Adds the benchmark's options to ``p``."""
     p.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     p.add_argument("--out", type=Path, help="also write collision.json into this folder")
+    p.add_argument("--force", action="store_true", help="overwrite results already in --out")
     p.add_argument("--repeats", type=int, default=300, help="hot queries per scene (default 300)")
     p.add_argument("--cold-repeats", type=int, default=30, help="cache-cold queries per scene (default 30)")
     p.add_argument("--builds", type=int, default=3, help="table builds timed per path set (default 3)")
@@ -492,6 +494,8 @@ def report(res: dict[str, Any]) -> str:
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of ``radhar bench collision``."""
+    if args.out is not None:  # before the work, not after it
+        check_folder(args.out, ("collision.json",), force=args.force)
     res = run(args)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -37,6 +37,7 @@ import numpy as np
 import radhar
 from radhar import recognition, sim
 from radhar.bench.collision import cpu_name
+from radhar.io.outputs import check_folder
 
 DRIVERS = ("expert", "starter", "spastic", "tremor", "no_left_turn")
 #: Driver groups that also get a learned model (the issue's cases).
@@ -50,6 +51,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Adds the benchmark's options to ``p``."""
     p.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     p.add_argument("--out", type=Path, help="also write recognition.json into this folder")
+    p.add_argument("--force", action="store_true", help="overwrite results already in --out")
     p.add_argument("--repeats", type=int, default=2000, help="timed updates (default 2000)")
     p.add_argument("--seeds", type=int, default=2, help="drives per driver and scenario (default 2)")
     p.add_argument("--quick", action="store_true", help="one scenario, two drivers, one seed, no learning")
@@ -206,6 +208,8 @@ def figure(path: Path, *, scenario: str = "doorway", tick: int = 400, ahead: int
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of ``radhar bench recognition``."""
+    if args.out is not None:  # before the work, not after it
+        check_folder(args.out, ("recognition.json", "fig2_plans.png"), force=args.force)
     res = run(args)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)

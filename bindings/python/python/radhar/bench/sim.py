@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from radhar import sim
+from radhar.io.outputs import check_folder
 
 DEFAULT_SCENARIOS = ("elevator", "corridor")
 
@@ -41,6 +42,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Adds the benchmark's options to ``p``."""
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--out", type=Path, help="also write sim.json into this folder")
+    p.add_argument("--force", action="store_true", help="overwrite results already in --out")
     p.add_argument("--scenario", action="append", help="scenario name or file (repeatable)")
     p.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per run (default 60)")
     p.add_argument("--repeats", type=int, default=5, help="runs per scenario (default 5)")
@@ -167,6 +169,8 @@ def report(res: dict[str, Any]) -> str:
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of ``radhar bench sim``."""
+    if args.out is not None:  # before the work, not after it
+        check_folder(args.out, ("sim.json",), force=args.force)
     res = run(args)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)

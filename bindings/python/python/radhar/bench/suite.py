@@ -85,6 +85,7 @@ from typing import Any, Callable
 import numpy as np
 import radhar
 from radhar import sim
+from radhar.io.outputs import check_folder
 
 __all__ = [
     "SUITE_DIR",
@@ -1309,6 +1310,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-report", action="store_true", help="skip report.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print suite.json instead of the tables")
+    p.add_argument("--force", action="store_true", help="overwrite results already in --out")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -1324,6 +1326,9 @@ def main(args: argparse.Namespace) -> int:
         raise SuiteError("--seed-offset: 0 or more")
     t0 = time.perf_counter()
     s = load_suite(args.suite)
+    # The results folder, before the episodes (not after them).
+    names = ["suite.json", "suite.csv", "trajectories.npz"] + ([] if args.no_report else ["report.html"])
+    check_folder(args.out, names, force=args.force)
     if args.seeds is not None:
         s.seeds = list(range(args.seeds))
         s.definition["seeds"] = s.seeds

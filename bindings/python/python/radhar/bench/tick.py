@@ -39,6 +39,7 @@ import radhar
 from radhar import sim
 from radhar.bench.collision import cpu_name
 from radhar.bench.sim import _pin_one_core
+from radhar.io.outputs import check_folder
 
 DEFAULT_SCENARIOS = ("corridor", "elevator")
 #: Target at the 99th percentile [µs].
@@ -49,6 +50,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Adds the benchmark's options to ``p``."""
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--out", type=Path, help="also write tick.json into this folder")
+    p.add_argument("--force", action="store_true", help="overwrite results already in --out")
     p.add_argument("--scenario", action="append", help="scenario name or file (repeatable)")
     p.add_argument("--ticks", type=int, default=5000, help="timed ticks per scenario (default 5000)")
     p.add_argument(
@@ -122,6 +124,8 @@ def report(res: dict[str, Any]) -> str:
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of ``radhar bench tick``."""
+    if args.out is not None:  # before the work, not after it
+        check_folder(args.out, ("tick.json",), force=args.force)
     res = run(args)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
