@@ -12,7 +12,9 @@ Writes into OUT (default ``bench-example``):
 then runs it on two local processes and writes ``suite.json``, ``suite.csv`` and
 ``report.html`` next to them. The same from the command line::
 
-    radhar bench --suite bench-example/my_suite.yaml --out bench-example
+    radhar bench --suite bench-example/my_suite.yaml --out bench-example --force
+
+(``--force``: the script has written its results there already).
 
 Nothing here touches the core: scenarios are YAML files, a driver is a parameter set
 or any class with ``act(record) -> (forward, turn)``, a policy is a name and the
