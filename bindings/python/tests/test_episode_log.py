@@ -452,6 +452,7 @@ def test_summary(tmp_path: Path) -> None:
         },
         "scenario": "corridor",
         "seed": 42,
+        "recovered": None,
     }
     json.dumps(result)  # plain data
 
@@ -714,3 +715,74 @@ def test_write_after_close_and_unwritable_path(tmp_path: Path) -> None:
     with pytest.raises(EpisodeLogError, match="cannot create") as info:
         EpisodeLogWriter(tmp_path / "no" / "such" / "dir.mcap", {})
     assert info.value.errno == errno.ENOENT
+
+
+# --------------------------------------------------------------------------------------
+# Recordings cut short (a writer killed, a power loss)
+
+
+@pytest.fixture(scope="module")
+def long_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real episode's log of several chunks (the corridor, about 6 MB)."""
+    from radhar import sim
+
+    path = tmp_path_factory.mktemp("long") / "corridor.mcap"
+    sim.run_episode("corridor", driver="expert", seed=0, log=path)
+    return path
+
+
+def test_a_cut_recording_gives_its_complete_chunks(
+    long_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    whole = EpisodeLog.open(long_log)
+    assert whole.recovered is None and len(whole.ticks) > 500
+    data = long_log.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.7)])
+    with pytest.raises(EpisodeLogError, match="truncated"):
+        EpisodeLog.open(cut)  # strict by default: nothing is taken for whole that is not
+    got = EpisodeLog.open(cut, recover=True)
+    r = got.recovered
+    assert r is not None and r["bytes"] == cut.stat().st_size and "truncated" in r["reason"]
+    # What is kept is the episode's beginning, exactly as written, and most of what is there.
+    n = len(got.ticks)
+    assert 0.4 * len(whole.ticks) < n < len(whole.ticks)
+    assert got.ticks == whole.ticks[:n] and got.meta == whole.meta
+    assert got.events == [e for e in whole.events if e["t"] <= got.ticks[-1]["t"]]
+    doc = episode_log.summary(cut, recover=True)
+    assert doc["ticks"] == n and doc["recovered"] == r
+    # The command line reads it with a warning, on stderr.
+    from radhar import cli
+
+    assert cli.main(["log", "summary", str(cut), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["ticks"] == n
+    assert "cut recording" in captured.err and str(cut) in captured.err
+    # And learning from it says so.
+    from radhar import learn
+
+    with pytest.warns(UserWarning, match="cut recording"):
+        assert len(learn._open_log(cut).ticks) == n
+
+
+def test_a_damaged_chunk_keeps_the_chunks_before_it(long_log: Path, tmp_path: Path) -> None:
+    whole = EpisodeLog.open(long_log)
+    data = bytearray(long_log.read_bytes())
+    middle = len(data) // 2
+    data[middle : middle + 64] = bytes(64)
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(EpisodeLogError, match="corrupt"):
+        EpisodeLog.open(bad)
+    got = EpisodeLog.open(bad, recover=True)
+    assert got.recovered is not None and "corrupt" in got.recovered["reason"]
+    n = len(got.ticks)
+    assert 0 < n < len(whole.ticks) and got.ticks == whole.ticks[:n]
+
+
+def test_a_recording_cut_in_its_first_chunk_has_nothing_to_recover(long_log: Path, tmp_path: Path) -> None:
+    cut = tmp_path / "early.mcap"
+    cut.write_bytes(long_log.read_bytes()[:4000])
+    with pytest.raises(EpisodeLogError, match="nothing to recover") as info:
+        EpisodeLog.open(cut, recover=True)
+    assert str(info.value).startswith(f"{cut}: ")

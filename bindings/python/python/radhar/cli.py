@@ -294,7 +294,14 @@ def _run_episode(args: argparse.Namespace) -> int:
 def _log_summary(args: argparse.Namespace) -> int:
     from radhar.io.episode_log import summary
 
-    doc = summary(args.log)
+    doc = summary(args.log, recover=True)
+    if doc["recovered"] is not None:  # a recording cut short: say so, then show what it holds
+        r = doc["recovered"]
+        print(
+            f"radhar: warning: {args.log}: a cut recording; {doc['ticks']} ticks recovered from its "
+            f"complete chunks ({r['messages']} messages of a {r['bytes']}-byte file; {r['reason']})",
+            file=sys.stderr,
+        )
     if args.json:
         print(json.dumps(doc))
     else:

@@ -105,9 +105,21 @@ class ModelFileError(OSError):
 
 
 def _open_log(log: Any) -> Any:
+    """The episode log `log` (a path, or one already open). A recording cut short (its
+    writer killed) gives its complete chunks, with a warning that says how much."""
     from radhar.io.episode_log import EpisodeLog
 
-    return log if isinstance(log, EpisodeLog) else EpisodeLog.open(log)
+    if isinstance(log, EpisodeLog):
+        return log
+    opened = EpisodeLog.open(log, recover=True)
+    if opened.recovered is not None:
+        r = opened.recovered
+        warnings.warn(
+            f"{opened.path}: a cut recording; using the {len(opened.ticks)} ticks of its complete "
+            f"chunks ({r['messages']} messages of a {r['bytes']}-byte file; {r['reason']})",
+            stacklevel=3,
+        )
+    return opened
 
 
 def _paths_of(log: Any) -> np.ndarray:

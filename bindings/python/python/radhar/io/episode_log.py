@@ -766,8 +766,12 @@ class _Raw:
         self.data = data
 
 
-def _read_raw(path: str) -> list[_Raw]:
-    """Every message of the file, in file order."""
+def _read_raw(path: str, *, recover: bool = False) -> tuple[list[_Raw], dict[str, Any] | None]:
+    """Every message of the file, in file order, and None; or, with `recover`, of a
+    file cut short or damaged (a writer killed, a power loss), every message of the
+    complete chunks before the cut, and what was recovered: ``{"bytes": the file's
+    size, "messages": messages kept, "reason": why the rest is lost}``. A chunk is
+    checked whole (its CRC) before any of its messages is kept."""
     try:
         with open(path, "rb") as f:
             data = f.read()
@@ -776,10 +780,11 @@ def _read_raw(path: str) -> list[_Raw]:
     if not data.startswith(_MAGIC):
         what = "empty" if not data else "no MCAP magic bytes at the start"
         raise EpisodeLogError(path, f"not an MCAP file ({what})")
+    cut: str | None = None
     if len(data) < 2 * len(_MAGIC) or not data.endswith(_MAGIC):
-        raise EpisodeLogError(
-            path, f"truncated MCAP file ({len(data)} bytes, no footer at the end; was the writer closed?)"
-        )
+        cut = f"truncated MCAP file ({len(data)} bytes, no footer at the end; was the writer closed?)"
+        if not recover:
+            raise EpisodeLogError(path, cut)
     channels: dict[int, Channel] = {}
     messages: list[_Raw] = []
     footer = False
@@ -800,14 +805,22 @@ def _read_raw(path: str) -> list[_Raw]:
                 pass
     except (McapError, ValueError, struct.error, EOFError, MemoryError) as e:
         detail = str(e) or type(e).__name__
-        raise EpisodeLogError(path, f"corrupt or truncated MCAP file: {detail}") from e
+        if not recover:
+            raise EpisodeLogError(path, f"corrupt or truncated MCAP file: {detail}") from e
+        cut = cut or f"corrupt or truncated MCAP file: {detail}"
     except EpisodeLogError:
         raise
     except Exception as e:  # e.g. a zstd error in a damaged chunk
-        raise EpisodeLogError(path, f"corrupt MCAP file: {type(e).__name__}: {e}") from e
-    if not footer:
-        raise EpisodeLogError(path, "truncated MCAP file: no footer record")
-    return messages
+        if not recover:
+            raise EpisodeLogError(path, f"corrupt MCAP file: {type(e).__name__}: {e}") from e
+        cut = cut or f"corrupt MCAP file: {type(e).__name__}: {e}"
+    if not footer and cut is None:
+        cut = "truncated MCAP file: no footer record"
+        if not recover:
+            raise EpisodeLogError(path, cut)
+    if cut is None:
+        return messages, None
+    return messages, {"bytes": len(data), "messages": len(messages), "reason": cut}
 
 
 def _reject_constant(name: str) -> Any:
@@ -820,7 +833,9 @@ class EpisodeLog:
     Attributes: ``path`` (str), ``meta`` (dict), ``ticks`` (list of tick dicts in time
     order), ``events`` (list of event dicts in time order) and ``topics`` (message count
     of every topic in the file, Foxglove views included). The dicts are the normalised
-    records that were written (see the module doc).
+    records that were written (see the module doc). ``recovered`` is None for a whole
+    file; for a cut one opened with ``recover=True``, what was kept and why the rest
+    was lost (see :meth:`open`).
     """
 
     def __init__(
@@ -830,23 +845,36 @@ class EpisodeLog:
         ticks: list[dict[str, Any]],
         events: list[dict[str, Any]],
         topics: dict[str, int] | None = None,
+        recovered: dict[str, Any] | None = None,
     ) -> None:
         self.path = os.fspath(path)
         self.meta = meta
         self.ticks = ticks
         self.events = events
         self.topics = dict(topics) if topics is not None else {}
+        self.recovered = recovered
 
     @staticmethod
-    def open(path: PathLike) -> EpisodeLog:
+    def open(path: PathLike, *, recover: bool = False) -> EpisodeLog:
         """Reads and checks the whole file.
 
-        :raises EpisodeLogError: the file cannot be read, is not MCAP, is truncated, has no
-            (or more than one) meta message, or holds a message that is not JSON or not a
-            valid record (the message names topic, index and field).
+        With `recover`, a file cut short or damaged (its writer killed, a power loss)
+        gives the ticks and events of its complete chunks before the cut (the writer
+        closes a chunk about every megabyte, a few seconds of driving), and
+        ``recovered`` says how many messages were kept, of a file of how many bytes,
+        and why the rest was lost (``{"bytes", "messages", "reason"}``).
+
+        :raises EpisodeLogError: the file cannot be read, is not MCAP, is truncated (or,
+            with `recover`, cut before its first complete chunk), has no (or more than
+            one) meta message, or holds a message that is not JSON or not a valid
+            record (the message names topic, index and field).
         """
         name = os.fspath(path)
-        raw = _read_raw(name)
+        raw, recovered = _read_raw(name, recover=recover)
+        if recovered is not None and not raw:
+            raise EpisodeLogError(
+                name, f"nothing to recover: cut before its first complete chunk ({recovered['reason']})"
+            )
         by_topic: dict[str, list[_Raw]] = {TOPIC_META: [], TOPIC_TICK: [], TOPIC_EVENT: []}
         topics: Counter[str] = Counter()
         for message in raw:
@@ -874,7 +902,9 @@ class EpisodeLog:
         ]
         ticks.sort(key=lambda pair: pair[0])
         events.sort(key=lambda pair: pair[0])
-        return EpisodeLog(name, meta, [t for _, t in ticks], [e for _, e in events], dict(topics))
+        return EpisodeLog(
+            name, meta, [t for _, t in ticks], [e for _, e in events], dict(topics), recovered=recovered
+        )
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The ticks' fixed-size fields as numpy arrays, one row per tick.
@@ -974,16 +1004,18 @@ def _paced(ticks: list[dict[str, Any]], speed: float | None) -> Iterator[dict[st
         yield tick
 
 
-def summary(path: PathLike) -> dict[str, Any]:
+def summary(path: PathLike, *, recover: bool = False) -> dict[str, Any]:
     """A short description of an episode log, for listings and the CLI.
 
     :returns: ``{"file", "ticks", "duration_s", "events": {kind: count}, "topics":
-        {topic: count}, "scenario", "seed"}``; ``duration_s`` is the last tick's ``t``
-        minus the first's (0.0 with fewer than two ticks); ``scenario`` and ``seed`` come
-        from the meta, None when it has none.
+        {topic: count}, "scenario", "seed", "recovered"}``; ``duration_s`` is the last
+        tick's ``t`` minus the first's (0.0 with fewer than two ticks); ``scenario`` and
+        ``seed`` come from the meta, None when it has none; ``recovered`` is None for a
+        whole file, else what a cut file gave with `recover` (see
+        :meth:`EpisodeLog.open`).
     :raises EpisodeLogError: as :meth:`EpisodeLog.open`.
     """
-    log = EpisodeLog.open(path)
+    log = EpisodeLog.open(path, recover=recover)
     duration = log.ticks[-1]["t"] - log.ticks[0]["t"] if log.ticks else 0.0
     return {
         "file": log.path,
@@ -993,4 +1025,5 @@ def summary(path: PathLike) -> dict[str, Any]:
         "topics": dict(sorted(log.topics.items())),
         "scenario": log.meta.get("scenario"),
         "seed": log.meta.get("seed"),
+        "recovered": log.recovered,
     }
