@@ -440,45 +440,19 @@ unsafe fn static_kernel_avx2(layer: &Layer, cells: &[u32], blocks: &mut [Block],
 unsafe fn avx2_kernel<const PREFETCH: bool>(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
     use std::arch::x86_64::*;
     let t = blocks.as_mut_ptr() as *mut i16;
-    let data = layer.data.as_ptr();
-    let offsets = layer.offsets.as_ptr();
-    let n = cells.len();
+    let (data, offsets) = (layer.data.as_ptr(), layer.offsets.as_ptr());
     let absent = _mm256_set1_epi16(ABSENT as i16);
-    // SAFETY (whole loop): as the AVX-512 kernel's. Every cell of `cells` is on the
-    // grid, so `offsets[c + 1]` exists; a record, its headers and windows lie inside
-    // `data`, padded so that the 8-byte header load never leaves it; every window's
-    // block of 32 paths (64 bytes, aligned) lies inside `blocks`.
+    // SAFETY (whole loop): as `Record::at`'s; every window's block of 32 paths (64
+    // bytes, aligned) lies inside `blocks`.
     unsafe {
-        for i in 0..n {
-            if PREFETCH && i + PREFETCH_OFFSETS < n {
-                let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
-                _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
-            }
-            if PREFETCH && i + PREFETCH_RECORDS < n {
-                let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
-                let rec = data.add(*offsets.add(c) as usize) as *const i8;
-                _mm_prefetch::<_MM_HINT_T0>(rec);
-                _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
-            }
-            let c = *cells.get_unchecked(i) as usize;
-            let (a, b) = (*offsets.add(c) as usize, *offsets.add(c + 1) as usize);
-            if a == b {
+        for i in 0..cells.len() {
+            let Some(r) = Record::at::<PREFETCH>(data, offsets, cells, i) else {
                 continue;
-            }
-            debug_assert!(b - a >= 6);
-            let rec = data.add(a);
-            // [base: u16][windows: u16][wide: u16], little-endian, in one load.
-            let head = u64::from_le((rec as *const u64).read_unaligned());
-            let base = _mm256_set1_epi16(head as u16 as i16);
-            let nwin = (head >> 16) as u16 as usize;
-            let nwide = (head >> 32) as u16 as usize;
-            let hdr = rec.add(6);
-            let wide = hdr.add(2 * nwin);
-            let wins = wide.add(4 * nwide);
-            for w in 0..nwin {
-                let first = u16::from_le((hdr.add(2 * w) as *const u16).read_unaligned());
-                let dst = t.add(first as usize) as *mut __m256i;
-                let d8 = _mm256_loadu_si256(wins.add(WINDOW * w) as *const __m256i);
+            };
+            let base = _mm256_set1_epi16(r.base);
+            for w in 0..r.windows {
+                let dst = t.add(r.first(w)) as *mut __m256i;
+                let d8 = _mm256_loadu_si256(r.window(w) as *const __m256i);
                 // A macro, not a closure: a closure need not inherit AVX2.
                 macro_rules! fold {
                     ($dst:expr, $bytes:expr) => {{
@@ -493,8 +467,113 @@ unsafe fn avx2_kernel<const PREFETCH: bool>(layer: &Layer, cells: &[u32], blocks
                 fold!(dst, _mm256_castsi256_si128(d8));
                 fold!(dst.add(1), _mm256_extracti128_si256::<1>(d8));
             }
-            for e in 0..nwide {
-                let q = u32::from_le((wide.add(4 * e) as *const u32).read_unaligned());
+            r.fold_wide(t);
+        }
+    }
+}
+
+/// One occupied cell's record as the intrinsic kernels read it, unchecked:
+/// `[base: u16][windows: u16][wide: u16]`, the windows' first paths (u16 each), the
+/// wide entries ((path: u16, step: i16) each), then the windows (`WINDOW` bytes each).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Record {
+    /// The step the window bytes count from.
+    base: i16,
+    windows: usize,
+    wides: usize,
+    /// The windows' first paths.
+    firsts: *const u8,
+    wide: *const u8,
+    bytes: *const u8,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Record {
+    /// The record of cell `cells[i]`, None when the cell has none; with `PREFETCH`,
+    /// first fetches the offsets and the records of cells some way ahead (sparse
+    /// cells, whose misses then overlap).
+    ///
+    /// # Safety
+    /// `data` and `offsets` are a sound layer's (built, or loaded and validated), and
+    /// every cell of `cells` is on its grid: `offsets[c + 1]` exists, and a record,
+    /// its headers and windows lie inside `data`, which is padded so that the 8-byte
+    /// header load never leaves it.
+    #[inline(always)]
+    unsafe fn at<const PREFETCH: bool>(
+        data: *const u8,
+        offsets: *const u32,
+        cells: &[u32],
+        i: usize,
+    ) -> Option<Self> {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let n = cells.len();
+        // SAFETY: as this function's; prefetches never fault.
+        unsafe {
+            if PREFETCH && i + PREFETCH_OFFSETS < n {
+                let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
+                _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
+            }
+            if PREFETCH && i + PREFETCH_RECORDS < n {
+                let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
+                let rec = data.add(*offsets.add(c) as usize) as *const i8;
+                _mm_prefetch::<_MM_HINT_T0>(rec);
+                _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
+            }
+            let c = *cells.get_unchecked(i) as usize;
+            let (a, b) = (*offsets.add(c) as usize, *offsets.add(c + 1) as usize);
+            if a == b {
+                return None;
+            }
+            debug_assert!(b - a >= 6);
+            let rec = data.add(a);
+            // The three u16 of the head, little-endian, in one load.
+            let head = u64::from_le((rec as *const u64).read_unaligned());
+            let (windows, wides) = ((head >> 16) as u16 as usize, (head >> 32) as u16 as usize);
+            let firsts = rec.add(6);
+            let wide = firsts.add(2 * windows);
+            Some(Self {
+                base: head as u16 as i16,
+                windows,
+                wides,
+                firsts,
+                wide,
+                bytes: wide.add(4 * wides),
+            })
+        }
+    }
+
+    /// The first path of window `w` (< `windows`), a multiple of `WINDOW`.
+    ///
+    /// # Safety
+    /// As [`Record::at`]'s.
+    #[inline(always)]
+    unsafe fn first(&self, w: usize) -> usize {
+        // SAFETY: as this function's.
+        unsafe { u16::from_le((self.firsts.add(2 * w) as *const u16).read_unaligned()) as usize }
+    }
+
+    /// Window `w`'s `WINDOW` bytes.
+    ///
+    /// # Safety
+    /// As [`Record::at`]'s.
+    #[inline(always)]
+    unsafe fn window(&self, w: usize) -> *const u8 {
+        // SAFETY: as this function's.
+        unsafe { self.bytes.add(WINDOW * w) }
+    }
+
+    /// Folds the wide entries (paths whose step does not fit a window byte) into the
+    /// steps `t`.
+    ///
+    /// # Safety
+    /// As [`Record::at`]'s; `t` holds every path's step.
+    #[inline(always)]
+    unsafe fn fold_wide(&self, t: *mut i16) {
+        for e in 0..self.wides {
+            // SAFETY: as this function's.
+            unsafe {
+                let q = u32::from_le((self.wide.add(4 * e) as *const u32).read_unaligned());
                 let d = t.add(q as u16 as usize);
                 *d = (*d).min((q >> 16) as u16 as i16);
             }
@@ -561,7 +640,7 @@ fn static_kernel_generic(
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{Block, Layer, PREFETCH_OFFSETS, PREFETCH_RECORDS, WINDOW};
+    use super::{Block, Layer, Record};
     use std::arch::x86_64::*;
 
     /// The static kernel with one 32-lane operation per window: the window's bytes
@@ -592,49 +671,22 @@ mod avx512 {
     #[target_feature(enable = "avx512f,avx512bw,avx512vl,popcnt")]
     unsafe fn kernel<const PREFETCH: bool>(layer: &Layer, cells: &[u32], blocks: &mut [Block]) {
         let t = blocks.as_mut_ptr() as *mut i16;
-        let data = layer.data.as_ptr();
-        let offsets = layer.offsets.as_ptr();
-        let n = cells.len();
+        let (data, offsets) = (layer.data.as_ptr(), layer.offsets.as_ptr());
         let absent = _mm256_set1_epi8(-1);
-        // SAFETY (whole loop): every cell of `cells` is on the grid (the occupancy's
-        // spec is the table's), so `offsets[c + 1]` exists. A record, its headers and
-        // windows lie inside `data`, which is padded by `PAD` zero bytes, so that the
-        // 8-byte header load never leaves it. Every window's block of 32 paths lies
+        // SAFETY (whole loop): as `Record::at`'s. Every window's block of 32 paths lies
         // inside `blocks` (the layer's soundness, checked at build or load); its
         // whole store rewrites the lanes outside the mask with their own values.
         unsafe {
-            for i in 0..n {
-                if PREFETCH && i + PREFETCH_OFFSETS < n {
-                    let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
-                    _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
-                }
-                if PREFETCH && i + PREFETCH_RECORDS < n {
-                    let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
-                    let rec = data.add(*offsets.add(c) as usize) as *const i8;
-                    _mm_prefetch::<_MM_HINT_T0>(rec);
-                    _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
-                }
-                let c = *cells.get_unchecked(i) as usize;
-                let (a, b) = (*offsets.add(c) as usize, *offsets.add(c + 1) as usize);
-                if a == b {
+            for i in 0..cells.len() {
+                let Some(r) = Record::at::<PREFETCH>(data, offsets, cells, i) else {
                     continue;
-                }
-                debug_assert!(b - a >= 6);
-                let rec = data.add(a);
-                // [base: u16][windows: u16][wide: u16], little-endian, in one load.
-                let head = u64::from_le((rec as *const u64).read_unaligned());
-                let base = _mm512_set1_epi16(head as u16 as i16);
-                let nwin = (head >> 16) as u16 as usize;
-                let nwide = (head >> 32) as u16 as usize;
-                let hdr = rec.add(6);
-                let wide = hdr.add(2 * nwin);
-                let wins = wide.add(4 * nwide);
-                for w in 0..nwin {
-                    let first = u16::from_le((hdr.add(2 * w) as *const u16).read_unaligned());
+                };
+                let base = _mm512_set1_epi16(r.base);
+                for w in 0..r.windows {
                     // A whole aligned block of 32 paths.
-                    let dst = t.add(first as usize) as *mut __m512i;
+                    let dst = t.add(r.first(w)) as *mut __m512i;
                     let cur = _mm512_load_si512(dst);
-                    let d8 = _mm256_loadu_si256(wins.add(WINDOW * w) as *const __m256i);
+                    let d8 = _mm256_loadu_si256(r.window(w) as *const __m256i);
                     let k = _mm256_cmpneq_epi8_mask(d8, absent);
                     let val = _mm512_add_epi16(_mm512_cvtepu8_epi16(d8), base);
                     let mut v = _mm512_mask_min_epi16(cur, k, cur, val);
@@ -647,11 +699,7 @@ mod avx512 {
                         options(pure, nomem, nostack, preserves_flags));
                     _mm512_store_si512(dst, v);
                 }
-                for e in 0..nwide {
-                    let q = u32::from_le((wide.add(4 * e) as *const u32).read_unaligned());
-                    let d = t.add(q as u16 as usize);
-                    *d = (*d).min((q >> 16) as u16 as i16);
-                }
+                r.fold_wide(t);
             }
         }
     }
