@@ -74,6 +74,12 @@ pub fn cache_eviction_bytes() -> usize {
     eviction_bytes()
 }
 
+/// The timers' `repeats` (≥ 0), or a `QueryError` naming it.
+fn repeat_count(repeats: i64) -> PyResult<usize> {
+    usize::try_from(repeats)
+        .map_err(|_| errors::err::<QueryError>(format!("repeats = {repeats} must be ≥ 0")))
+}
+
 /// Wall time of each of `repeats` queries [µs], float64, measured with a monotonic
 /// clock around the core query alone (no Python, no argument conversion), on the
 /// occupied `cells` (uint32 indices) with footprint `footprint`.
@@ -101,14 +107,7 @@ pub fn time_queries<'py>(
         Some(k) => kernel_arg(k)?,
         None => radhar::kernel::active(),
     };
-    let fp = usize::try_from(footprint)
-        .ok()
-        .filter(|&f| f < t.footprints().len())
-        .ok_or_else(|| {
-            errors::err::<QueryError>(format!("footprint {footprint} is not in the table"))
-        })?;
-    let repeats = usize::try_from(repeats)
-        .map_err(|_| errors::err::<QueryError>(format!("repeats = {repeats} must be ≥ 0")))?;
+    let (fp, repeats) = (table.footprint_index(footprint)?, repeat_count(repeats)?);
     let evict_len = match evict_bytes {
         None => eviction_bytes(),
         Some(b) => usize::try_from(b)
@@ -180,14 +179,7 @@ pub fn time_plain_queries<'py>(
     repeats: i64,
 ) -> PyResult<(Bound<'py, PyArray1<f64>>, bool)> {
     let t: &CollisionTable = &table.table;
-    let fp = usize::try_from(footprint)
-        .ok()
-        .filter(|&f| f < t.footprints().len())
-        .ok_or_else(|| {
-            errors::err::<QueryError>(format!("footprint {footprint} is not in the table"))
-        })?;
-    let repeats = usize::try_from(repeats)
-        .map_err(|_| errors::err::<QueryError>(format!("repeats = {repeats} must be ≥ 0")))?;
+    let (fp, repeats) = (table.footprint_index(footprint)?, repeat_count(repeats)?);
     let mut buf = Vec::new();
     let occ = with_cells(cells, "cells", grid_err, &mut buf, |c| {
         Occupancy::from_cells(t.spec(), c)

@@ -136,7 +136,8 @@ impl PyCollisionTable {
         }
     }
 
-    fn footprint_index(&self, footprint: i64) -> PyResult<usize> {
+    /// `footprint` as an index of the table's footprints, or a `QueryError` naming it.
+    pub(crate) fn footprint_index(&self, footprint: i64) -> PyResult<usize> {
         let count = self.table.footprints().len();
         usize::try_from(footprint)
             .ok()
