@@ -424,7 +424,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(title="commands", metavar="COMMAND")
     parser.set_defaults(
         handler=_missing_command(
-            parser, ["collide", "map", "scenario", "run", "log", "learn", "bench", "sim"]
+            parser, ["collide", "map", "scenario", "run", "log", "learn", "bench", "sim", "ros"]
         )
     )
 
@@ -540,6 +540,10 @@ def build_parser() -> argparse.ArgumentParser:
     from radhar import web
 
     web.add_cli(commands)
+    # radhar ros ...: the ROS 2 node and chair (rclpy is imported when one runs).
+    from radhar.ros import cli as ros_cli
+
+    ros_cli.add_cli(commands)
     return parser
 
 
