@@ -6,6 +6,7 @@ Every wait has a timeout; every process is killed at the end of its test."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -14,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="ROS 2 Jazzy's Python packages: pip install 'radhar[ros]'")
@@ -190,3 +192,186 @@ def test_elevator_through_two_processes_gets_in_with_the_pipelines_commands(
     assert all(c in published or c == (0.0, 0.0) for c in executed)
     moving = [c for c in executed if c != (0.0, 0.0)]
     assert len(moving) > 0.5 * len(executed)
+
+
+# ------------------------------------------------------------------------- safe state
+
+
+class FakeChair:
+    """A chair played by the test: one scanner on ``scan`` (frame ``base_link``, a wall
+    3 m ahead), odometry and a joystick at 50 Hz; it collects the node's ``cmd_vel``
+    (TwistStamped) with the time each arrived, and its diagnostics."""
+
+    def __init__(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import TwistStamped
+        from nav_msgs.msg import Odometry
+        from sensor_msgs.msg import Joy, LaserScan
+
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=DOMAIN)
+        self.node = rclpy.create_node("fake_chair", context=self.ctx)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.LaserScan, self.Odometry, self.Joy = LaserScan, Odometry, Joy
+        self.pub_scan = self.node.create_publisher(LaserScan, "scan", 10)
+        self.pub_odom = self.node.create_publisher(Odometry, "odom", 10)
+        self.pub_joy = self.node.create_publisher(Joy, "joy", 10)
+        self.commands: list[tuple[float, float, float]] = []  # (arrival [s], v, omega)
+        self.diagnostics: list[Any] = []
+        self.node.create_subscription(
+            TwistStamped,
+            "cmd_vel",
+            lambda m: self.commands.append((time.monotonic(), m.twist.linear.x, m.twist.angular.z)),
+            100,
+        )
+        self.node.create_subscription(
+            DiagnosticArray, "/diagnostics", lambda m: self.diagnostics.extend(m.status), 100
+        )
+        self.t = 0.0
+
+    def wait_for_node(self, timeout: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout
+        while self.node.count_subscribers("/scan") == 0 or self.node.count_publishers("/cmd_vel") == 0:
+            assert time.monotonic() < deadline, "the node did not come up"
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def scan(self, t: float, nan_at: int | None = None) -> Any:
+        m = self.LaserScan()
+        sec = math.floor(t)
+        m.header.stamp.sec, m.header.stamp.nanosec = sec, round((t - sec) * 1e9)
+        m.header.frame_id = "base_link"
+        m.angle_min, m.angle_increment = -2.0943951, 0.0061482
+        m.angle_max = m.angle_min + 681 * m.angle_increment
+        m.range_min, m.range_max = 0.02, 5.6
+        a = m.angle_min + m.angle_increment * np.arange(682)
+        ranges = np.where(np.abs(np.cos(a)) > 1e-3, 3.0 / np.maximum(np.cos(a), 1e-3), np.inf)
+        ranges = np.where((ranges > 0) & (ranges < 5.6), ranges, np.inf).astype(np.float32)
+        if nan_at is not None:
+            ranges[nan_at] = np.nan
+        m.ranges = ranges.tolist()
+        return m
+
+    def drive(
+        self,
+        seconds: float,
+        *,
+        scans: bool = True,
+        joystick: tuple[float, float] = (0.5, 0.0),
+        nan_at: float | None = None,
+    ) -> float:
+        """Publishes for `seconds` at 50 Hz (scans only with `scans`; a NaN range in the
+        scan nearest `nan_at` [s]); returns the steady time of the last scan published."""
+        last_scan = -1.0
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.t += 0.02
+            sec = math.floor(self.t)
+            odom = self.Odometry()
+            odom.header.stamp.sec, odom.header.stamp.nanosec = sec, round((self.t - sec) * 1e9)
+            odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
+            odom.pose.pose.orientation.w = 1.0
+            self.pub_odom.publish(odom)
+            joy = self.Joy()
+            joy.header.stamp = odom.header.stamp
+            joy.axes = [joystick[1], joystick[0]]
+            self.pub_joy.publish(joy)
+            if scans:
+                bad = nan_at is not None and abs(self.t - nan_at) < 0.01
+                self.pub_scan.publish(self.scan(self.t, nan_at=100 if bad else None))
+                last_scan = time.monotonic()
+            tick_end = time.monotonic() + 0.02
+            while (left := tick_end - time.monotonic()) > 0:
+                self.executor.spin_once(timeout_sec=left)
+        return last_scan
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def chair() -> Iterator[FakeChair]:
+    c = FakeChair()
+    try:
+        yield c
+    finally:
+        c.close()
+
+
+def _node(procs: Processes, *params: str) -> subprocess.Popen[str]:
+    args = [x for p in params for x in ("-p", p)]
+    node = procs.start("ros", "assist", "--ros-args", "-p", "cmd_vel_stamped:=true", *args)
+    procs.wait_ready(node)
+    return node
+
+
+# The node's watchdog runs at 50 Hz: one decision period.
+PERIOD = 0.02
+# Transport and scheduling on a loaded machine (DDS both ways, the watchdog's phase
+# against the timeout): what the bounds below allow beyond the node's own timing.
+SLACK = 0.05
+
+
+def test_stale_scans_give_a_zero_command_within_the_timeout_and_one_period(
+    procs: Processes, chair: FakeChair
+) -> None:
+    # A ramp steeper than one period: the first command after the timeout is zero.
+    _node(procs, "brake_decel:=100.0", "brake_turn_decel:=100.0")
+    chair.wait_for_node()
+    last_scan = chair.drive(1.0)
+    before = [c for c in chair.commands if c[1] > 0]
+    assert before and abs(before[-1][1] - 0.5) < 1e-9, chair.commands[-5:]  # half ahead, a free wall 3 m off
+    chair.drive(0.8, scans=False)  # odometry and joystick go on
+    zero = [t for t, v, w in chair.commands if t > last_scan and v == 0.0 and w == 0.0]
+    assert zero, chair.commands[-5:]
+    # From the last scan's publication to the zero command's arrival.
+    assert zero[0] - last_scan <= 0.3 + PERIOD + SLACK, zero[0] - last_scan
+    assert zero[0] - last_scan >= 0.3 - PERIOD, zero[0] - last_scan  # not braking on fresh data
+    after = [(v, w) for t, v, w in chair.commands if t >= zero[0]]
+    assert all(c == (0.0, 0.0) for c in after)
+    errors = [d for d in chair.diagnostics if d.level == b"\x02"]
+    assert any("no scan on scan" in d.message for d in errors), [d.message for d in chair.diagnostics]
+
+
+def test_stale_scans_brake_along_the_ramp(procs: Processes, chair: FakeChair) -> None:
+    _node(procs)  # the default ramp: 1.2 m/s^2
+    chair.wait_for_node()
+    chair.drive(1.0)
+    chair.drive(1.2, scans=False)
+    stop = max(t for t, v, _ in chair.commands if v == 0.5)
+    ramp = [(t, v) for t, v, _ in chair.commands if t > stop]
+    speeds = [v for _, v in ramp]
+    assert speeds == sorted(speeds, reverse=True), speeds  # never speeds up again
+    assert 0.0 < speeds[0] < 0.5  # a ramp, not a jump
+    zero = next(t for t, v in ramp if v == 0.0)
+    # From 0.5 m/s at 1.2 m/s^2: 0.42 s after the timeout (one period earlier: each
+    # command is the ramp's value a period on).
+    assert zero - stop <= 0.3 + 0.5 / 1.2 + SLACK, zero - stop
+    assert zero - stop >= 0.3 + 0.5 / 1.2 - 2 * PERIOD - SLACK, zero - stop
+    # Each command lies on the ramp from 0.5 m/s (within the watchdog's timing).
+    start = stop + 0.3 - PERIOD
+    for t, v in ramp:
+        assert v <= max(0.0, 0.5 - 1.2 * (t - start - SLACK)) + 1e-9, (t - stop, v)
+
+
+def test_a_nan_scan_is_dropped_counted_and_never_acted_on(
+    procs: Processes, chair: FakeChair, tmp_path: Path
+) -> None:
+    record = tmp_path / "decisions.jsonl"
+    node = _node(procs, f"record:={record}", "diagnostics_rate:=20.0")
+    chair.wait_for_node()
+    chair.drive(1.0, nan_at=0.5)
+    procs.stop(node)  # closes the record
+    decisions = [json.loads(line) for line in record.read_text().splitlines()]
+    used = {tuple(d["scans"][0]) for d in decisions if d["kind"] == "assist"}
+    assert (0, 500_000_000) not in used  # the NaN scan's stamp
+    assert (0, 480_000_000) in used and (0, 520_000_000) in used  # its neighbours
+    dropped = [
+        {kv.key: kv.value for kv in d.values}
+        for d in chair.diagnostics
+        if any(kv.key == "dropped" for kv in d.values)
+    ]
+    assert dropped and dropped[-1]["dropped.nan_range"] == "1", dropped[-1:]
+    assert dropped[-1]["dropped"] == "1"
