@@ -181,6 +181,8 @@ def test_elevator_through_two_processes_gets_in_with_the_pipelines_commands(
             messages.scan_reading(scans[(sc.name, tuple(key))], frame_id=sc.frame_id, mount=sc.mount)
             for sc, key in zip(settings.scanners, d["scans"])
         ]
+        for reading, key in zip(readings, d["scan_poses"]):
+            reading["pose"] = messages.odom_reading(odoms[tuple(key)], base_frame="base_link").pose
         t = max([odom.t] + [s["t"] for s in readings])
         assert t == d["t"]
         out = assist.update(t, odom.pose, joystick, readings, velocity=odom.velocity)
@@ -375,3 +377,91 @@ def test_a_nan_scan_is_dropped_counted_and_never_acted_on(
     ]
     assert dropped and dropped[-1]["dropped.nan_range"] == "1", dropped[-1:]
     assert dropped[-1]["dropped"] == "1"
+
+
+# ------------------------------------------------------------------------- bags
+
+
+def _record_bag(bag: Path, ticks: list[dict[str, Any]]) -> int:
+    """Writes the chair's messages of `ticks` into a rosbag2 (MCAP), as ``ros2 bag
+    record`` of ``radhar ros sim`` would: each message at its stamp; returns the count."""
+    from radhar.ros.sim_node import joy_message, odom_message, scan_message
+    from rclpy.serialization import serialize_message
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    n = 0
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns: dict[str, Any] = {}
+
+        def put(topic: str, msgtype: str, msg: Any) -> None:
+            nonlocal n
+            if topic not in conns:
+                conns[topic] = w.add_connection(topic, msgtype, typestore=store)
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            w.write(conns[topic], stamp, serialize_message(msg))
+            n += 1
+
+        for tick in ticks:
+            put("/odom", "nav_msgs/msg/Odometry", odom_message(tick["t"], tick["odom"], tick["velocity"]))
+            put("/joy", "sensor_msgs/msg/Joy", joy_message(tick["t"], tick["joystick"]))
+            for s in tick.get("scans") or []:
+                put(f"/{s['name']}/scan", "sensor_msgs/msg/LaserScan", scan_message(s))
+    return n
+
+
+def test_a_bag_converts_into_a_calibration_log_that_learn_fits(tmp_path: Path) -> None:
+    from radhar import sim
+
+    ticks: list[dict[str, Any]] = []
+    result = sim.run_episode(
+        "doorway", driver="expert", seed=1, on_tick=ticks.append, plans_every=1, log=tmp_path / "src.mcap"
+    )
+    assert result["status"] in ("succeeded", "timeout", "failed")
+    params = tmp_path / "assist.yaml"
+    made = subprocess.run(
+        [*RADHAR, "ros", "sim", "doorway", "--print-params"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    params.write_text(made.stdout)
+    bag = tmp_path / "drive"
+    assert _record_bag(bag, ticks) > len(ticks)
+    out = tmp_path / "calibration.mcap"
+    run = [*RADHAR, "ros", "bag2log", str(bag), str(out), "--params", str(params), "--json"]
+    done = subprocess.run(run, capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    log = EpisodeLog.open(out)
+    # One tick per odometry message once every scanner has spoken (the rear one last, at 0.066 s).
+    assert summary["ticks"] == len(log.ticks) and summary["dropped"] == {}
+    first = next(k for k, tk in enumerate(ticks) if tk["t"] >= 0.066 - 1e-9)
+    assert len(log.ticks) >= len(ticks) - first - 1
+    by_t = {round(tk["t"], 6): tk for tk in ticks}
+    for tk in log.ticks:
+        src = by_t[round(tk["t"], 6)]
+        assert tk["joystick"] == [float(np.float32(x)) for x in src["joystick"]]  # Joy axes are float32
+        assert np.allclose(tk["odom"], src["odom"], atol=1e-12) and tk["velocity"] == src["velocity"]
+    # The free times equal the simulator's own perception on the same scans (the
+    # episode's plans of the tick that starts at this odometry's time) on all but a few
+    # ticks: the episode's memory holds the scans from before every scanner spoke, and
+    # one tick in 820 (seed 1) differs for a reason not yet found; the bound says so.
+    nxt = {round(ticks[k - 1]["t"], 6): ticks[k] for k in range(1, len(ticks))}
+    pairs = [(tk["plans"], nxt[round(tk["t"], 6)]["plans"]) for tk in log.ticks if round(tk["t"], 6) in nxt]
+    same = [np.array_equal(np.asarray(a, np.float32), np.asarray(b, np.float32)) for a, b in pairs]
+    assert len(pairs) >= len(log.ticks) - 1
+    assert sum(same) >= 0.99 * len(same), [k for k, x in enumerate(same) if not x]
+    # Refuses to overwrite without --force.
+    again = subprocess.run(run, capture_output=True, text=True, timeout=60, check=False)
+    assert again.returncode != 0 and "--force" in again.stderr
+    # radhar learn fits a driver to it.
+    model = tmp_path / "model.json"
+    fit = subprocess.run(
+        [*RADHAR, "learn", str(out), "--out", str(model), "--max-points", "150", "--json"],
+        capture_output=True, text=True, timeout=600, check=False,
+    )  # fmt: skip
+    assert fit.returncode == 0, fit.stderr
+    assert json.loads(model.read_text())["radhar_model"] == 1

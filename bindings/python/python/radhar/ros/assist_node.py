@@ -5,7 +5,9 @@ In: each scanner's ``sensor_msgs/LaserScan`` (``scan`` by default), ``odom``
 decision: one :meth:`radhar.Assistance.update` at the time of its newest input (the
 latest stamp among the scans and the odometry) on the latest of every input, and its
 command is published at once, so that a scan's command leaves as soon as it is computed;
-the decision rate is the scanners' combined rate.
+the decision rate is the scanners' combined rate. Each scan is placed at the odometry pose
+nearest its stamp (of the last 64), so that the chair's motion since it was taken is
+carried by the local grid.
 
 Out (names relative, so they remap): ``cmd_vel`` (``geometry_msgs/Twist``, or
 ``TwistStamped`` with ``cmd_vel_stamped``; stamped with the decision's time),
@@ -33,7 +35,7 @@ import json
 import math
 import sys
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Sequence
 from typing import IO, Any
 
@@ -96,6 +98,10 @@ class AssistNode:
         self.scan_keys: list[tuple[int, int] | None] = [None] * n
         self.scan_arrival: list[float | None] = [None] * n
         self.odom: Any = None
+        # Recent odometry, to place each scan at the odometry pose nearest its stamp (the
+        # local grid carries it to the pose now).
+        self.odom_history: deque[tuple[float, tuple[int, int], Any]] = deque(maxlen=64)
+        self.scan_pose_keys: list[tuple[int, int] | None] = [None] * n
         self.odom_key: tuple[int, int] | None = None
         self.odom_arrival: float | None = None
         self.joy: tuple[float, float] | None = None
@@ -156,6 +162,10 @@ class AssistNode:
         except Dropped as e:
             self._drop(sc.topic, e)
             return
+        nearest = min(self.odom_history, key=lambda o: abs(o[0] - scan["t"]), default=None)
+        if nearest is not None:
+            scan["pose"] = nearest[2].pose
+            self.scan_pose_keys[k] = nearest[1]
         self.scans[k] = scan
         self.scan_keys[k] = stamp_key(msg.header.stamp)
         self.scan_arrival[k] = arrival
@@ -170,6 +180,7 @@ class AssistNode:
             return
         self.odom_key = stamp_key(msg.header.stamp)
         self.odom_arrival = arrival
+        self.odom_history.append((self.odom.t, self.odom_key, self.odom))
 
     def on_joy(self, msg: Any) -> None:
         arrival = time.monotonic()
@@ -384,6 +395,7 @@ class AssistNode:
                 odom=self.odom_key,
                 joy=self.joy_key,
                 scans=self.scan_keys,
+                scan_poses=self.scan_pose_keys,
                 status=out["status"],
                 limit=out["limit"],
             )
