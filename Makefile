@@ -97,12 +97,13 @@ peers: ## Install the benchmark's peer (MRPT, Debian's libmrpt-nav-dev) if possi
 	  else echo "radhar: libmrpt-nav-dev is not installed; the benchmark runs without its peer"; fi; \
 	fi
 
-bench: develop peers ## Set everything up, then run the main job (radhar bench: the benchmark of assistance), then bench collision, sim, recognition, tick
+bench: develop peers ## Set everything up, then run the main job (radhar bench: the benchmark of assistance), then bench collision, sim, recognition, tick, ros
 	$(BIN)/radhar bench --out $(BENCH_OUT) --force
 	$(BIN)/radhar bench collision --out $(BENCH_OUT) --force
 	$(BIN)/radhar bench sim --out $(BENCH_OUT) --force
 	$(BIN)/radhar bench recognition --out $(BENCH_OUT) --force
 	$(BIN)/radhar bench tick --out $(BENCH_OUT) --force
+	$(BIN)/radhar bench ros --out $(BENCH_OUT) --force
 
 bench-rust: ## Criterion benchmarks of the core's kernels and of the simulator's phases
 	cargo bench -p radhar --bench collision

@@ -370,6 +370,11 @@ BENCHES = {
         "the simulator benchmark",
         "real-time factor of the simulator (3 scanners, 1000 paths checked every tick)",
     ),
+    "ros": (
+        "radhar.bench.ros",
+        "the ROS 2 node benchmark (pip install 'radhar[ros]')",
+        "latency from a scan to its cmd_vel through the radhar_assist node, and the decision rate it sustains",
+    ),
     "suite": (
         "radhar.bench.suite",
         "the benchmark of navigation assistance",

@@ -1,0 +1,230 @@
+"""``radhar bench ros``: the ``radhar_assist`` node's latency and decision rate on a real
+ROS 2 graph (Fast DDS, localhost).
+
+The node runs as its own process, pinned to one core (the last this process may use),
+with its defaults (one scanner on ``scan``, policy ``safety_limiter``) and
+``cmd_vel_stamped``. This process, on another core where there is one, plays the chair:
+it publishes ``odom``, ``joy`` and 682-beam scans taken from the simulated elevator
+drive, and times each scan from its publication to the arrival of the ``cmd_vel`` that
+carries its stamp: both DDS hops and the node's whole decision (message reading, the
+assistance pipeline, publishing), so an upper bound of the node's own arrival-to-publish
+time. Two phases: ``--decisions`` scans at ``--hz`` (50 Hz), then as fast as the node
+answers (each scan published when the last one's command arrived) for ``--seconds``: the
+decision rate it sustains. Target: p99 ≤ 5 ms at 50 Hz on one core.
+
+JSON (``--json``)::
+
+    {"latency_ms": {"median", "p99", "max"}, "decisions", "missed", "hz",
+     "sustained_hz", "machine": {"cpu", "node_cpu"}}
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from radhar.bench.collision import cpu_name
+from radhar.io.outputs import check_folder
+
+#: Target at the 99th percentile [ms].
+TARGET_P99_MS = 5.0
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Adds the benchmark's options to ``p``."""
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--out", type=Path, help="also write ros.json into this folder")
+    p.add_argument("--force", action="store_true", help="overwrite results already in --out")
+    p.add_argument("--decisions", type=int, default=1500, help="timed decisions at --hz (default 1500)")
+    p.add_argument("--hz", type=float, default=50.0, help="scan rate of the first phase [Hz] (default 50)")
+    p.add_argument("--seconds", type=float, default=5.0, help="length of the as-fast-as-it-answers phase [s]")
+
+
+def _scans(n: int) -> list[np.ndarray]:
+    """`n` ranges of the simulated elevator drive's front-left scanner [m]."""
+    from radhar import sim
+
+    ep = sim.make_episode("elevator", driver="expert", seed=0)
+    out: list[np.ndarray] = []
+    while len(out) < n and ep.status == "running":
+        rec = ep.step()
+        out += [
+            np.asarray(s["ranges"], np.float32) for s in rec.get("scans", []) if s["name"] == "front_left"
+        ]
+    return out
+
+
+def _answer(got: dict[tuple[int, int], float], key: tuple[int, int]) -> float:
+    """When the command stamped `key` arrived (0: not yet). The node stamps with the
+    decision's time in seconds, so its nanoseconds may differ from the scan's by one."""
+    sec, ns = key
+    for d in (0, -1, 1):
+        if (sec, ns + d) in got:
+            return got[(sec, ns + d)]
+    return 0.0
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    """Runs the benchmark; returns the results dict."""
+    if args.decisions < 1000 or not (args.hz > 0 and args.seconds > 0):
+        raise ValueError("--decisions must be at least 1000, --hz and --seconds positive")
+    from radhar.ros import require_ros
+
+    require_ros()
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import Joy, LaserScan
+
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    node_cpu = cpus[-1] if cpus else None
+    if len(cpus) > 1 and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, set(cpus[:-1]))
+    domain = random.Random(os.getpid()).randint(1, 100)
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+    # preexec_fn runs before this process starts rclpy's threads.
+    node_proc = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from radhar.cli import main; sys.exit(main())",
+         "ros", "assist", "--ros-args", "-p", "cmd_vel_stamped:=true", "-p", "scan_timeout:=1.0"],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    if node_cpu is not None:
+        os.sched_setaffinity(node_proc.pid, {node_cpu})  # before it has started its threads
+    ranges = _scans(200)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("radhar_bench_chair", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    sent: dict[tuple[int, int], float] = {}
+    got: dict[tuple[int, int], float] = {}
+
+    def on_cmd(m: Any) -> None:
+        got.setdefault((m.header.stamp.sec, m.header.stamp.nanosec), time.perf_counter())
+
+    node.create_subscription(TwistStamped, "cmd_vel", on_cmd, 1000)
+    pub_scan = node.create_publisher(LaserScan, "scan", 10)
+    pub_odom = node.create_publisher(Odometry, "odom", 10)
+    pub_joy = node.create_publisher(Joy, "joy", 10)
+    state: dict[str, Any] = {"t": 0.0, "i": 0}
+
+    def publish() -> tuple[int, int]:
+        state["t"] += 0.02
+        t, i = state["t"], state["i"]
+        state["i"] += 1
+        sec = math.floor(t)
+        key = (sec, round((t - sec) * 1e9))
+        odom = Odometry()
+        odom.header.stamp.sec, odom.header.stamp.nanosec = key
+        odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
+        odom.pose.pose.orientation.w = 1.0
+        pub_odom.publish(odom)
+        joy = Joy()
+        joy.header.stamp = odom.header.stamp
+        joy.axes = [0.0, 0.3]
+        pub_joy.publish(joy)
+        scan = LaserScan()
+        scan.header.stamp, scan.header.frame_id = odom.header.stamp, "base_link"
+        scan.angle_min, scan.angle_increment = -2.0943951023931953, 4.1887902047863905 / 681
+        scan.angle_max = scan.angle_min + 681 * scan.angle_increment
+        scan.range_min, scan.range_max = 0.02, 5.6
+        scan.ranges = ranges[i % len(ranges)]
+        sent[key] = time.perf_counter()
+        pub_scan.publish(scan)
+        return key
+
+    try:
+        deadline = time.monotonic() + 60
+        while node.count_subscribers("/scan") == 0 or node.count_publishers("/cmd_vel") == 0:
+            if node_proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(
+                    f"the node did not start: {node_proc.stderr.read() if node_proc.stderr else ''}"
+                )
+            ex.spin_once(timeout_sec=0.05)
+        # Warm up (the first decisions build the memory), then the timed phase at --hz.
+        for _ in range(50):
+            publish()
+            end = time.perf_counter() + 1.0 / args.hz
+            while (left := end - time.perf_counter()) > 0:
+                ex.spin_once(timeout_sec=left)
+        sent.clear()
+        got.clear()
+        start = time.perf_counter()
+        for k in range(args.decisions):
+            publish()
+            end = start + (k + 1) / args.hz
+            while (left := end - time.perf_counter()) > 0:
+                ex.spin_once(timeout_sec=left)
+        settle = time.perf_counter() + 0.5
+        while time.perf_counter() < settle:
+            ex.spin_once(timeout_sec=0.05)
+        lat = np.array([(_answer(got, k) - t0) * 1e3 for k, t0 in sent.items() if _answer(got, k) > 0])
+        missed = len(sent) - lat.size
+        # As fast as it answers.
+        sent.clear()
+        got.clear()
+        n, start = 0, time.perf_counter()
+        while time.perf_counter() - start < args.seconds:
+            key = publish()
+            wait_until = time.perf_counter() + 0.2
+            while _answer(got, key) == 0 and time.perf_counter() < wait_until:
+                ex.spin_once(timeout_sec=0.01)
+            n += _answer(got, key) > 0
+        sustained = n / (time.perf_counter() - start)
+    finally:
+        ex.shutdown(timeout_sec=1)
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        node_proc.send_signal(2)
+        try:
+            node_proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            node_proc.kill()
+            node_proc.wait(timeout=5)
+    if lat.size == 0:
+        raise RuntimeError("no command came back")
+    return {
+        "latency_ms": {
+            "median": float(np.median(lat)),
+            "p99": float(np.percentile(lat, 99)),
+            "max": float(lat.max()),
+        },
+        "decisions": int(lat.size),
+        "missed": int(missed),
+        "hz": args.hz,
+        "sustained_hz": sustained,
+        "machine": {"cpu": cpu_name(), "node_cpu": node_cpu},
+    }
+
+
+def main(args: argparse.Namespace) -> int:
+    """``radhar bench ros``."""
+    if args.out is not None:
+        check_folder(args.out, ("ros.json",), force=args.force)
+    res = run(args)
+    if args.out is not None:
+        (args.out / "ros.json").write_text(json.dumps(res, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(res))
+        return 0
+    lat = res["latency_ms"]
+    print(f"radhar_assist on ROS 2 (Fast DDS, localhost), node pinned to CPU {res['machine']['node_cpu']}")
+    print(
+        f"scan published -> its cmd_vel received, {res['decisions']} decisions at {res['hz']:g} Hz "
+        f"({res['missed']} without a command): median {lat['median']:.2f} ms, p99 {lat['p99']:.2f} ms, "
+        f"max {lat['max']:.2f} ms (target p99 <= {TARGET_P99_MS:g} ms)"
+    )
+    print(f"sustained decision rate (each scan after the last one's command): {res['sustained_hz']:.0f} Hz")
+    print(f"cpu {res['machine']['cpu']}")
+    return 0
