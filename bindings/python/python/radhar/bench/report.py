@@ -444,12 +444,13 @@ def _summary_tables(res: Any) -> str:
         if not rows:
             continue
         shown = [m for m in TABLE_METRICS if m != "collisions" and any(r.get(m) is not None for r in rows)]
-        header = [*by, "runs", "success", "collisions", "collided runs"]
+        header = [*by, "runs", "failed", "success", "collisions", "collided runs"]
         header += [f"{m} [{TABLE_METRICS[m][1]}]" if TABLE_METRICS[m][1] else m for m in shown]
         body = [
             [
                 *(r[b] for b in by),
                 r["runs"],
+                r.get("errors", 0),
                 f"{100 * r['success_rate']:.0f} %",
                 r["collisions"],
                 r["collided"],
@@ -460,6 +461,23 @@ def _summary_tables(res: Any) -> str:
         out.append(f"<h2>{title}</h2>")
         out.append(_table(header, body))
     return "\n".join(out)
+
+
+def _failures_section(res: Any) -> str:
+    """The episodes that failed (a driver that raised, hung or moved the joystick out of
+    range): counted in the runs as unsuccessful, listed here with their errors."""
+    failures = res.doc.get("failures", [])
+    if not failures:
+        return ""
+    header = ["scenario", "driver", "policy", "seed", "kind", "error"]
+    body = [[f[k] for k in ("scenario", "driver", "policy", "seed", "error_kind", "error")] for f in failures]
+    return "\n".join(
+        [
+            f"<h2 class='failed'>Episodes that failed: {len(failures)} of {res.doc['episodes']}</h2>",
+            "<p>Counted among the runs, as unsuccessful, without metrics.</p>",
+            _table(header, body),
+        ]
+    )
 
 
 def write_report(res: Any, path: str | os.PathLike[str]) -> Path:
@@ -477,8 +495,9 @@ def write_report(res: Any, path: str | os.PathLike[str]) -> Path:
             f"{html.escape(v['python'])}, numpy {html.escape(v['numpy'])}, {html.escape(v['platform'])}; "
             f"rows digest <code>{doc['digest'][:16]}</code>; {tm['wall_s']:.1f} s on {tm['workers']} "
             f"{'workers' if tm['engine'] == 'local' else 'Ray CPUs'} "
-            f"({tm['episodes_per_s_per_core']:.2f} episodes/s per core).</p>"
+            f"({_fmt(tm['episodes_per_s_per_core'], 2)} episodes/s per core).</p>"
         ),
+        _failures_section(res),
         _table1_section(res),
         _outcomes_section(res),
         _trajectories_section(res),

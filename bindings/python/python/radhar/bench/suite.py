@@ -74,6 +74,7 @@ import math
 import os
 import platform
 import re
+import signal
 import statistics
 import sys
 import time
@@ -140,6 +141,12 @@ TABLE1_CONDITIONS: dict[str, dict[str, Any]] = {
 #: that does not act.
 SUITE_CONFIG: dict[str, Any] = {"score_recognition_hz": 10.0}
 
+#: Per-episode wall-clock limit [s] unless the suite (``episode_timeout:``) or the
+#: command line (``--episode-timeout``) says otherwise: an episode of the built-in
+#: scenarios takes well under a second with the core's drivers and a few seconds
+#: with a Python one, so only a hung driver meets it.
+DEFAULT_EPISODE_TIMEOUT = 300.0
+
 #: Metrics shown in the printed tables and summarised, in this order, where present
 #: (every metric of the core is kept in the rows): name -> (header, unit, format).
 TABLE_METRICS: dict[str, tuple[str, str, str]] = {
@@ -167,6 +174,7 @@ _SUITE_KEYS = {
     "seeds",
     "config",
     "max_time",
+    "episode_timeout",
     "table1",
     "report",
 }
@@ -244,6 +252,7 @@ class Suite:
     seeds: list[int]
     config: dict[str, Any] = field(default_factory=dict)
     max_time: float | None = None
+    episode_timeout: float = DEFAULT_EPISODE_TIMEOUT
     table1: dict[str, Any] | None = None
     moments: list[Moment] = field(default_factory=list)
     definition: dict[str, Any] = field(default_factory=dict)
@@ -508,6 +517,16 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
         or not (math.isfinite(max_time) and max_time > 0)
     ):
         raise SuiteError(f"{_where(source, 'max_time')}: a positive number of seconds, or null")
+    timeout = doc.get("episode_timeout", DEFAULT_EPISODE_TIMEOUT)
+    if (
+        isinstance(timeout, bool)
+        or not isinstance(timeout, (int, float))
+        or not (math.isfinite(timeout) and timeout > 0)
+    ):
+        raise SuiteError(
+            f"{_where(source, 'episode_timeout')}: the per-episode wall-clock limit, a positive "
+            f"number of seconds (default {DEFAULT_EPISODE_TIMEOUT:g})"
+        )
 
     table1: dict[str, Any] | None = None
     raw_t1 = doc.get("table1")
@@ -567,6 +586,7 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
         seeds=seeds,
         config=config,
         max_time=None if max_time is None else float(max_time),
+        episode_timeout=float(timeout),
         table1=table1,
         moments=moments,
     )
@@ -602,6 +622,7 @@ def _definition(s: Suite) -> dict[str, Any]:
         "seeds": list(s.seeds),
         "config": s.config,
         "max_time": s.max_time,
+        "episode_timeout": s.episode_timeout,
         "table1": None
         if s.table1 is None
         else {
@@ -767,17 +788,91 @@ def _clean(value: Any) -> Any:
     return value
 
 
-def _step_loop(ep: radhar.Episode, act: Callable[[Any], Any], max_time: float | None) -> str:
-    """Steps `ep` in Python to its end (or `max_time` [s]) with a Python driver moving
-    the joystick; returns the status."""
+class EpisodeFailure(Exception):
+    """An episode that could not run to its end: `kind` is ``"exception"`` (the
+    Python driver raised, or exited), ``"bad_action"`` (its ``act`` returned what is
+    not a joystick deflection), ``"timeout"`` or ``"worker_died"``; the message names
+    the driver and the episode."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
+def _stick(value: Any, job: Job, t: float) -> tuple[float, float]:
+    """`value` as a joystick deflection (forward, turn), or :class:`EpisodeFailure`
+    naming the driver, the episode and the time [s]."""
+    try:
+        forward, turn = value
+        pair = (float(forward), float(turn))
+    except (TypeError, ValueError):
+        raise EpisodeFailure(
+            "bad_action",
+            f"driver {job.driver}, episode {job.key}: act returned {value!r:.80} at t = {t:.2f} s; "
+            "expected (forward, turn), two numbers in [-1, 1]",
+        ) from None
+    return pair
+
+
+def _step_loop(ep: radhar.Episode, act: Callable[[Any], Any], job: Job) -> str:
+    """Steps `ep` in Python to its end (or the job's `max_time` [s]) with a Python
+    driver moving the joystick; returns the status. A deflection the core refuses
+    (non-finite or outside [-1, 1] under policy ``none``; under another policy the
+    core brakes the chair, as for any broken joystick signal) is an
+    :class:`EpisodeFailure` naming the driver and the episode."""
     hz = float(json.loads(ep.config())["tick_hz"])
+    max_time = job.max_time
     record: dict[str, Any] | None = None
     status = "running"
     while status == "running" and (max_time is None or ep.time < max_time - 0.5 / hz):
-        stick = (0.0, 0.0) if record is None else act(record)
-        record = ep.step(joystick=(float(stick[0]), float(stick[1])), plans=True)
+        stick = (0.0, 0.0) if record is None else _stick(act(record), job, ep.time)
+        try:
+            record = ep.step(joystick=stick, plans=True)
+        except ValueError:
+            raise EpisodeFailure(
+                "bad_action",
+                f"driver {job.driver}, episode {job.key}: act returned ({stick[0]!r}, {stick[1]!r}) "
+                f"at t = {ep.time:.2f} s; the joystick is (forward, turn), each finite and in [-1, 1]",
+            ) from None
         status = record["status"]
     return ep.status
+
+
+def failed_output(job: Job, kind: str, message: str, wall_s: float = 0.0) -> dict[str, Any]:
+    """The output of an episode that failed: a row with the job's fields, status
+    ``"error"``, ``error_kind`` (see :class:`EpisodeFailure`) and ``error`` (the
+    message), no metrics, and an empty trajectory."""
+    row: dict[str, Any] = {
+        "key": job.key,
+        "part": job.part,
+        "condition": job.condition,
+        "scenario": job.scenario,
+        "driver": job.driver,
+        "policy": job.policy,
+        "seed": job.seed,
+        "status": "error",
+        "error_kind": kind,
+        "error": message,
+    }
+    return {"index": job.index, "row": row, "trajectory": np.empty((0, 4)), "wall_s": wall_s}
+
+
+def run_job_safe(job: Job) -> dict[str, Any]:
+    """:func:`run_job`, with a failure of the episode (an exception, ``SystemExit``
+    included, in the driver's constructor, ``reset`` or ``act``, or in the episode)
+    returned as :func:`failed_output` instead of raised. ``KeyboardInterrupt`` is
+    not caught: an interruption is the user's, not the episode's."""
+    t0 = time.perf_counter()
+    try:
+        return run_job(job)
+    except EpisodeFailure as e:
+        return failed_output(job, e.kind, str(e), time.perf_counter() - t0)
+    except (Exception, SystemExit) as e:  # noqa: BLE001 -- a driver may raise anything
+        what = " ".join(str(e).split()) or "(no message)"
+        if isinstance(e, SystemExit):
+            what = f"the driver called exit ({e.code!r}); a driver returns a deflection instead"
+        message = f"driver {job.driver}, episode {job.key}: {type(e).__name__}: {what}"
+        return failed_output(job, "exception", message, time.perf_counter() - t0)
 
 
 def run_job(job: Job) -> dict[str, Any]:
@@ -798,7 +893,7 @@ def run_job(job: Job) -> dict[str, Any]:
         obj = _load_class(job.driver_class)(**json.loads(job.driver_args))
         if hasattr(obj, "reset"):
             obj.reset(job.seed)
-        status = _step_loop(ep, obj.act, job.max_time)
+        status = _step_loop(ep, obj.act, job)
     else:
         status = ep.run(job.max_time)
     # The core's own 10 Hz record of the true pose, whoever drove.
@@ -824,28 +919,35 @@ def run_job(job: Job) -> dict[str, Any]:
 Progress = Callable[[int, int], None]
 
 
-def _run_local(jobs: Sequence[Job], workers: int, progress: Progress | None) -> list[dict[str, Any]]:
-    out: list[dict[str, Any]] = []
-    if workers <= 1:
+def _run_local(
+    jobs: Sequence[Job], workers: int, timeout: float | None, on_out: Callable[[dict[str, Any]], None]
+) -> None:
+    """Runs `jobs` on `workers` local processes (:mod:`radhar.bench.pool`), each
+    episode within `timeout` [s] of wall-clock time; with one worker and no limit, in
+    this process (the same numbers; a debugger can follow the driver)."""
+    if workers <= 1 and timeout is None:
         _init_worker()
         for j in jobs:
-            out.append(run_job(j))
-            if progress is not None:
-                progress(len(out), len(jobs))
-        return out
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+            on_out(run_job_safe(j))
+        return
+    from radhar.bench.pool import run_pool
 
-    # spawn: the same fresh interpreter on every platform, and no fork of a process
-    # whose threads (a progress bar) hold locks.
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker) as pool:
-        futures = [pool.submit(run_job, j) for j in _longest_first(jobs)]
-        for f in as_completed(futures):
-            out.append(f.result())
-            if progress is not None:
-                progress(len(out), len(jobs))
-    return out
+    run_pool(
+        _longest_first(jobs),
+        workers=workers,
+        timeout=timeout,
+        init=_init_worker,
+        func=run_job_safe,
+        on_done=on_out,
+        on_fail=lambda job, kind, message: on_out(
+            failed_output(
+                job,
+                kind,
+                f"driver {job.driver}, episode {job.key}: {message}",
+                (timeout or 0.0) if kind == "timeout" else 0.0,
+            )
+        ),
+    )
 
 
 def _cpus() -> int:
@@ -870,14 +972,20 @@ def _ray_remote() -> Any:
 
     @ray.remote(num_cpus=1)
     def run_remote(job: Job) -> dict[str, Any]:
-        return run_job(job)
+        return run_job_safe(job)
 
     return run_remote
 
 
 def _run_ray(
-    jobs: Sequence[Job], address: str | None, progress: Progress | None
-) -> tuple[list[dict[str, Any]], int]:
+    jobs: Sequence[Job],
+    address: str | None,
+    timeout: float | None,
+    on_out: Callable[[dict[str, Any]], None],
+) -> int:
+    """Runs `jobs` on Ray, at most one per cluster CPU at a time so that a job's clock
+    starts about when it starts; one that runs past `timeout` [s] is cancelled (its
+    worker killed) and becomes a failed row. Returns the cluster's CPU count."""
     try:
         import ray
     except ImportError:
@@ -900,14 +1008,43 @@ def _run_ray(
     try:
         cpus = int(ray.cluster_resources().get("CPU", 1))
         remote = _ray_remote()
-        pending = [remote.remote(j) for j in _longest_first(jobs)]
-        out: list[dict[str, Any]] = []
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            out.extend(ray.get(done))
-            if progress is not None:
-                progress(len(out), len(jobs))
-        return out, cpus
+        todo = _longest_first(jobs)[::-1]
+        running: dict[Any, tuple[Job, float]] = {}
+        while todo or running:
+            while todo and len(running) < max(1, cpus):
+                job = todo.pop()
+                running[remote.remote(job)] = (job, time.monotonic())
+            wait_s = None
+            if timeout is not None:
+                first = min(t for _, t in running.values())
+                wait_s = max(0.0, first + timeout - time.monotonic())
+            done, _ = ray.wait(list(running), num_returns=1, timeout=wait_s)
+            for ref in done:
+                job, _ = running.pop(ref)
+                try:
+                    on_out(ray.get(ref))
+                except ray.exceptions.RayError as e:
+                    what = " ".join(str(e).split())[:300]
+                    on_out(
+                        failed_output(job, "worker_died", f"driver {job.driver}, episode {job.key}: {what}")
+                    )
+            if timeout is not None:
+                now = time.monotonic()
+                for ref, (job, t0) in list(running.items()):
+                    if now - t0 >= timeout:
+                        ray.cancel(ref, force=True)
+                        del running[ref]
+                        on_out(
+                            failed_output(
+                                job,
+                                "timeout",
+                                f"driver {job.driver}, episode {job.key}: ran past the per-episode "
+                                f"wall-clock limit of {timeout:g} s (the suite's episode_timeout, "
+                                "--episode-timeout); its Ray task was cancelled",
+                                timeout,
+                            )
+                        )
+        return cpus
     finally:
         if started:
             ray.shutdown()
@@ -937,7 +1074,9 @@ def _numeric(v: Any) -> bool:
 
 def summarise(rows: Sequence[Mapping[str, Any]], by: Sequence[str]) -> list[dict[str, Any]]:
     """Rows grouped by the fields `by`, in the order the groups first appear: runs,
-    successes, success rate, collisions (total) and collided runs, the completion time
+    errors (runs that failed to run to their end: status ``"error"``, counted among
+    the runs, as unsuccessful), successes, success rate, collisions (total) and
+    collided runs, the completion time
     [s] averaged over the successful runs and every other numeric metric averaged over
     the runs that have it (null where none has)."""
     groups: dict[tuple[Any, ...], list[Mapping[str, Any]]] = {}
@@ -954,6 +1093,7 @@ def summarise(rows: Sequence[Mapping[str, Any]], by: Sequence[str]) -> list[dict
         s: dict[str, Any] = dict(zip(by, key))
         succ = [r for r in rs if r.get("success")]
         s["runs"] = len(rs)
+        s["errors"] = sum(1 for r in rs if r.get("status") == "error")
         s["successes"] = len(succ)
         s["success_rate"] = len(succ) / len(rs)
         s["collisions"] = int(sum(int(r.get("collisions") or 0) for r in rs))
@@ -1060,6 +1200,19 @@ def versions() -> dict[str, str]:
     }
 
 
+def _journal_header(suite: Suite, jobs: Sequence[Job], seed_offset: int) -> dict[str, Any]:
+    from radhar.bench.journal import jobs_sha256
+
+    return {
+        "suite": {"name": suite.name, "file": suite.source, "sha256": suite.sha256},
+        "seeds": list(suite.seeds),
+        "seed_offset": seed_offset,
+        "scenario_files": _file_hashes(suite),
+        "jobs": len(jobs),
+        "jobs_sha256": jobs_sha256(jobs),
+    }
+
+
 def run_suite(
     suite: Suite,
     *,
@@ -1068,23 +1221,89 @@ def run_suite(
     ray_address: str | None = None,
     seed_offset: int = 0,
     progress: Progress | None = None,
+    episode_timeout: float | None | str = "suite",
+    journal: str | os.PathLike[str] | None = None,
+    resume: bool = False,
 ) -> Results:
     """Runs every job of `suite` on `engine` (``"local"``: `workers` processes, default
     one per CPU; ``"ray"``: the Ray cluster at `ray_address`, default ``RAY_ADDRESS``
     or a local one); returns the :class:`Results`. `progress(done, total)` is called
-    as episodes finish."""
+    as episodes finish.
+
+    An episode that fails (its Python driver raises or exits, or moves the joystick
+    out of range, or it runs past `episode_timeout` [s] of wall-clock time: the
+    suite's ``episode_timeout`` unless given, None for no limit) is a row with
+    status ``"error"``, ``error_kind`` and ``error``, and the suite goes on.
+
+    With `journal` (a folder, ``--out``), every finished episode is appended to its
+    ``episodes.jsonl`` as it finishes (:mod:`radhar.bench.journal`); with `resume`,
+    the episodes already there are kept and only the missing ones run, which gives
+    the rows (and the digest) of an uninterrupted run. Raises :class:`SuiteError` when
+    the journal is another suite's."""
+    from radhar.bench.journal import JOURNAL_NAME, Journal, JournalError, read_journal
+
     jobs = expand(suite, seed_offset)
+    timeout = suite.episode_timeout if episode_timeout == "suite" else episode_timeout
+    if timeout is not None and (
+        isinstance(timeout, (bool, str)) or not (math.isfinite(timeout) and timeout > 0)
+    ):
+        raise SuiteError(f"episode timeout: a positive number of seconds, got {timeout!r}")
+    outs: list[dict[str, Any]] = []
+    writer: Journal | None = None
+    if journal is not None:
+        path = Path(journal) / JOURNAL_NAME
+        header = _journal_header(suite, jobs, seed_offset)
+        if resume:
+            try:
+                old, outs, keep = read_journal(path)
+            except JournalError as e:
+                raise SuiteError(str(e)) from None
+            for k in ("suite", "seeds", "seed_offset", "scenario_files", "jobs_sha256"):
+                if old.get(k) != header[k]:
+                    raise SuiteError(
+                        f"{path}: written by another suite or other scenario files ({k} differs); "
+                        "resume with the same suite, or start afresh with --force"
+                    )
+            outs = [
+                o for o in outs if 0 <= o["index"] < len(jobs) and o["row"]["key"] == jobs[o["index"]].key
+            ]
+            writer = Journal(path, None, keep)
+        else:
+            Path(journal).mkdir(parents=True, exist_ok=True)
+            writer = Journal(path, header)
+    resumed = len(outs)
+    have = {o["index"] for o in outs}
+    todo = [j for j in jobs if j.index not in have]
+
+    def on_out(o: dict[str, Any]) -> None:
+        if writer is not None:
+            writer.write(o)
+        outs.append(o)
+        if progress is not None:
+            progress(len(outs), len(jobs))
+
+    if progress is not None and outs:
+        progress(len(outs), len(jobs))
     t0 = time.perf_counter()
-    if engine == "local":
-        n = workers if workers is not None else max(1, min(_cpus(), len(jobs)))
-        outs = _run_local(jobs, n, progress)
-    elif engine == "ray":
-        outs, n = _run_ray(jobs, ray_address, progress)
-    else:
-        raise SuiteError(f"unknown engine {engine!r}; choose local or ray")
+    try:
+        if engine == "local":
+            n = workers if workers is not None else max(1, min(_cpus(), len(todo) or 1))
+            _run_local(todo, n, timeout, on_out)
+        elif engine == "ray":
+            n = _run_ray(todo, ray_address, timeout, on_out)
+        else:
+            raise SuiteError(f"unknown engine {engine!r}; choose local or ray")
+    finally:
+        if writer is not None:
+            writer.close()
     wall = time.perf_counter() - t0
     outs.sort(key=lambda o: o["index"])
     rows = [o["row"] for o in outs]
+    failures = [
+        {k: r.get(k) for k in ("key", "scenario", "driver", "policy", "seed", "error_kind", "error")}
+        for r in rows
+        if r.get("status") == "error"
+    ]
     grid = [r for r in rows if r["part"] == "grid"]
     doc: dict[str, Any] = {
         "format": "radhar-suite-results",
@@ -1101,6 +1320,8 @@ def run_suite(
         "episodes": len(rows),
         "rows": rows,
         "digest": digest(rows),
+        "failed": len(failures),
+        "failures": failures,
         "summary": {
             "by_driver_policy": summarise(grid, ("driver", "policy")),
             "by_scenario_policy": summarise(grid, ("scenario", "policy")),
@@ -1110,13 +1331,16 @@ def run_suite(
     if suite.table1 is not None:
         doc["table1"] = table1(rows)
     cpu = math.fsum(o["wall_s"] for o in outs)
+    ran = len(rows) - resumed
     doc["timing"] = {
         "engine": engine,
         "workers": n,
         "episodes": len(rows),
+        "episodes_resumed": resumed,
+        "episode_timeout_s": timeout,
         "wall_s": wall,
-        "episodes_per_s": len(rows) / wall if wall > 0 else None,
-        "episodes_per_s_per_core": len(rows) / wall / n if wall > 0 else None,
+        "episodes_per_s": ran / wall if wall > 0 else None,
+        "episodes_per_s_per_core": ran / wall / n if wall > 0 else None,
         "episode_s_total": cpu,
         "simulated_s": math.fsum(float(r.get("duration") or 0.0) for r in rows),
     }
@@ -1273,13 +1497,30 @@ def print_tables(res: Results, console: Any = None) -> None:
             first = [str(r["runs"]), f"{100 * r['success_rate']:.0f} %"] if lead else []
             t.add_row(r["policy"], *first, *[_fmt(r.get(m), TABLE_METRICS[m][2]) for m in shown])
         console.print(t)
+    failures = doc.get("failures", [])
+    if failures:
+        t = Table(title=escape(f"Episodes that failed ({len(failures)} of {doc['episodes']}; no metrics)"))
+        for col in ("scenario", "driver", "policy", "seed", "kind", "error"):
+            t.add_column(col, overflow="fold")
+        for f in failures:
+            t.add_row(
+                escape(str(f["scenario"])),
+                escape(str(f["driver"])),
+                escape(str(f["policy"])),
+                str(f["seed"]),
+                escape(str(f["error_kind"])),
+                escape(str(f["error"])),
+            )
+        console.print(t)
     tm = doc["timing"]
     console.print(
         f"{tm['episodes']} episodes in {tm['wall_s']:.1f} s on {tm['workers']} "
         f"{'workers' if tm['engine'] == 'local' else 'Ray CPUs'}: "
-        f"{tm['episodes_per_s_per_core']:.2f} episodes/s per core, "
+        f"{_fmt(tm['episodes_per_s_per_core'])} episodes/s per core, "
         f"{tm['simulated_s'] / tm['wall_s']:.0f} simulated s per wall s; "
         f"kernel path {doc.get('versions', {}).get('kernel', '?')}; digest {doc['digest']}"
+        + (f"; {tm['episodes_resumed']} episodes kept from the journal" if tm.get("episodes_resumed") else "")
+        + (f"; [bold red]{len(failures)} episodes failed[/]" if failures else "")
     )
 
 
@@ -1294,11 +1535,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--suite",
-        default="default",
         help=f"built-in suite ({', '.join(suite_names())}) or a suite YAML file (default: default)",
     )
+    p.add_argument("--out", type=Path, help="results folder (default bench-results)")
     p.add_argument(
-        "--out", type=Path, default=Path("bench-results"), help="results folder (default bench-results)"
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="finish the suite whose results folder DIR is (cut by Ctrl-C, SIGTERM, SIGKILL): run only "
+        "the episodes its journal, DIR/episodes.jsonl, lacks; the suite and seeds come from the journal",
+    )
+    p.add_argument(
+        "--episode-timeout",
+        type=float,
+        metavar="S",
+        help="per-episode wall-clock limit [s]: an episode still running then (a hung driver) is "
+        f"killed and recorded as failed (default: the suite's episode_timeout, else {DEFAULT_EPISODE_TIMEOUT:g})",
     )
     p.add_argument(
         "--engine", choices=("local", "ray"), default="local", help="local processes (default) or Ray"
@@ -1306,11 +1558,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, help="local worker processes (default: one per CPU)")
     p.add_argument("--ray-address", help="Ray cluster address (default: RAY_ADDRESS, or a local Ray)")
     p.add_argument("--seeds", type=int, help="override the suite's seeds with 0 .. N-1")
-    p.add_argument("--seed-offset", type=int, default=0, help="add this to every seed (default 0)")
+    p.add_argument("--seed-offset", type=int, help="add this to every seed (default 0)")
     p.add_argument("--no-report", action="store_true", help="skip report.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print suite.json instead of the tables")
     p.add_argument("--force", action="store_true", help="overwrite results already in --out")
+
+
+def _terminated(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -1322,16 +1578,50 @@ def main(args: argparse.Namespace) -> int:
         raise SuiteError("--workers: at least 1")
     if args.seeds is not None and args.seeds < 1:
         raise SuiteError("--seeds: at least 1")
-    if args.seed_offset < 0:
+    if args.seed_offset is not None and args.seed_offset < 0:
         raise SuiteError("--seed-offset: 0 or more")
+    if args.episode_timeout is not None and not (
+        math.isfinite(args.episode_timeout) and args.episode_timeout > 0
+    ):
+        raise SuiteError(f"--episode-timeout: a positive number of seconds, got {args.episode_timeout:g}")
     t0 = time.perf_counter()
-    s = load_suite(args.suite)
-    # The results folder, before the episodes (not after them).
     names = ["suite.json", "suite.csv", "trajectories.npz"] + ([] if args.no_report else ["report.html"])
-    check_folder(args.out, names, force=args.force)
-    if args.seeds is not None:
-        s.seeds = list(range(args.seeds))
+    if args.resume is not None:
+        from radhar.bench.journal import JOURNAL_NAME, JournalError, read_journal
+
+        given = [
+            o
+            for o, v in (
+                ("--suite", args.suite),
+                ("--seeds", args.seeds),
+                ("--seed-offset", args.seed_offset),
+            )
+            if v is not None
+        ]
+        if given:
+            raise SuiteError(f"--resume takes the suite from its journal; drop {', '.join(given)}")
+        if args.out is not None and args.out.resolve() != args.resume.resolve():
+            raise SuiteError("--resume DIR writes into DIR; drop --out (or give the same folder)")
+        try:
+            header, _, _ = read_journal(args.resume / JOURNAL_NAME)
+        except JournalError as e:
+            raise SuiteError(str(e)) from None
+        out = args.resume
+        # The results of the run being finished are rewritten: no --force needed.
+        check_folder(out, names, force=True)
+        s = load_suite(header["suite"]["file"])
+        s.seeds = list(header["seeds"])
         s.definition["seeds"] = s.seeds
+        seed_offset = int(header["seed_offset"])
+    else:
+        out = args.out if args.out is not None else Path("bench-results")
+        s = load_suite(args.suite if args.suite is not None else "default")
+        # The results folder, before the episodes (not after them).
+        check_folder(out, [*names, "episodes.jsonl"], force=args.force)
+        if args.seeds is not None:
+            s.seeds = list(range(args.seeds))
+            s.definition["seeds"] = s.seeds
+        seed_offset = args.seed_offset or 0
     stream = sys.stderr if args.json else sys.stdout
     console = Console(stderr=args.json, width=None if stream.isatty() else 140)
     n_jobs = len(expand(s))
@@ -1350,15 +1640,32 @@ def main(args: argparse.Namespace) -> int:
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done)
 
-        res = run_suite(
-            s,
-            engine=args.engine,
-            workers=args.workers,
-            ray_address=args.ray_address,
-            seed_offset=args.seed_offset,
-            progress=progress,
-        )
-    paths = write_results(res, args.out, report=not args.no_report)
+        # SIGTERM ends the suite as Ctrl-C does: the workers are killed, the journal
+        # keeps every finished episode.
+        previous = signal.signal(signal.SIGTERM, _terminated)
+        try:
+            res = run_suite(
+                s,
+                engine=args.engine,
+                workers=args.workers,
+                ray_address=args.ray_address,
+                seed_offset=seed_offset,
+                progress=progress,
+                episode_timeout="suite" if args.episode_timeout is None else args.episode_timeout,
+                journal=out,
+                resume=args.resume is not None,
+            )
+        except KeyboardInterrupt:
+            bar.stop()
+            print(
+                f"radhar bench: interrupted; the finished episodes are in {out / 'episodes.jsonl'}: "
+                f"'radhar bench --resume {out}' runs the rest",
+                file=sys.stderr,
+            )
+            raise
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+    paths = write_results(res, out, report=not args.no_report)
     res.doc["timing"]["total_s"] = time.perf_counter() - t0
     paths["json"].write_text(json.dumps(res.doc, indent=1) + "\n")
     if args.json:
