@@ -39,6 +39,7 @@ pub mod control;
 pub mod geometry;
 pub mod grid;
 pub mod kernel;
+pub mod limits;
 pub mod paths;
 pub mod recognition;
 pub mod sim;

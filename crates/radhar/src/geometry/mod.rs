@@ -7,6 +7,10 @@ mod polygon;
 
 pub use polygon::{Footprint, Polygon};
 
+/// Most vertices a polygon may have: the simplicity check compares every pair of
+/// edges, and a footprint or an obstacle needs far fewer.
+pub const MAX_VERTICES: usize = 4096;
+
 /// A point in the plane [m].
 pub type Point = [f64; 2];
 
@@ -16,6 +20,12 @@ pub enum GeometryError {
     /// A polygon needs at least three vertices.
     #[error("polygon has {count} vertices; give at least 3")]
     TooFewVertices {
+        /// Number of vertices given.
+        count: usize,
+    },
+    /// More vertices than [`MAX_VERTICES`].
+    #[error("polygon has {count} vertices; give at most {MAX_VERTICES}")]
+    TooManyVertices {
         /// Number of vertices given.
         count: usize,
     },

@@ -28,6 +28,11 @@ impl Polygon {
                 count: vertices.len(),
             });
         }
+        if vertices.len() > super::MAX_VERTICES {
+            return Err(GeometryError::TooManyVertices {
+                count: vertices.len(),
+            });
+        }
         for (index, v) in vertices.iter().enumerate() {
             if !v[0].is_finite() || !v[1].is_finite() {
                 return Err(GeometryError::NonFinite {

@@ -310,6 +310,20 @@ impl OccupancyMap {
     /// optionally `mode` (`trinary`, `scale`, `raw`). Images are PGM (P5 8- or 16-bit,
     /// P2) or PPM (P6, P3; read as grey, the mean of the channels).
     pub fn load(yaml: &Path) -> Result<Self, MapError> {
+        let max = crate::limits::MAX_MAP_YAML_BYTES;
+        if let Ok(meta) = fs::metadata(yaml) {
+            if meta.is_file() && meta.len() > max {
+                return Err(MapError::YamlMalformed {
+                    yaml: yaml.to_path_buf(),
+                    line: None,
+                    column: None,
+                    message: format!(
+                        "{} bytes; a map YAML holds a few keys, at most {max} bytes (the limit of the map reader)",
+                        meta.len()
+                    ),
+                });
+            }
+        }
         let text = fs::read_to_string(yaml).map_err(|source| MapError::YamlUnreadable {
             yaml: yaml.to_path_buf(),
             source,
@@ -822,6 +836,16 @@ impl<'a> YamlDoc<'a> {
             column,
             message,
         };
+        if let Some((line, column)) = crate::limits::check_yaml_depth(text) {
+            return Err(malformed(
+                Some(line),
+                Some(column),
+                format!(
+                    "nested deeper than {} levels (the limit of the YAML readers)",
+                    crate::limits::MAX_YAML_DEPTH
+                ),
+            ));
+        }
         match serde_yaml_ng::from_str::<Value>(text) {
             Ok(Value::Mapping(keys)) => Ok(Self { yaml, text, keys }),
             Ok(Value::Null) => Err(malformed(

@@ -33,6 +33,8 @@ use crate::geometry::{Point, Polygon, Pose2};
 
 /// The scenario format version this build reads.
 pub const SCENARIO_VERSION: u32 = 1;
+/// Most people a scenario may hold: each is stepped and drawn into the scans every tick.
+pub const MAX_PEOPLE: usize = 1000;
 
 /// A scenario file that cannot be used; the message names the file, line and field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -264,6 +266,20 @@ pub struct Scenario {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let max = crate::limits::MAX_SCENARIO_BYTES;
+        if let Ok(meta) = std::fs::metadata(path) {
+            if meta.is_file() && meta.len() > max {
+                return Err(ScenarioError::Invalid {
+                    file: path.to_path_buf(),
+                    line: None,
+                    field: ".".into(),
+                    reason: format!(
+                        "{} bytes; a scenario file holds at most {max} bytes (the limit of the scenario reader)",
+                        meta.len()
+                    ),
+                });
+            }
+        }
         let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Unreadable {
             file: path.to_path_buf(),
             reason: e.to_string(),
@@ -275,6 +291,17 @@ impl Scenario {
 
     /// Parses scenario text; `file` is only used in messages.
     pub fn parse(text: &str, file: &Path) -> Result<Self, ScenarioError> {
+        if let Some((line, column)) = crate::limits::check_yaml_depth(text) {
+            return Err(ScenarioError::Invalid {
+                file: file.to_path_buf(),
+                line: Some(line),
+                field: ".".into(),
+                reason: format!(
+                    "column {column}: nested deeper than {} levels (the limit of the YAML readers)",
+                    crate::limits::MAX_YAML_DEPTH
+                ),
+            });
+        }
         let de = serde_yaml_ng::Deserializer::from_str(text);
         let s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
             let field = e.path().to_string();
@@ -348,6 +375,15 @@ impl Scenario {
         }
         if self.goals.is_empty() {
             return Err(bad("goals", "give at least one goal".into()));
+        }
+        if self.people.len() > MAX_PEOPLE {
+            return Err(bad(
+                "people",
+                format!(
+                    "{} people; a scenario has at most {MAX_PEOPLE} (the simulator steps each every tick)",
+                    self.people.len()
+                ),
+            ));
         }
         if let Some([x0, y0, x1, y1]) = self.world.bounds {
             let inside = |p: Point| p[0] > x0 && p[0] < x1 && p[1] > y0 && p[1] < y1;

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import radhar
+from radhar.bench import _args
 from radhar.io.outputs import check_folder
 
 from . import mrpt
@@ -44,9 +45,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     p.add_argument("--out", type=Path, help="also write collision.json into this folder")
     p.add_argument("--force", action="store_true", help="overwrite results already in --out")
-    p.add_argument("--repeats", type=int, default=300, help="hot queries per scene (default 300)")
-    p.add_argument("--cold-repeats", type=int, default=30, help="cache-cold queries per scene (default 30)")
-    p.add_argument("--builds", type=int, default=3, help="table builds timed per path set (default 3)")
+    p.add_argument("--repeats", type=_args.count, default=300, help="hot queries per scene (default 300)")
+    p.add_argument(
+        "--cold-repeats", type=_args.count, default=30, help="cache-cold queries per scene (default 30)"
+    )
+    p.add_argument(
+        "--builds", type=_args.count, default=3, help="table builds timed per path set (default 3)"
+    )
     p.add_argument("--quick", action="store_true", help="fewer repeats and no scaling scenes (a smoke run)")
     p.add_argument("--no-peers", action="store_true", help="skip MRPT even when it is installed")
     p.add_argument("--data", type=Path, help="shared data folder (default: $RADHAR_DATA or ../shared/data)")

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import radhar
 from radhar import recognition, sim
+from radhar.bench import _args
 from radhar.bench.collision import cpu_name
 from radhar.io.outputs import check_folder
 
@@ -52,8 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     p.add_argument("--out", type=Path, help="also write recognition.json into this folder")
     p.add_argument("--force", action="store_true", help="overwrite results already in --out")
-    p.add_argument("--repeats", type=int, default=2000, help="timed updates (default 2000)")
-    p.add_argument("--seeds", type=int, default=2, help="drives per driver and scenario (default 2)")
+    p.add_argument("--repeats", type=_args.count, default=2000, help="timed updates (default 2000)")
+    p.add_argument("--seeds", type=_args.count, default=2, help="drives per driver and scenario (default 2)")
     p.add_argument("--quick", action="store_true", help="one scenario, two drivers, one seed, no learning")
     p.add_argument(
         "--no-learned",

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from radhar import sim
+from radhar.bench import _args
 from radhar.io.outputs import check_folder
 
 DEFAULT_SCENARIOS = ("elevator", "corridor")
@@ -44,9 +45,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, help="also write sim.json into this folder")
     p.add_argument("--force", action="store_true", help="overwrite results already in --out")
     p.add_argument("--scenario", action="append", help="scenario name or file (repeatable)")
-    p.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per run (default 60)")
-    p.add_argument("--repeats", type=int, default=5, help="runs per scenario (default 5)")
-    p.add_argument("--tick-hz", type=float, default=100.0, help="control tick (default 100 Hz)")
+    p.add_argument(
+        "--seconds", type=_args.seconds, default=60.0, help="simulated seconds per run (default 60)"
+    )
+    p.add_argument("--repeats", type=_args.count, default=5, help="runs per scenario (default 5)")
+    p.add_argument("--tick-hz", type=_args.positive, default=100.0, help="control tick (default 100 Hz)")
     p.add_argument(
         "--kernel",
         action="append",

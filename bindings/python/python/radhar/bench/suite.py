@@ -86,6 +86,7 @@ from typing import Any, Callable
 import numpy as np
 import radhar
 from radhar import sim
+from radhar.io.limits import LimitError, load_yaml
 from radhar.io.outputs import check_folder
 
 __all__ = [
@@ -278,7 +279,9 @@ def load_suite(suite: str | os.PathLike[str]) -> Suite:
         )
     raw = path.read_bytes()
     try:
-        doc = yaml.safe_load(raw.decode("utf-8"))
+        doc = load_yaml(raw.decode("utf-8"))
+    except LimitError as e:
+        raise SuiteError(f"{path}: {e}") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = "" if mark is None else f" line {mark.line + 1}, column {mark.column + 1}:"
@@ -1176,8 +1179,8 @@ def _map_image(map_yaml: Path) -> Path | None:
     import yaml  # type: ignore[import-untyped]
 
     try:
-        doc = yaml.safe_load(map_yaml.read_text())
-    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        doc = load_yaml(map_yaml.read_text())
+    except (OSError, yaml.YAMLError, UnicodeDecodeError, LimitError):
         return None
     image = doc.get("image") if isinstance(doc, Mapping) else None
     return map_yaml.parent / image if isinstance(image, str) else None

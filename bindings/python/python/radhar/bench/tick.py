@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import radhar
 from radhar import sim
+from radhar.bench import _args
 from radhar.bench.collision import cpu_name
 from radhar.bench.sim import _pin_one_core
 from radhar.io.outputs import check_folder
@@ -52,7 +53,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, help="also write tick.json into this folder")
     p.add_argument("--force", action="store_true", help="overwrite results already in --out")
     p.add_argument("--scenario", action="append", help="scenario name or file (repeatable)")
-    p.add_argument("--ticks", type=int, default=5000, help="timed ticks per scenario (default 5000)")
+    p.add_argument("--ticks", type=_args.count, default=5000, help="timed ticks per scenario (default 5000)")
     p.add_argument(
         "--kernel",
         action="append",

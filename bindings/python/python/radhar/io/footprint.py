@@ -22,6 +22,7 @@ import numpy as np
 
 from ._text import line_and_column, read_text
 from .errors import InputError, PathLike
+from .limits import LimitError, check_json_depth
 
 if TYPE_CHECKING:
     from radhar import Footprint
@@ -102,6 +103,10 @@ class _Reader:
         """(polygons, start of each in the text, whether the file holds a union)."""
         if not self.text.strip():
             raise self.error(f"the file is empty; {_EXPECTED}")
+        try:
+            check_json_depth(self.text)
+        except LimitError as e:
+            raise InputError(self.path, e.reason, line=e.line, column=e.column) from None
         try:
             doc, end = self.decoder.raw_decode(self.text, len(self.text) - len(self.text.lstrip()))
         except json.JSONDecodeError as e:
