@@ -33,9 +33,10 @@ import importlib
 import json
 import math
 import os
+import re
 import sys
 from collections.abc import Sequence
-from typing import Any, Callable, NoReturn
+from typing import Any, Callable, NoReturn, TypeVar
 
 import numpy as np
 
@@ -77,6 +78,10 @@ def _fail(message: str, status: int) -> int:
 
 
 def _os_message(e: OSError) -> str:
+    # An error that composes its own message (the episode log's: its topic and message
+    # index) keeps it whole; a plain OSError reads "FILE: REASON".
+    if type(e).__str__ is not OSError.__str__:
+        return str(e)
     if e.filename is not None and e.strerror:
         return f"{os.fspath(e.filename)}: {e.strerror}"
     return str(e) or type(e).__name__
@@ -118,18 +123,27 @@ def grid_for(paths: np.ndarray, footprint: radhar.Footprint, resolution: float) 
     point outside it can touch the footprint on any of the paths.
     """
     reach = max(float(np.hypot(p[:, 0], p[:, 1]).max()) for p in footprint.polygons)
-    travel = float(np.max(np.abs(paths[:, 0]) * paths[:, 2]))
+    with np.errstate(over="ignore"):  # |v|·horizon beyond a double: inf, refused below
+        travel = float(np.max(np.abs(paths[:, 0]) * paths[:, 2]))
     half = reach + travel + resolution
     return radhar.GridSpec.covering(resolution, -half, -half, half, half)
 
 
-def _with_path_line(e: radhar.PathError, file: str, lines: list[int]) -> radhar.PathError:
-    """The core's PathError ("path 3: ...") with the file and the path's line in front."""
-    message = str(e)
+_E = TypeVar("_E", bound=ValueError)
+
+
+def _with_path_line(e: _E, file: str, lines: list[int]) -> _E:
+    """The core's error about a path ("path 3: ..."; a PathError, or a BuildError for a
+    path the table cannot hold) with the file and the path's line in front: the
+    same type."""
+    message = " ".join(str(e).split())
     head, sep, rest = message.partition(": ")
+    m = re.match(r"^path (\d+)(?=[: ])", message)
     if sep and head.startswith("path ") and head[5:].isdigit() and int(head[5:]) < len(lines):
-        return radhar.PathError(f"{file}: line {lines[int(head[5:])]}: {rest}")
-    return radhar.PathError(f"{file}: {message}")
+        return type(e)(f"{file}: line {lines[int(head[5:])]}: {rest}")
+    if m and int(m.group(1)) < len(lines):
+        return type(e)(f"{file}: line {lines[int(m.group(1))]}: {message}")
+    return type(e)(f"{file}: {message}")
 
 
 def _collide(args: argparse.Namespace) -> int:
@@ -147,8 +161,21 @@ def _collide(args: argparse.Namespace) -> int:
     try:
         spec = grid_for(path_rows, footprint, args.resolution)
     except radhar.GridError as e:
+        # The grid covers the farthest any path drives: that path is the one to fix
+        # (or the resolution, where no path drives far).
+        with np.errstate(over="ignore"):
+            travel = np.abs(path_rows[:, 0]) * path_rows[:, 2]
+        k = int(np.argmax(travel))
+        if not math.isfinite(travel[k]) or travel[k] > 1e3:
+            raise radhar.GridError(
+                f"{args.paths}: line {lines[k]}: path {k} drives {travel[k]:g} m (|v| × horizon); "
+                f"the local grid that covers it at --resolution {args.resolution:g} m: {e}"
+            ) from None
         raise radhar.GridError(f"--resolution {args.resolution:g} m: {e}") from None
-    table = radhar.CollisionTable.build(paths, footprint, spec)
+    try:
+        table = radhar.CollisionTable.build(paths, footprint, spec)
+    except ValueError as e:  # BuildError: names the path its table cannot hold
+        raise _with_path_line(e, args.paths, lines) from None
     cells = spec.cells_of_points(points)
     free_time = table.query(cells)
     free_length = table.free_length(free_time)

@@ -21,7 +21,7 @@ pub enum BuildError {
     #[error("{0} footprints exceed the limit of 255")]
     TooManyFootprints(usize),
     /// A path would need more pose steps than a table holds.
-    #[error("path {index} needs {steps} pose steps (its fastest footprint point travels {travel:.1} m at half a cell per step); the limit is {MAX_STEPS}: shorten its horizon or coarsen the grid")]
+    #[error("path {index} needs {} pose steps (its fastest footprint point travels {} m at half a cell per step); the limit is {MAX_STEPS}: shorten its horizon or coarsen the grid", steps_text(*.steps), metres_text(*.travel))]
     PathTooLong {
         /// Index of the path (user order).
         index: usize,
@@ -571,4 +571,23 @@ fn build_layer(
         visible,
         prune_interior,
     })
+}
+
+/// A step count for a message: a saturated one (a path that overflows) says so.
+fn steps_text(steps: usize) -> String {
+    if steps == usize::MAX {
+        "more than 2^64".into()
+    } else {
+        steps.to_string()
+    }
+}
+
+/// A distance [m] for a message: one decimal, or 4 significant digits when huge
+/// (not hundreds of digits for `omega: 1e300`).
+fn metres_text(m: f64) -> String {
+    if m.abs() < 1e6 {
+        format!("{m:.1}")
+    } else {
+        format!("{m:.3e}")
+    }
 }

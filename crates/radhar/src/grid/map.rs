@@ -1012,10 +1012,20 @@ fn example(key: &str) -> &'static str {
 fn describe(v: &Value) -> String {
     match v {
         Value::Null => "nothing".into(),
-        Value::Sequence(_) => format!("the list {}", inline(v)),
-        Value::Mapping(_) => format!("the mapping {}", inline(v)),
-        Value::String(s) => format!("the string {s:?}"),
-        _ => format!("`{}`", inline(v)),
+        Value::Sequence(_) => format!("the list {}", clip(&inline(v))),
+        Value::Mapping(_) => format!("the mapping {}", clip(&inline(v))),
+        Value::String(s) => format!("the string {:?}", clip(s)),
+        _ => format!("`{}`", clip(&inline(v))),
+    }
+}
+
+/// At most 60 characters of `s`: a file that is not a map (a whole text read as one
+/// string) is named, not echoed.
+fn clip(s: &str) -> String {
+    const MAX: usize = 60;
+    match s.char_indices().nth(MAX) {
+        None => s.to_string(),
+        Some((end, _)) => format!("{}… ({} characters)", &s[..end], s.chars().count()),
     }
 }
 

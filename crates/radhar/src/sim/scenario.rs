@@ -263,6 +263,28 @@ pub struct Scenario {
     pub folder: PathBuf,
 }
 
+/// The 1-based line of the key of `field` (`goals[0].pose`) in `text`: the first key
+/// of each part's name below the previous one (good enough for a message).
+fn key_line(text: &str, field: &str) -> Option<usize> {
+    let mut from = 0;
+    let mut found = None;
+    for part in field.split('.') {
+        let key = part.split('[').next().unwrap_or(part);
+        let at = text.lines().enumerate().skip(from).find(|(_, l)| {
+            let t = l
+                .trim_start()
+                .trim_start_matches("- ")
+                .trim_start_matches('{');
+            t.starts_with(&format!("{key}:")) || l.contains(&format!(" {key}:"))
+        });
+        if let Some((k, _)) = at {
+            from = k;
+            found = Some(k + 1);
+        }
+    }
+    found
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
@@ -306,7 +328,18 @@ impl Scenario {
         let s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
             let field = e.path().to_string();
             let inner = e.into_inner();
-            let line = inner.location().map(|l| l.line());
+            // The reader puts a value refused by a field's own check at the start of
+            // the mapping around it (line 1 for a top-level key): the key's own line,
+            // when later, is the one to fix.
+            let key = if field.is_empty() {
+                None
+            } else {
+                key_line(text, &field)
+            };
+            let line = match (inner.location().map(|l| l.line()), key) {
+                (Some(a), Some(b)) => Some(a.max(b)),
+                (a, b) => a.or(b),
+            };
             // The inner message repeats the location; keep only the reason.
             let mut reason = inner.to_string();
             if let Some(k) = reason.find(" at line ") {
@@ -331,27 +364,7 @@ impl Scenario {
     }
 
     fn check(&self, file: &Path, text: &str) -> Result<(), ScenarioError> {
-        // These checks run after reading: find the line of the field's key by name
-        // (the first key of that name from the top; good enough for a message).
-        let line_of = |field: &str| {
-            let mut from = 0;
-            let mut found = None;
-            for part in field.split('.') {
-                let key = part.split('[').next().unwrap_or(part);
-                let at = text.lines().enumerate().skip(from).find(|(_, l)| {
-                    let t = l
-                        .trim_start()
-                        .trim_start_matches("- ")
-                        .trim_start_matches('{');
-                    t.starts_with(&format!("{key}:")) || l.contains(&format!(" {key}:"))
-                });
-                if let Some((k, _)) = at {
-                    from = k;
-                    found = Some(k + 1);
-                }
-            }
-            found
-        };
+        let line_of = |field: &str| key_line(text, field);
         let bad = |field: &str, reason: String| ScenarioError::Invalid {
             file: file.to_path_buf(),
             line: line_of(field),
@@ -645,6 +658,12 @@ time_limit: 30
         let e = err(&OK.replace("direction: backward", "direction: sideways"));
         assert!(
             e.contains("goals[0].direction") && e.contains("sideways"),
+            "{e}"
+        );
+        // A value refused by the field's own check: the key's line, not the mapping's.
+        let e = err(&OK.replace("time_limit: 30", "time_limit: -5"));
+        assert!(
+            e.contains("line 10") && e.contains("field time_limit"),
             "{e}"
         );
         let e = err(&OK.replace("time_limit", "timelimit"));

@@ -598,11 +598,13 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
     first = scenarios[0]
     expert = DriverSpec(name="expert", params=sim.driver_params("expert"))
     _validate_episode(first, expert, PolicySpec("none", {}), config, _where(source, "config"))
+    # The policies first: each driver is then built under policies[0], which must
+    # not be blamed on the driver.
+    for k, p in enumerate(policies):
+        _validate_episode(first, expert, p, config, _where(source, f"policies[{k}]"))
     for k, d in enumerate(drivers):
         if d.params is not None:
             _validate_episode(first, d, policies[0], config, _where(source, f"drivers[{k}]"))
-    for k, p in enumerate(policies):
-        _validate_episode(first, expert, p, config, _where(source, f"policies[{k}]"))
     if table1 is not None:
         for cond in TABLE1_CONDITIONS.values():
             pol = PolicySpec(cond["policy"], {"policy": cond["policy"]})
