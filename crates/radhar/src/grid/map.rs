@@ -310,6 +310,20 @@ impl OccupancyMap {
     /// optionally `mode` (`trinary`, `scale`, `raw`). Images are PGM (P5 8- or 16-bit,
     /// P2) or PPM (P6, P3; read as grey, the mean of the channels).
     pub fn load(yaml: &Path) -> Result<Self, MapError> {
+        let max = crate::limits::MAX_MAP_YAML_BYTES;
+        if let Ok(meta) = fs::metadata(yaml) {
+            if meta.is_file() && meta.len() > max {
+                return Err(MapError::YamlMalformed {
+                    yaml: yaml.to_path_buf(),
+                    line: None,
+                    column: None,
+                    message: format!(
+                        "{} bytes; a map YAML holds a few keys, at most {max} bytes (the limit of the map reader)",
+                        meta.len()
+                    ),
+                });
+            }
+        }
         let text = fs::read_to_string(yaml).map_err(|source| MapError::YamlUnreadable {
             yaml: yaml.to_path_buf(),
             source,
@@ -822,6 +836,16 @@ impl<'a> YamlDoc<'a> {
             column,
             message,
         };
+        if let Some((line, column)) = crate::limits::check_yaml_depth(text) {
+            return Err(malformed(
+                Some(line),
+                Some(column),
+                format!(
+                    "nested deeper than {} levels (the limit of the YAML readers)",
+                    crate::limits::MAX_YAML_DEPTH
+                ),
+            ));
+        }
         match serde_yaml_ng::from_str::<Value>(text) {
             Ok(Value::Mapping(keys)) => Ok(Self { yaml, text, keys }),
             Ok(Value::Null) => Err(malformed(
@@ -988,10 +1012,20 @@ fn example(key: &str) -> &'static str {
 fn describe(v: &Value) -> String {
     match v {
         Value::Null => "nothing".into(),
-        Value::Sequence(_) => format!("the list {}", inline(v)),
-        Value::Mapping(_) => format!("the mapping {}", inline(v)),
-        Value::String(s) => format!("the string {s:?}"),
-        _ => format!("`{}`", inline(v)),
+        Value::Sequence(_) => format!("the list {}", clip(&inline(v))),
+        Value::Mapping(_) => format!("the mapping {}", clip(&inline(v))),
+        Value::String(s) => format!("the string {:?}", clip(s)),
+        _ => format!("`{}`", clip(&inline(v))),
+    }
+}
+
+/// At most 60 characters of `s`: a file that is not a map (a whole text read as one
+/// string) is named, not echoed.
+fn clip(s: &str) -> String {
+    const MAX: usize = 60;
+    match s.char_indices().nth(MAX) {
+        None => s.to_string(),
+        Some((end, _)) => format!("{}… ({} characters)", &s[..end], s.chars().count()),
     }
 }
 

@@ -33,6 +33,8 @@ use crate::geometry::{Point, Polygon, Pose2};
 
 /// The scenario format version this build reads.
 pub const SCENARIO_VERSION: u32 = 1;
+/// Most people a scenario may hold: each is stepped and drawn into the scans every tick.
+pub const MAX_PEOPLE: usize = 1000;
 
 /// A scenario file that cannot be used; the message names the file, line and field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -261,9 +263,45 @@ pub struct Scenario {
     pub folder: PathBuf,
 }
 
+/// The 1-based line of the key of `field` (`goals[0].pose`) in `text`: the first key
+/// of each part's name below the previous one (good enough for a message).
+fn key_line(text: &str, field: &str) -> Option<usize> {
+    let mut from = 0;
+    let mut found = None;
+    for part in field.split('.') {
+        let key = part.split('[').next().unwrap_or(part);
+        let at = text.lines().enumerate().skip(from).find(|(_, l)| {
+            let t = l
+                .trim_start()
+                .trim_start_matches("- ")
+                .trim_start_matches('{');
+            t.starts_with(&format!("{key}:")) || l.contains(&format!(" {key}:"))
+        });
+        if let Some((k, _)) = at {
+            from = k;
+            found = Some(k + 1);
+        }
+    }
+    found
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let max = crate::limits::MAX_SCENARIO_BYTES;
+        if let Ok(meta) = std::fs::metadata(path) {
+            if meta.is_file() && meta.len() > max {
+                return Err(ScenarioError::Invalid {
+                    file: path.to_path_buf(),
+                    line: None,
+                    field: ".".into(),
+                    reason: format!(
+                        "{} bytes; a scenario file holds at most {max} bytes (the limit of the scenario reader)",
+                        meta.len()
+                    ),
+                });
+            }
+        }
         let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Unreadable {
             file: path.to_path_buf(),
             reason: e.to_string(),
@@ -275,11 +313,33 @@ impl Scenario {
 
     /// Parses scenario text; `file` is only used in messages.
     pub fn parse(text: &str, file: &Path) -> Result<Self, ScenarioError> {
+        if let Some((line, column)) = crate::limits::check_yaml_depth(text) {
+            return Err(ScenarioError::Invalid {
+                file: file.to_path_buf(),
+                line: Some(line),
+                field: ".".into(),
+                reason: format!(
+                    "column {column}: nested deeper than {} levels (the limit of the YAML readers)",
+                    crate::limits::MAX_YAML_DEPTH
+                ),
+            });
+        }
         let de = serde_yaml_ng::Deserializer::from_str(text);
         let s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
             let field = e.path().to_string();
             let inner = e.into_inner();
-            let line = inner.location().map(|l| l.line());
+            // The reader puts a value refused by a field's own check at the start of
+            // the mapping around it (line 1 for a top-level key): the key's own line,
+            // when later, is the one to fix.
+            let key = if field.is_empty() {
+                None
+            } else {
+                key_line(text, &field)
+            };
+            let line = match (inner.location().map(|l| l.line()), key) {
+                (Some(a), Some(b)) => Some(a.max(b)),
+                (a, b) => a.or(b),
+            };
             // The inner message repeats the location; keep only the reason.
             let mut reason = inner.to_string();
             if let Some(k) = reason.find(" at line ") {
@@ -304,27 +364,7 @@ impl Scenario {
     }
 
     fn check(&self, file: &Path, text: &str) -> Result<(), ScenarioError> {
-        // These checks run after reading: find the line of the field's key by name
-        // (the first key of that name from the top; good enough for a message).
-        let line_of = |field: &str| {
-            let mut from = 0;
-            let mut found = None;
-            for part in field.split('.') {
-                let key = part.split('[').next().unwrap_or(part);
-                let at = text.lines().enumerate().skip(from).find(|(_, l)| {
-                    let t = l
-                        .trim_start()
-                        .trim_start_matches("- ")
-                        .trim_start_matches('{');
-                    t.starts_with(&format!("{key}:")) || l.contains(&format!(" {key}:"))
-                });
-                if let Some((k, _)) = at {
-                    from = k;
-                    found = Some(k + 1);
-                }
-            }
-            found
-        };
+        let line_of = |field: &str| key_line(text, field);
         let bad = |field: &str, reason: String| ScenarioError::Invalid {
             file: file.to_path_buf(),
             line: line_of(field),
@@ -348,6 +388,15 @@ impl Scenario {
         }
         if self.goals.is_empty() {
             return Err(bad("goals", "give at least one goal".into()));
+        }
+        if self.people.len() > MAX_PEOPLE {
+            return Err(bad(
+                "people",
+                format!(
+                    "{} people; a scenario has at most {MAX_PEOPLE} (the simulator steps each every tick)",
+                    self.people.len()
+                ),
+            ));
         }
         if let Some([x0, y0, x1, y1]) = self.world.bounds {
             let inside = |p: Point| p[0] > x0 && p[0] < x1 && p[1] > y0 && p[1] < y1;
@@ -609,6 +658,12 @@ time_limit: 30
         let e = err(&OK.replace("direction: backward", "direction: sideways"));
         assert!(
             e.contains("goals[0].direction") && e.contains("sideways"),
+            "{e}"
+        );
+        // A value refused by the field's own check: the key's line, not the mapping's.
+        let e = err(&OK.replace("time_limit: 30", "time_limit: -5"));
+        assert!(
+            e.contains("line 10") && e.contains("field time_limit"),
             "{e}"
         );
         let e = err(&OK.replace("time_limit", "timelimit"));
