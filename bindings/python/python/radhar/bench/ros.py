@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import random
 import subprocess
@@ -63,13 +62,12 @@ def _scans(n: int) -> list[np.ndarray]:
     return out
 
 
-def _answer(got: dict[tuple[int, int], float], key: tuple[int, int]) -> float:
-    """When the command stamped `key` arrived (0: not yet). The node stamps with the
-    decision's time in seconds, so its nanoseconds may differ from the scan's by one."""
-    sec, ns = key
+def _answer(got: dict[int, float], key: int) -> float:
+    """When the command stamped `key` [ns] arrived (0: not yet). The node stamps with the
+    decision's time in seconds (a float), so its nanoseconds may differ by one."""
     for d in (0, -1, 1):
-        if (sec, ns + d) in got:
-            return got[(sec, ns + d)]
+        if key + d in got:
+            return got[key + d]
     return 0.0
 
 
@@ -107,26 +105,28 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     node = rclpy.create_node("radhar_bench_chair", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    sent: dict[tuple[int, int], float] = {}
-    got: dict[tuple[int, int], float] = {}
+    # Stamps as integer nanoseconds: a stamp summed from float steps of 0.02 s can land
+    # a hair below a whole second and be written as nanosec = 10⁹, which the node reads
+    # as the next second (17 of 1000 commands were lost to that).
+    sent: dict[int, float] = {}
+    got: dict[int, float] = {}
 
     def on_cmd(m: Any) -> None:
-        got.setdefault((m.header.stamp.sec, m.header.stamp.nanosec), time.perf_counter())
+        got.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, time.perf_counter())
 
     node.create_subscription(TwistStamped, "cmd_vel", on_cmd, 1000)
     pub_scan = node.create_publisher(LaserScan, "scan", 10)
     pub_odom = node.create_publisher(Odometry, "odom", 10)
     pub_joy = node.create_publisher(Joy, "joy", 10)
-    state: dict[str, Any] = {"t": 0.0, "i": 0}
+    state = {"i": 0}
+    period_ns = 20_000_000  # the stamps' spacing: a 50 Hz drive
 
-    def publish() -> tuple[int, int]:
-        state["t"] += 0.02
-        t, i = state["t"], state["i"]
+    def publish() -> int:
+        i = state["i"]
         state["i"] += 1
-        sec = math.floor(t)
-        key = (sec, round((t - sec) * 1e9))
+        key = (i + 1) * period_ns
         odom = Odometry()
-        odom.header.stamp.sec, odom.header.stamp.nanosec = key
+        odom.header.stamp.sec, odom.header.stamp.nanosec = divmod(key, 10**9)
         odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
         odom.pose.pose.orientation.w = 1.0
         pub_odom.publish(odom)
