@@ -537,6 +537,24 @@ def test_bare_nan_is_not_json(tmp_path: Path) -> None:
         EpisodeLog.open(path)
 
 
+def test_deeply_nested_json_is_refused_before_parsing(tmp_path: Path) -> None:
+    """5000 levels in a meta and in a tick: an EpisodeLogError naming the limit, not a RecursionError."""
+    from radhar.io.limits import MAX_DEPTH
+
+    path = tmp_path / "deep.mcap"
+    raw_mcap(path, [("/episode/meta", 0, b'{"scenario": ' + b"[" * 5000 + b"]" * 5000 + b"}")])
+    with pytest.raises(EpisodeLogError, match=f"nested deeper than {MAX_DEPTH} levels") as info:
+        EpisodeLog.open(path, recover=True)
+    assert (info.value.topic, info.value.index) == ("/episode/meta", 0)
+    assert str(info.value).startswith(f"{path}: /episode/meta message 0: malformed JSON: line 1, column ")
+    tick = json.loads(json.dumps(expected_tick(make_tick(0))))
+    deep = dumps(tick)[:-1] + b', "x": ' + b"{" * 70 + b"}" * 70 + b"}"
+    raw_mcap(path, [("/episode/meta", 0, dumps({})), ("/radhar/tick", 0, deep)])
+    with pytest.raises(EpisodeLogError, match="nested deeper") as info:
+        EpisodeLog.open(path)
+    assert (info.value.topic, info.value.index) == ("/radhar/tick", 0)
+
+
 def test_missing_meta(tmp_path: Path) -> None:
     path = tmp_path / "nometa.mcap"
     raw_mcap(path, [("/radhar/tick", 0, dumps(expected_tick(make_tick(0))))])

@@ -34,8 +34,8 @@ START_TIMEOUT = 60.0  # [s]: interpreter, the collision table (about 2 s), the p
 class Server:
     """``python -m radhar.web`` in a subprocess on a free port; its log goes to a file."""
 
-    def __init__(self, folder: Path, *extra: str) -> None:
-        self.logs = folder / "logs"
+    def __init__(self, folder: Path, *extra: str, logs: Path | None = None) -> None:
+        self.logs = logs or folder / "logs"
         self.stderr_path = folder / "server.log"
         self._stderr = open(self.stderr_path, "w")  # noqa: SIM115 - open while the server runs
         args = [
@@ -172,6 +172,7 @@ async def _drive(ws: Any, forward: float, seconds: float) -> list[dict[str, Any]
         ("[" * 3000 + "]" * 3000, "larger than"),
         ("[" * 2000 + "]" * 2000, "malformed JSON"),
         ('{"type": "joystick", "forward": 0.1, "turn": 0.1, "pad": "' + "x" * 5000 + '"}', "larger than"),
+        ('{"type": "ping", "id": ' + "[" * 65 + "]" * 65 + "}", "nested deeper than 64 levels"),
     ],
 )
 def test_bad_messages_are_refused_with_a_reason(text: str, reason: str) -> None:
@@ -561,3 +562,482 @@ def test_logs_and_benchmark_episodes_replay_against_the_clock(tmp_path: Path) ->
     assert b.map_message()["scenario"] == "doorway" and b.map_message()["occupancy"] is not None
     b.advance(1.0)
     assert abs(b.state()["pose"][0] - 1.0) < 1e-9  # type: ignore[index]
+
+
+# ------------------------------------------------------------------- faults (issue 20)
+
+
+def _raw_mcap(path: Path, messages: list[tuple[str, bytes]]) -> None:
+    """An MCAP file of JSON messages (topic, bytes) written with the plain mcap writer."""
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        channels: dict[str, int] = {}
+        for ns, (topic, data) in enumerate(messages):
+            if topic not in channels:
+                schema = writer.register_schema("x", "jsonschema", b"{}")
+                channels[topic] = writer.register_channel(topic, "json", schema)
+            writer.add_message(channels[topic], ns, data, ns)
+        writer.finish()
+
+
+async def _collect(ws: Any, done: Any, timeout: float = 15.0) -> list[dict[str, Any]]:
+    """Every message (notices too) up to and including the first for which ``done(msg)``."""
+    out: list[dict[str, Any]] = []
+    end = time.monotonic() + timeout
+    while True:
+        left = end - time.monotonic()
+        if left <= 0:
+            raise asyncio.TimeoutError(f"no such message in time; got {[m['type'] for m in out]}")
+        msg = await ws.receive(timeout=left)
+        assert msg.type == aiohttp.WSMsgType.TEXT, msg
+        doc: dict[str, Any] = json.loads(msg.data)
+        out.append(doc)
+        if done(doc):
+            return out
+
+
+def _page_lines(server: Server, sid: str, text: str) -> list[str]:
+    return [line for line in server.log().splitlines() if f"page {sid}:" in line and text in line]
+
+
+class RawWebSocket:
+    """A WebSocket client that writes frames as given: fragments, sizes and interleaved
+    control frames that aiohttp's client does not send."""
+
+    def __init__(self, server: Server) -> None:
+        import base64
+        import socket
+
+        self.sock = socket.create_connection((server.host, server.port), timeout=15)
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall(
+            f"GET /ws HTTP/1.1\r\nHost: {server.host}:{server.port}\r\nUpgrade: websocket\r\n"
+            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n".encode()
+        )
+        self.buf = b""
+        while b"\r\n\r\n" not in self.buf:
+            self.buf += self.sock.recv(65536)
+        head, self.buf = self.buf.split(b"\r\n\r\n", 1)
+        assert head.startswith(b"HTTP/1.1 101"), head
+
+    def send(self, payload: bytes, opcode: int = 1, *, fin: bool = True) -> None:
+        import numpy as np
+
+        mask = os.urandom(4)
+        n = len(payload)
+        b0 = (0x80 if fin else 0) | opcode
+        if n < 126:
+            head = bytes([b0, 0x80 | n])
+        elif n < 65536:
+            head = bytes([b0, 0x80 | 126]) + n.to_bytes(2, "big")
+        else:
+            head = bytes([b0, 0x80 | 127]) + n.to_bytes(8, "big")
+        data = np.frombuffer(payload, np.uint8) ^ np.resize(np.frombuffer(mask, np.uint8), n)
+        self.sock.sendall(head + mask + data.tobytes())
+
+    def _read(self, n: int) -> bytes:
+        while len(self.buf) < n:
+            chunk = self.sock.recv(65536)
+            if not chunk:
+                raise ConnectionError("the server closed the connection")
+            self.buf += chunk
+        out, self.buf = self.buf[:n], self.buf[n:]
+        return out
+
+    def receive(self) -> tuple[int, bytes]:
+        """The next frame from the server (opcode, payload; the server does not mask)."""
+        b0, b1 = self._read(2)
+        n = b1 & 0x7F
+        if n == 126:
+            n = int.from_bytes(self._read(2), "big")
+        elif n == 127:
+            n = int.from_bytes(self._read(8), "big")
+        return b0 & 0x0F, self._read(n)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class _Inner:
+    """Stands for aiohttp's reader behind the frame filter: keeps what it is fed."""
+
+    def __init__(self) -> None:
+        self.data = bytearray()
+
+    def feed_data(self, data: bytes) -> tuple[bool, bytes]:
+        self.data += data
+        return False, b""
+
+    def feed_eof(self) -> None:
+        pass
+
+
+def _frame(payload: bytes, opcode: int = 1, *, fin: bool = True) -> bytes:
+    """A masked client frame (the mask is all zeros: the payload reads as it is)."""
+    n = len(payload)
+    b0 = (0x80 if fin else 0) | opcode
+    size = (
+        bytes([0x80 | n])
+        if n < 126
+        else bytes([0x80 | 126]) + n.to_bytes(2, "big")
+        if n < 65536
+        else bytes([0x80 | 127]) + n.to_bytes(8, "big")
+    )
+    return bytes([b0]) + size + b"\0\0\0\0" + payload
+
+
+@pytest.mark.parametrize("step", [1, 7, 4096, 1 << 30])
+def test_the_frame_filter_passes_messages_whole_and_drops_large_ones_whole(step: int) -> None:
+    from radhar.web.frames import FrameFilter
+
+    small = _frame(b'{"type": "reset"}')
+    fragmented = _frame(b'{"type": ', fin=False) + _frame(b"", 9) + _frame(b'"reset"}', 0)
+    ping_only = _frame(b"", 9)
+    large = _frame(b"x" * 70_000)
+    large_fragments = _frame(b'{"type": "reset"}', fin=False) + b"".join(
+        _frame(b" " * 10_000, 0, fin=k == 9) for k in range(10)
+    )
+    limit_exactly = _frame(b" " * 100)
+    wire = small + large + fragmented + large_fragments + limit_exactly + small
+    inner, drops = _Inner(), []
+    f = FrameFilter(inner, 100, drops.append)
+    for k in range(0, len(wire), step):  # however the bytes arrive
+        f.feed_data(wire[k : k + step])
+    # The control frame inside the fragments is passed at once; the messages whole, in order.
+    assert (
+        bytes(inner.data)
+        == small
+        + ping_only
+        + _frame(b'{"type": ', fin=False)
+        + _frame(b'"reset"}', 0)
+        + limit_exactly
+        + small
+    )
+    assert drops == [70_000, 17 + 100_000]
+
+
+def test_the_frame_filter_passes_protocol_errors_on_to_aiohttp() -> None:
+    from radhar.web.frames import FrameFilter
+
+    inner = _Inner()
+    f = FrameFilter(inner, 100, lambda n: None)
+    orphan = _frame(b"abc", 0)  # a continuation of nothing
+    f.feed_data(orphan)
+    assert bytes(inner.data) == orphan
+
+
+def test_a_message_over_the_frame_limit_is_dropped_and_the_page_stays_connected(server: Server) -> None:
+    """Frames of 100 KiB, 5 MiB (text) and 200 KiB (binary): each dropped, none read whole."""
+    from radhar.web.server import FRAME_LIMIT
+
+    sid: list[str] = []
+    padded = '{"type": "ping", "id": 1, "pad": "' + "x" * 100_000 + '"}'
+
+    async def go() -> tuple[dict[str, Any], list[dict[str, Any]], list[dict[str, Any]]]:
+        async with aiohttp.ClientSession() as s, s.ws_connect(server.url + "ws", max_msg_size=0) as ws:
+            sid.append((await _until(ws, "hello"))["session"])
+            await ws.send_str(padded)
+            await ws.send_str("x" * (5 << 20))
+            await ws.send_bytes(b"\0" * 200_000)
+            await ws.send_json({"type": "ping", "id": 2})
+            pong = await _until(ws, "pong")
+            before = await _states(ws, 1)
+            moved = await _drive(ws, 1.0, 1.0)
+            assert not ws.closed
+            return pong, before, moved
+
+    pong, before, moved = asyncio.run(go())
+    assert pong["id"] == 2, "a message over the limit was read"
+    assert moved[-1]["pose"][0] - before[0]["pose"][0] > 0.1, "the chair did not drive on"
+    time.sleep(0.2)
+    dropped = _page_lines(server, sid[0], f"larger than {FRAME_LIMIT} bytes (skipped unread)")
+    assert [line.split("message of ")[1].split()[0] for line in dropped] == [
+        str(len(padded)),
+        str(5 << 20),
+        "200000",
+    ], server.log()
+    assert "Traceback" not in server.log() and server.alive()
+
+
+def test_fragmented_messages_pass_whole_or_are_dropped_whole(server: Server) -> None:
+    """A ping in three fragments with a control ping between them is answered; a ping
+    followed by 80 KiB of fragments of spaces (valid JSON if it were cut at the limit)
+    is not: it is dropped whole."""
+    ws = RawWebSocket(server)
+    try:
+        ws.send(b'{"type": "pi', fin=False)
+        ws.send(b"are you there", 9)  # a control frame between fragments
+        ws.send(b'ng", "id"', 0, fin=False)
+        ws.send(b": 7}", 0)
+        ws.send(b'{"type": "ping", "id": 8}', fin=False)
+        for k in range(10):
+            ws.send(b" " * 8192, 0, fin=k == 9)
+        ws.send(b'{"type": "ping", "id": 9}')
+        pongs: list[int] = []
+        control = []
+        sid = ""
+        end = time.monotonic() + 15
+        while 9 not in pongs and time.monotonic() < end:
+            opcode, payload = ws.receive()
+            if opcode == 10:
+                control.append(payload)
+            elif opcode == 1:
+                doc = json.loads(payload)
+                sid = doc.get("session", sid)
+                if doc["type"] == "pong":
+                    pongs.append(doc["id"])
+            else:
+                raise AssertionError(f"frame {opcode}: {payload[:100]!r}")
+    finally:
+        ws.close()
+    assert control == [b"are you there"] and pongs == [7, 9]
+    time.sleep(0.2)
+    assert _page_lines(server, sid, f"message of {25 + 10 * 8192} bytes is larger than"), server.log()
+    assert "Traceback" not in server.log() and server.alive()
+
+
+def test_a_log_the_page_cannot_read_is_refused_with_a_notice(server: Server) -> None:
+    """Deeply nested JSON, a recording cut in its first chunk, a text file: each replay
+    is refused with a notice naming the file; the page stays connected and driving."""
+    from radhar.io.episode_log import EpisodeLogWriter
+
+    server.logs.mkdir(exist_ok=True)
+    _raw_mcap(
+        server.logs / "deep.mcap", [("/episode/meta", b'{"scenario": ' + b"[" * 5000 + b"]" * 5000 + b"}")]
+    )
+    whole = server.logs.parent / "whole.mcap"
+    with EpisodeLogWriter(whole, {"scenario": "corridor"}) as w:
+        for k in range(200):
+            w.write_tick(_tick(0.01 * k, 0.005 * k))
+    (server.logs / "early cut.mcap").write_bytes(whole.read_bytes()[:3000])
+    (server.logs / "text.mcap").write_text("not an episode log\n" * 100)
+    expected = {
+        "deep.mcap": "nested deeper than 64 levels",
+        "early cut.mcap": "nothing to recover",
+        "text.mcap": "not an MCAP file",
+    }
+
+    async def go() -> tuple[dict[str, Any], dict[str, dict[str, Any]], dict[str, Any]]:
+        async with aiohttp.ClientSession() as s, s.ws_connect(server.url + "ws") as ws:
+            hello = await _until(ws, "hello")
+            await _until(ws, "map")  # the drive's
+            notices = {}
+            for name in expected:
+                await ws.send_json({"type": "replay", "log": name})
+                got = await _collect(ws, lambda m: m["type"] == "notice")
+                assert not [m for m in got if m["type"] == "map"], "a replay began"
+                notices[name] = got[-1]
+            await ws.send_json({"type": "ping", "id": 3})
+            await _until(ws, "pong")
+            state = (await _states(ws, 1))[0]
+            return hello, notices, state
+
+    hello, notices, state = asyncio.run(go())
+    assert set(expected) <= set(hello["logs"]), hello["logs"]
+    for name, reason in expected.items():
+        n = notices[name]
+        assert n["level"] == "error" and name in n["text"] and reason in n["text"], n
+    assert state["mode"] == "drive"
+    log = server.log()
+    assert "Traceback" not in log and log.count("replay failed") >= 3 and server.alive()
+
+
+def test_the_logs_folder_is_not_left_through_links(tmp_path: Path) -> None:
+    """Every .mcap in the folder is offered (a space, a leading dot, any letters) or
+    listed with the reason; links, folders and names outside are never opened."""
+    from radhar.io.episode_log import EpisodeLogWriter
+    from radhar.web.session import Catalogue
+
+    logs, outside = tmp_path / "logs", tmp_path / "outside"
+    logs.mkdir()
+    outside.mkdir()
+    for name in ("my drive.mcap", ".hidden.mcap", "fahrt-über.mcap", "UPPER.MCAP", "x.mcap"):
+        with EpisodeLogWriter(logs / name, {"scenario": "corridor"}) as w:
+            w.write_tick(_tick(0.0, 0.0))
+    (outside / "secret.mcap").write_bytes((logs / "x.mcap").read_bytes())
+    (logs / "link.mcap").symlink_to(outside / "secret.mcap")
+    (logs / "up.mcap").symlink_to("../outside/secret.mcap")
+    (logs / "dangling.mcap").symlink_to(tmp_path / "nothing")
+    (logs / "folder.mcap").mkdir()
+    (logs / "bench:fake.mcap").write_bytes(b"")
+    (logs / "notes.txt").write_text("not a log")
+    (logs / b"\xff-latin1.mcap".decode("utf-8", "surrogateescape")).write_bytes(b"")
+    given = tmp_path / "x.mcap"
+    given.write_bytes((logs / "x.mcap").read_bytes())
+    cat = Catalogue(logs_dir=logs, replay=[given])
+    names, refused = cat.logs()
+    assert names == ["x.mcap", ".hidden.mcap", "UPPER.MCAP", "fahrt-über.mcap", "my drive.mcap"]
+    reasons = {r["name"]: r["reason"] for r in refused}
+    assert set(reasons) == {
+        "link.mcap",
+        "up.mcap",
+        "dangling.mcap",
+        "folder.mcap",
+        "bench:fake.mcap",
+        "x.mcap",
+        "\\xff-latin1.mcap",
+    }
+    for name in ("link.mcap", "up.mcap", "dangling.mcap"):
+        assert "symbolic link" in reasons[name]
+        assert cat.log_path(name) is None and not cat.offers_log(name)
+    assert reasons["folder.mcap"] == "not a regular file" and "benchmark" in reasons["bench:fake.mcap"]
+    assert "--replay" in reasons["x.mcap"] and "UTF-8" in reasons["\\xff-latin1.mcap"]
+    assert cat.log_path("x.mcap") == given
+    assert cat.log_path("my drive.mcap") == logs / "my drive.mcap"
+    for name in ("../outside/secret.mcap", "..", "", "/etc/passwd", "notes.txt", "folder.mcap", "a\0.mcap"):
+        assert cat.log_path(name) is None, name
+    assert cat.log_names() == names  # the benchmark rows would follow
+
+
+def test_switching_scenario_while_recording_ends_the_recording_and_says_so(server: Server) -> None:
+    from radhar.io.episode_log import EpisodeLog
+
+    async def go() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+        async with aiohttp.ClientSession() as s, s.ws_connect(server.url + "ws") as ws:
+            await _until(ws, "map")
+            await ws.send_json({"type": "record", "on": True})
+            assert (await _until(ws, "recording"))["on"]
+            await _drive(ws, 0.5, 0.5)
+            await ws.send_json({"type": "scenario", "scenario": "doorway"})
+            switched = await _collect(ws, lambda m: m["type"] == "map")
+            await ws.send_json({"type": "record", "on": True})
+            assert (await _until(ws, "recording"))["on"]
+            await _states(ws, 5)
+            await ws.send_json({"type": "reset"})
+            reset = await _collect(ws, lambda m: m["type"] == "map")
+            return switched, reset
+
+    switched, reset = asyncio.run(go())
+    for got, reason, scenario in (
+        (switched, "the scenario was switched to doorway", "corridor"),
+        (reset, "the episode was reset", "doorway"),
+    ):
+        kinds = [m["type"] for m in got]
+        assert "logs" in kinds and "recording" in kinds, kinds
+        rec = next(m for m in got if m["type"] == "recording")
+        assert rec["on"] is False and rec["reason"] == reason and rec["ticks"] > 10
+        logs = next(m for m in got if m["type"] == "logs")
+        assert rec["file"] in logs["logs"]
+        log = EpisodeLog.open(server.logs / rec["file"])  # closed cleanly: strict reading takes it
+        assert len(log.ticks) == rec["ticks"] and log.meta["scenario"] == scenario
+
+
+def test_a_recording_cut_by_sigkill_is_offered_and_replays_what_it_recovered(tmp_path: Path) -> None:
+    """The server killed (SIGKILL) while a page records: the next server offers the cut
+    log, replays the ticks that EpisodeLog.open(..., recover=True) recovers, and says so."""
+    import signal
+
+    from radhar.io.episode_log import EpisodeLog, EpisodeLogError
+
+    logs = tmp_path / "logs"
+    for sub in ("a", "b"):
+        (tmp_path / sub).mkdir()
+    victim = Server(tmp_path / "a", logs=logs)
+    try:
+
+        async def record() -> Path:
+            async with aiohttp.ClientSession() as s, s.ws_connect(victim.url + "ws") as ws:
+                await _until(ws, "map")
+                await ws.send_json({"type": "record", "on": True})
+                path = logs / (await _until(ws, "recording"))["file"]
+                end = time.monotonic() + 60
+                while time.monotonic() < end:  # until a complete chunk (about 1 MB) is on disk
+                    await _states(ws, 10)
+                    try:
+                        if len(EpisodeLog.open(path, recover=True).ticks) > 50:
+                            break
+                    except EpisodeLogError:
+                        pass
+                victim.proc.send_signal(signal.SIGKILL)  # still recording
+                victim.proc.wait(10)
+                return path
+
+        path = asyncio.run(record())
+    finally:
+        victim.stop()
+    with pytest.raises(EpisodeLogError, match="truncated"):
+        EpisodeLog.open(path)
+    kept = EpisodeLog.open(path, recover=True)
+    assert kept.recovered is not None and len(kept.ticks) > 50
+
+    server = Server(tmp_path / "b", logs=logs)
+    try:
+
+        async def replay() -> tuple[dict[str, Any], list[dict[str, Any]], list[dict[str, Any]]]:
+            async with aiohttp.ClientSession() as s, s.ws_connect(server.url + "ws") as ws:
+                hello = await _until(ws, "hello")
+                await _until(ws, "map")
+                await ws.send_json({"type": "replay", "log": path.name, "speed": 10.0})
+                got = await _collect(ws, lambda m: m["type"] == "map")
+                states = await _states(ws, 10)
+                return hello, got, states
+
+        hello, got, states = asyncio.run(replay())
+        log = server.log()
+    finally:
+        server.stop()
+    assert path.name in hello["logs"]
+    m = got[-1]
+    assert m["mode"] == "replay" and m["ticks"] == len(kept.ticks) and m["recovered"] == kept.recovered
+    notice = next(n for n in got if n["type"] == "notice")
+    assert notice["level"] == "warning" and f"replaying the {len(kept.ticks)} ticks" in notice["text"]
+    assert "cut short" in notice["text"] and path.name in notice["text"]
+    assert [s["mode"] for s in states] == ["replay"] * 10
+    assert "Traceback" not in log
+
+
+def test_the_page_says_what_it_cannot_replay_and_when_a_recording_ends(server: Server) -> None:
+    """In the browser: a log in the folder that is not offered is listed with its reason;
+    replaying an unreadable log and switching scenario while recording each leave a
+    notice on the page, and the page stays connected."""
+    sync_api, exe = _chromium()
+    server.logs.mkdir(exist_ok=True)
+    (server.logs / "unreadable.mcap").write_text("not an episode log")
+    link = server.logs / "elsewhere.mcap"
+    if not link.is_symlink():
+        link.symlink_to("/etc/hostname")
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(
+            executable_path=exe,
+            headless=True,
+            args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"],
+        )
+        try:
+            page = browser.new_context(viewport={"width": 1280, "height": 800}, bypass_csp=True).new_page()
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(server.url)
+            page.wait_for_function("window.radhar && window.radhar.connected && window.radhar.state")
+            refused = page.locator("#logs option.refused", has_text="elsewhere.mcap")
+            assert refused.count() == 1 and refused.is_disabled()
+            assert "not offered, a symbolic link" in refused.inner_text()
+            assert page.locator("#notice").is_hidden()
+            page.select_option("#logs", "unreadable.mcap")
+            page.locator("#replay").click()
+            page.wait_for_function("!document.getElementById('notice').hidden")
+            text = page.locator("#notice").inner_text()
+            assert "unreadable.mcap" in text and "not an MCAP file" in text, text
+            assert page.get_attribute("#notice", "data-level") == "error"
+            page.locator("#record").click()
+            page.wait_for_function("window.radhar.state.recording === true")
+            page.select_option("#scenario", "doorway")
+            page.wait_for_function(
+                "document.getElementById('notice').textContent.includes('recording ended')"
+            )
+            text = page.locator("#notice").inner_text()
+            assert "the scenario was switched to doorway" in text and "ticks to drive-" in text, text
+            page.wait_for_function(
+                "window.radhar.state.scenario === 'doorway' && !window.radhar.state.recording"
+            )
+            assert page.locator("#record").inner_text() == "record"
+            # The notice stays while states stream in (the status line changes 25 times a second).
+            seen = page.evaluate("window.radhar.statesReceived")
+            page.wait_for_function(f"window.radhar.statesReceived > {seen + 10}")
+            assert "recording ended" in page.locator("#notice").inner_text()
+            assert page.evaluate("window.radhar.connected") and not errors, errors
+        finally:
+            browser.close()
+    assert server.alive() and "Traceback" not in server.log()

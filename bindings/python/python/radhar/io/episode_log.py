@@ -114,6 +114,7 @@ except ImportError as _e:  # pragma: no cover - depends on the environment
     raise ImportError("radhar.io.episode_log needs the 'mcap' package: pip install 'mcap>=1.1,<2'") from _e
 
 from .episode_schemas import EVENT, NONFINITE_TOKENS, SCAN, SCHEMAS, TICK
+from .limits import loads_json
 
 if TYPE_CHECKING:
     from typing_extensions import Self
@@ -941,7 +942,7 @@ def _decode(path: str, topic: str, index: int, message: _Raw, check: Any) -> dic
             path, f"message encoding {message.encoding!r}, expected 'json'", topic=topic, index=index
         )
     try:
-        value = json.loads(message.data.decode("utf-8"), parse_constant=_reject_constant)
+        value = loads_json(message.data.decode("utf-8"), parse_constant=_reject_constant)
     except UnicodeDecodeError as e:
         raise EpisodeLogError(
             path, f"malformed JSON: not UTF-8 ({e.reason})", topic=topic, index=index
@@ -950,8 +951,10 @@ def _decode(path: str, topic: str, index: int, message: _Raw, check: Any) -> dic
         raise EpisodeLogError(
             path, f"malformed JSON: {e.msg} at line {e.lineno} column {e.colno}", topic=topic, index=index
         ) from e
-    except ValueError as e:
+    except ValueError as e:  # a number of too many digits; past MAX_DEPTH (LimitError)
         raise EpisodeLogError(path, f"malformed JSON: {e}", topic=topic, index=index) from e
+    except RecursionError as e:  # pragma: no cover - excluded by MAX_DEPTH
+        raise EpisodeLogError(path, "malformed JSON: nested too deeply", topic=topic, index=index) from e
     try:
         result: dict[str, Any] = check(value)
     except EpisodeRecordError as e:

@@ -14,9 +14,11 @@ file name in front.
 
 from __future__ import annotations
 
+import json
+import re
 from typing import Any
 
-__all__ = ["MAX_DEPTH", "MAX_YAML_NODES", "LimitError", "check_json_depth", "load_yaml"]
+__all__ = ["MAX_DEPTH", "MAX_YAML_NODES", "LimitError", "check_json_depth", "load_yaml", "loads_json"]
 
 #: Deepest nesting of arrays/objects (JSON) or sequences/mappings (YAML) a reader takes.
 MAX_DEPTH = 64
@@ -40,28 +42,38 @@ def _depth_reason() -> str:
     return f"nested deeper than {MAX_DEPTH} levels (radhar's readers take at most {MAX_DEPTH})"
 
 
+# A JSON string (an unterminated one runs to the end) or a bracket: the depth scan
+# steps over everything else inside the regular expression engine.
+_JSON_TOKENS = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"?|[\[\]{}]', re.DOTALL)
+
+
 def check_json_depth(text: str) -> None:
     """Raises :class:`LimitError` where `text` (JSON) nests arrays and objects deeper
-    than :data:`MAX_DEPTH`; one pass over the characters, strings skipped."""
+    than :data:`MAX_DEPTH`; one pass over the text, strings skipped. Text with at most
+    :data:`MAX_DEPTH` brackets in all is passed without a scan."""
+    if text.count("[") + text.count("{") <= MAX_DEPTH:
+        return
     depth = 0
-    in_string = escaped = False
-    for k, c in enumerate(text):
-        if in_string:
-            if escaped:
-                escaped = False
-            elif c == "\\":
-                escaped = True
-            elif c == '"':
-                in_string = False
-        elif c == '"':
-            in_string = True
-        elif c in "[{":
+    for m in _JSON_TOKENS.finditer(text):
+        c = m.group()
+        if c in "[{":
             depth += 1
             if depth > MAX_DEPTH:
+                k = m.start()
                 line = text.count("\n", 0, k) + 1
                 raise LimitError(_depth_reason(), line, k - text.rfind("\n", 0, k))
         elif c in "]}":
             depth -= 1
+
+
+def loads_json(text: str, **kwargs: Any) -> Any:
+    """``json.loads(text, **kwargs)`` within :data:`MAX_DEPTH`.
+
+    :raises LimitError: nested too deeply (checked before parsing).
+    :raises json.JSONDecodeError: malformed JSON (both are ``ValueError``).
+    """
+    check_json_depth(text)
+    return json.loads(text, **kwargs)
 
 
 def load_yaml(text: str) -> Any:

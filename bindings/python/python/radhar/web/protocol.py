@@ -18,9 +18,12 @@ Every message is one JSON object in a WebSocket text frame. The page sends
 ``ping``            ``id``: an integer in [0, 2**31); answered by ``pong`` with the same id
 ==================  =======================================================================
 
-The server sends ``hello`` (scenarios, policies, logs, path set, footprints), ``map``
-(once per episode or replay), ``state`` (about 25 times a second), ``recording``,
-``pong`` and ``notice`` messages (see :mod:`radhar.web.session`).
+The server sends ``hello`` (scenarios, policies, logs and ``logs_refused``: the logs
+folder's files not offered, each with its reason; path set, footprints), ``map`` (once
+per episode or replay; a replay's says what a cut log ``recovered``), ``state`` (about
+25 times a second), ``logs`` (the lists again, after a recording), ``recording`` (``on``,
+``file``, ``ticks`` and the ``reason`` a recording ended when the person did not end
+it), ``pong`` and ``notice`` (``level``, ``text``) messages (see :mod:`radhar.web.session`).
 
 :func:`parse_message` checks a page message completely -- its size, that it is a JSON
 object without NaN or infinity, that ``type`` is one of the fixed set, that it has
@@ -31,10 +34,11 @@ reason otherwise. Nothing from a page reaches the core without passing it.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Collection, Mapping
 from typing import Any
+
+from radhar.io.limits import loads_json
 
 __all__ = [
     "MAX_MESSAGE_BYTES",
@@ -134,7 +138,7 @@ def parse_message(
     if len(data) > MAX_MESSAGE_BYTES or len(data.encode("utf-8", "surrogatepass")) > MAX_MESSAGE_BYTES:
         raise MessageError(f"message of {len(data)} characters is larger than {MAX_MESSAGE_BYTES} bytes")
     try:
-        doc = json.loads(data, parse_constant=_reject_constant)
+        doc = loads_json(data, parse_constant=_reject_constant)
     except MessageError as e:
         raise MessageError(f"malformed JSON: {e}") from None
     except RecursionError:

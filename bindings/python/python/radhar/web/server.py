@@ -39,6 +39,7 @@ from aiohttp import WSMsgType, web
 import radhar
 from radhar import sim
 
+from . import frames
 from .protocol import MAX_MESSAGE_BYTES, POLICY_COMPONENTS, MessageError, parse_message
 from .session import JOYSTICK_TIMEOUT, Catalogue, DriveSession, ReplaySession, footprints
 
@@ -64,8 +65,9 @@ RATE_LIMIT = 200.0
 #: Log lines about dropped messages per page per window, and the window [s].
 LOG_BURST = 20
 LOG_WINDOW = 10.0
-#: Frames larger than this close the connection (aiohttp's limit) [bytes]; frames
-#: between MAX_MESSAGE_BYTES and this are dropped and logged.
+#: Messages larger than this are skipped unread as they arrive (:mod:`radhar.web.frames`),
+#: those between MAX_MESSAGE_BYTES and this are read and refused; both are dropped and
+#: logged, and the page stays connected [bytes].
 FRAME_LIMIT = 64 * 1024
 
 _HEADERS = {
@@ -232,6 +234,7 @@ class SimServer:
 
     def _hello(self, page: _Page) -> dict[str, Any]:
         table = self.table
+        logs, refused = self.catalogue.logs()
         return {
             "type": "hello",
             "version": radhar.__version__,
@@ -240,7 +243,8 @@ class SimServer:
             "scenario": self.scenario,
             "policy": self.policy,
             "policy_components": list(POLICY_COMPONENTS),
-            "logs": self.catalogue.log_names(),
+            "logs": logs,
+            "logs_refused": refused,
             "can_record": self.catalogue.logs_dir is not None,
             "paths": [[round(float(x), 5) for x in row] for row in table.paths.array],
             "footprints": footprints(),
@@ -257,13 +261,27 @@ class SimServer:
         if len(self.pages) >= self.max_pages:
             log.warning("refused a page: %d pages are connected (--max-pages)", len(self.pages))
             raise web.HTTPServiceUnavailable(text="too many pages connected")
-        ws = web.WebSocketResponse(max_msg_size=FRAME_LIMIT, heartbeat=30.0, compress=False)
+        # aiohttp's own limit stays above FRAME_LIMIT: what the filter passes, it reads.
+        ws = web.WebSocketResponse(max_msg_size=2 * FRAME_LIMIT, heartbeat=30.0, compress=False)
         await ws.prepare(request)
         sid = str(next(self._ids))
         session: Session = DriveSession(
             self.catalogue, self.scenario, self.policy, self.table, seed=self.seed, session_id=sid
         )
         page = _Page(ws, sid, session)
+        # No await since prepare(): no frame has reached aiohttp's reader unfiltered.
+        if not frames.install(
+            request,
+            FRAME_LIMIT,
+            lambda size: page.drop(
+                f"message of {size} bytes is larger than {FRAME_LIMIT} bytes (skipped unread)"
+            ),
+        ):
+            log.warning(
+                "page %s: messages over %d bytes will close the connection (aiohttp's reader)",
+                sid,
+                FRAME_LIMIT,
+            )
         self.pages[sid] = page
         log.info("page %s connected (%d open)", sid, len(self.pages))
         page.outbox.append(self._hello(page))
@@ -326,10 +344,9 @@ class SimServer:
                 if isinstance(session, DriveSession):
                     if msg["on"]:
                         session.start_recording()
-                    else:
-                        session.close_recording()
-                        page.outbox.append({"type": "logs", "logs": self.catalogue.log_names()})
-                    page.outbox.append(session.recording_message())
+                        page.outbox.append(session.recording_message())
+                    elif not session.close_recording():  # (closing queues its own messages)
+                        page.outbox.append(session.recording_message())
             elif kind == "replay":
                 await self._start_replay(page, msg["log"], msg.get("speed", 1.0))
             elif kind == "replay_control" and isinstance(session, ReplaySession):
@@ -337,13 +354,35 @@ class SimServer:
         except (ValueError, OSError) as e:  # ConfigError, EpisodeLogError, a full disk, ...
             log.warning("page %s: %s failed: %s", page.sid, kind, e)
             page.outbox.append({"type": "notice", "level": "error", "text": f"{kind}: {e}"[:500]})
+        except Exception as e:  # a bug: logged whole, the page told, the connection kept
+            log.exception("page %s: %s failed", page.sid, kind)
+            text = f"{kind}: internal error ({type(e).__name__}); see the server's log"
+            page.outbox.append({"type": "notice", "level": "error", "text": text})
+        finally:
+            self._collect(page, session)
+
+    @staticmethod
+    def _collect(page: _Page, session: Session) -> None:
+        """Moves what `session` has to tell the page (a recording ended, ...) to its outbox."""
+        if session.outbox:
+            page.outbox.extend(session.outbox)
+            session.outbox.clear()
 
     async def _drive(self, page: _Page, scenario: str | None) -> None:
         old = page.session
         policy = old.policy if isinstance(old, DriveSession) else self.policy
         name = scenario or (old.scenario_name if isinstance(old, DriveSession) else None) or self.scenario
         loop = asyncio.get_running_loop()
-        old.close()
+        if scenario is not None and isinstance(old, DriveSession) and scenario != old.scenario_name:
+            why = f"the scenario was switched to {scenario}"
+        elif isinstance(old, DriveSession):
+            why = "the episode was reset"
+        else:
+            why = "a new drive began"
+        try:
+            old.close(why)
+        finally:
+            self._collect(page, old)
         page.session = await loop.run_in_executor(
             None,
             lambda: DriveSession(
@@ -358,8 +397,13 @@ class SimServer:
         replay = await loop.run_in_executor(
             None, lambda: ReplaySession.open(self.catalogue, name, speed=speed)
         )
-        page.session.close()
+        old = page.session
+        try:
+            old.close("a replay began")
+        finally:
+            self._collect(page, old)
         page.session = replay
+        self._collect(page, replay)
         page.clock_reset = True
         log.info("page %s: replaying %s (%d ticks)", page.sid, name, len(replay.ticks))
 
@@ -387,6 +431,7 @@ class SimServer:
                     session.advance(now - last)
                 last = now
                 if now >= next_push:
+                    self._collect(page, session)
                     for msg in page.outbox:
                         await _send(page, msg)
                     page.outbox.clear()

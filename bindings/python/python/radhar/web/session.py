@@ -35,6 +35,7 @@ import math
 import os
 import queue
 import re
+import stat
 import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -44,6 +45,7 @@ import numpy as np
 
 import radhar
 from radhar import recognition, sim
+from radhar.io.limits import loads_json
 
 __all__ = ["Catalogue", "DriveSession", "ReplaySession", "footprints", "map_message"]
 
@@ -53,8 +55,8 @@ log = logging.getLogger("radhar.web")
 JOYSTICK_TIMEOUT = 0.5
 #: Metrics ride along with every this many state messages.
 METRICS_EVERY = 5
-#: Log file names the server writes and offers (no folders, no dots in front).
-_LOG_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,150}\.mcap$")
+#: Names of benchmark episodes offered for replay begin with this.
+_BENCH_PREFIX = "bench:"
 
 
 def _b64(a: np.ndarray) -> str:
@@ -185,13 +187,18 @@ class Catalogue:
         self.bench: dict[str, tuple[Path, dict[str, Any]]] = {}
         for d in bench_dirs:
             folder = Path(d)
-            doc = json.loads((folder / "suite.json").read_text())
+            suite = folder / "suite.json"
+            try:
+                doc = loads_json(suite.read_text(encoding="utf-8"))
+            except ValueError as e:  # malformed, too deep, not UTF-8
+                raise ValueError(f"{suite}: not a benchmark's suite.json: {e}") from None
+            rows = doc.get("rows", []) if isinstance(doc, dict) else None
             if not (folder / "trajectories.npz").is_file():
                 raise FileNotFoundError(2, "No trajectories.npz", os.fspath(folder))
-            for row in doc.get("rows", []):
-                key = row.get("key")
+            for row in rows if isinstance(rows, list) else []:
+                key = row.get("key") if isinstance(row, dict) else None
                 if isinstance(key, str):
-                    self.bench[f"bench:{key}"] = (folder, row)
+                    self.bench[f"{_BENCH_PREFIX}{key}"] = (folder, row)
         self._worlds: dict[str, tuple[radhar.Scenario, radhar.World]] = {}
 
     def scenario_names(self) -> list[str]:
@@ -207,26 +214,83 @@ class Catalogue:
 
     def log_names(self) -> list[str]:
         """The episode names a page may replay: recorded drives, logs and benchmark rows."""
+        return self.logs()[0]
+
+    def logs(self) -> tuple[list[str], list[dict[str, str]]]:
+        """(:meth:`log_names`, the ``.mcap`` files of the logs folder not offered, each
+        ``{"name", "reason"}``): every log in the folder is one or the other."""
         names = list(self.replay_files)
-        if self.logs_dir is not None and self.logs_dir.is_dir():
-            for p in sorted(self.logs_dir.iterdir()):
-                if _LOG_NAME.match(p.name) and p.is_file() and p.name not in self.replay_files:
-                    names.append(p.name)
-        return names + list(self.bench)
+        refused: list[dict[str, str]] = []
+        if self.logs_dir is not None:
+            try:
+                entries = sorted(os.scandir(self.logs_dir), key=lambda e: e.name)
+            except FileNotFoundError:
+                entries = []  # made by the first recording
+            except OSError as e:
+                entries = []
+                refused.append(
+                    {"name": str(self.logs_dir), "reason": f"cannot list the folder: {e.strerror}"}
+                )
+            for entry in entries:
+                if not entry.name.lower().endswith(".mcap"):
+                    continue  # not an episode log
+                reason = self._refusal(entry.name, entry)
+                if reason is None:
+                    names.append(entry.name)
+                else:
+                    refused.append({"name": _printable(entry.name), "reason": reason})
+        return names + list(self.bench), refused
+
+    def _refusal(self, name: str, entry: os.DirEntry[str] | None = None) -> str | None:
+        """Why the logs folder's file `name` is not offered, or None when it is."""
+        try:
+            name.encode("utf-8")
+        except UnicodeEncodeError:
+            return "its name is not UTF-8 (rename it)"
+        if name in self.replay_files:
+            return "a --replay file of the same name is offered instead"
+        if name.startswith(_BENCH_PREFIX):
+            return f"a name starting with {_BENCH_PREFIX!r} reads as a benchmark episode's (rename it)"
+        link = "a symbolic link: the page replays only files inside the logs folder"
+        try:
+            if entry is not None:
+                if entry.is_symlink():
+                    return link
+                regular = entry.is_file(follow_symlinks=False)
+            elif self.logs_dir is None:
+                return "no logs folder (--logs DIR)"
+            else:
+                mode = os.lstat(self.logs_dir / name).st_mode
+                if stat.S_ISLNK(mode):
+                    return link
+                regular = stat.S_ISREG(mode)
+        except OSError as e:
+            return f"cannot be read: {e.strerror}"
+        return None if regular else "not a regular file"
 
     def offers_log(self, name: str) -> bool:
         """Whether `name` is one of :meth:`log_names` (without listing the folder)."""
         return name in self.bench or self.log_path(name) is not None
 
     def log_path(self, name: str) -> Path | None:
-        """The file of a log name offered by :meth:`log_names` (None for others)."""
+        """The file of a log name offered by :meth:`log_names` (None for others): a
+        ``--replay`` file, or a regular file right inside the logs folder, never a link."""
         if name in self.replay_files:
             return self.replay_files[name]
-        if self.logs_dir is not None and _LOG_NAME.match(name):
-            p = self.logs_dir / name
-            if p.is_file():
-                return p
-        return None
+        if (
+            self.logs_dir is None
+            or name in ("", ".", "..")
+            or "/" in name
+            or "\0" in name
+            or not name.lower().endswith(".mcap")
+        ):
+            return None
+        return None if self._refusal(name) is not None else self.logs_dir / name
+
+
+def _printable(name: str) -> str:
+    """A file name as the page can show it (undecodable bytes as \\xNN)."""
+    return name.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 class _Recorder:
@@ -304,12 +368,14 @@ class DriveSession:
         self.writer: Any = None
         self.record_path: Path | None = None
         self.recorded_ticks = 0
+        #: Messages for the page that the session itself has to say (a recording ended).
+        self.outbox: list[dict[str, Any]] = []
         self._new_episode()
 
     # ------------------------------------------------------------------ episode
 
     def _new_episode(self) -> None:
-        self.close_recording()
+        self.close_recording("a new episode began")
         scen, world = self.catalogue.scenario(self.scenario_name)
         self.scen, self.world = scen, world
         self.ep = sim.make_episode(
@@ -375,9 +441,10 @@ class DriveSession:
         if rec["status"] != "running":
             log.info("session %s: episode %s at t = %.2f s", self.session_id, rec["status"], rec["t"])
             try:
-                self.close_recording()
+                self.close_recording(f"the episode ended ({rec['status']} at t = {rec['t']:.2f} s)")
             except OSError as e:
                 log.error("session %s: %s", self.session_id, e)
+                self.outbox.append({"type": "notice", "level": "error", "text": f"record: {e}"[:500]})
 
     # ---------------------------------------------------------------- recording
 
@@ -416,28 +483,48 @@ class DriveSession:
         log.info("session %s: recording to %s", self.session_id, path)
         return path
 
-    def close_recording(self) -> None:
-        """Closes the log being written, if any (after writing every tick queued).
+    def close_recording(self, reason: str | None = None) -> bool:
+        """Closes the log being written, if any (after writing every tick queued), and
+        queues for the page the updated log list and a ``recording`` message saying so.
 
-        :raises OSError: the log could not be written (a full disk, ...).
+        :param reason: why the recording ended when the person did not stop it (a new
+            scenario, a replay, the episode's end); None when they did.
+        :returns: whether a recording was open.
+        :raises OSError: the log could not be written (a full disk, ...); the recording
+            is over all the same.
         """
-        if self.writer is not None:
-            writer, self.writer = self.writer, None
+        if self.writer is None:
+            return False
+        writer, self.writer = self.writer, None
+        try:
             writer.close()
+        finally:
             log.info(
-                "session %s: wrote %d ticks to %s", self.session_id, self.recorded_ticks, self.record_path
+                "session %s: wrote %d ticks to %s (%s)",
+                self.session_id,
+                self.recorded_ticks,
+                self.record_path,
+                reason or "stopped on the page",
             )
+            names, refused = self.catalogue.logs()
+            self.outbox.append({"type": "logs", "logs": names, "logs_refused": refused})
+            self.outbox.append(self.recording_message(reason))
+        return True
 
-    def recording_message(self) -> dict[str, Any]:
+    def recording_message(self, reason: str | None = None) -> dict[str, Any]:
+        """The ``recording`` message: ``on``, ``file`` (the latest recording's name),
+        ``ticks`` written to it, and ``reason`` it ended when not by the person (or None)."""
         return {
             "type": "recording",
             "on": self.writer is not None,
             "file": None if self.record_path is None else self.record_path.name,
             "ticks": self.recorded_ticks,
+            "reason": reason,
         }
 
-    def close(self) -> None:
-        self.close_recording()
+    def close(self, reason: str = "the page closed") -> None:
+        """Ends the session: a recording in progress is closed, for `reason`."""
+        self.close_recording(reason)
 
     # ------------------------------------------------------------------ messages
 
@@ -546,17 +633,26 @@ class ReplaySession:
         self.pushes = 0
         self.map_sent = False
         self.running = True
+        #: What a cut log gave (see :meth:`radhar.io.episode_log.EpisodeLog.open`), or None.
+        self.recovered: dict[str, Any] | None = None
+        self.outbox: list[dict[str, Any]] = []
 
     @classmethod
     def open(cls, catalogue: Catalogue, name: str, *, speed: float = 1.0) -> ReplaySession:
-        """The replay of a name from ``catalogue.log_names()``.
+        """The replay of a name from ``catalogue.log_names()``; a recording cut short
+        (its writer killed) replays what its complete chunks hold, and ``recovered`` and
+        a warning notice in :attr:`outbox` say how much that is.
 
-        :raises EpisodeLogError: the log cannot be read. :raises ValueError: nothing to replay.
+        :raises EpisodeLogError: the log cannot be read (or nothing of it can be
+            recovered). :raises ValueError: nothing to replay.
         """
         if name in catalogue.bench:
             folder, row = catalogue.bench[name]
             with np.load(folder / "trajectories.npz") as z:
-                traj = np.asarray(z[row["key"].replace("/", "__")], dtype=np.float64).reshape(-1, 4)
+                array = row["key"].replace("/", "__")
+                if array not in z.files:
+                    raise ValueError(f"{folder / 'trajectories.npz'}: no trajectory of {row['key']}")
+                traj = np.asarray(z[array], dtype=np.float64).reshape(-1, 4)
             ticks = [{"t": float(r[0]), "pose": [float(r[1]), float(r[2]), float(r[3])]} for r in traj]
             scen = row.get("scenario")
             label = scen if isinstance(scen, str) and scen in catalogue.scenario_files else None
@@ -566,12 +662,26 @@ class ReplaySession:
         path = catalogue.log_path(name)
         if path is None:
             raise ValueError(f"{name}: not an offered episode log")
-        ep_log = EpisodeLog.open(path)
+        ep_log = EpisodeLog.open(path, recover=True)
         scen = ep_log.meta.get("scenario")
         label = scen if isinstance(scen, str) and scen in catalogue.scenario_files else None
         paths = ep_log.meta.get("paths")
         arr = None if paths is None else np.asarray(paths, dtype=np.float64).reshape(-1, 3)
-        return cls(catalogue, name, ep_log.ticks, ep_log.events, arr, label, speed=speed)
+        replay = cls(catalogue, name, ep_log.ticks, ep_log.events, arr, label, speed=speed)
+        r = ep_log.recovered
+        if r is not None:
+            replay.recovered = r
+            seconds = replay.times[-1] - replay.times[0]
+            replay.outbox.append(
+                {
+                    "type": "notice",
+                    "level": "warning",
+                    "text": f"{name} was cut short: replaying the {len(replay.ticks)} ticks "
+                    f"({seconds:.1f} s) recovered from its complete chunks ({r['messages']} messages "
+                    f"of a {r['bytes']}-byte file); the rest is lost ({r['reason']})"[:500],
+                }
+            )
+        return replay
 
     def control(self, action: str, speed: float | None) -> None:
         """``play``, ``pause`` or ``restart``; a new speed [times real time] when given."""
@@ -606,12 +716,16 @@ class ReplaySession:
         else:
             doc = map_message(None, None, "")
         doc.update(
-            mode="replay", log=self.name, ticks=len(self.ticks), duration=self.times[-1] - self.times[0]
+            mode="replay",
+            log=self.name,
+            ticks=len(self.ticks),
+            duration=self.times[-1] - self.times[0],
+            recovered=self.recovered,
         )
         doc["sectors"] = self.sectors
         return doc
 
-    def close(self) -> None:
+    def close(self, reason: str = "") -> None:
         pass
 
     def state(self) -> dict[str, Any] | None:

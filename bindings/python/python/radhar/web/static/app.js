@@ -58,11 +58,11 @@
       R.hello = m;
       paths = m.paths; footprints = m.footprints; maxForce = m.max_force || 2.5;
       fillSelect($("scenario"), m.scenarios, m.scenario);
-      fillSelect($("logs"), m.logs, null);
+      fillLogs(m.logs, m.logs_refused, null);
       setPolicyBoxes(m.policy);
       $("record").disabled = !m.can_record;
     },
-    logs(m) { fillSelect($("logs"), m.logs, $("logs").value); },
+    logs(m) { fillLogs(m.logs, m.logs_refused, $("logs").value); },
     map(m) {
       R.map = m; trail = []; scans = {}; events = []; lastMetrics = {}; renderEvents();
       mapImage = m.occupancy ? mapCanvas(m) : null;
@@ -93,12 +93,33 @@
       rumble(m.force);
       dirty = true;
     },
-    recording(m) { if (!m.on && m.file) note(`recorded ${m.ticks} ticks to ${m.file}`); },
-    notice(m) { R.notices.push(m); note(m.text, true); },
+    recording(m) {
+      if (m.on || !m.file) return;
+      const text = `recorded ${m.ticks} ticks to ${m.file}`;
+      if (m.reason) showNotice({ level: "warning", text: `recording ended: ${m.reason}; ${text}` });
+      else showNotice({ level: "info", text });
+    },
+    notice(m) { showNotice(m); },
     pong() {},
   };
 
-  function note(text, bad) { setStatus(text, bad); }
+  // Notices stay until the next one or a click on them (the status line changes 25 times a second).
+  function showNotice(m) {
+    R.notices.push(m);
+    const n = $("notice");
+    n.textContent = m.text; n.dataset.level = m.level || "info"; n.hidden = false;
+  }
+  $("notice").addEventListener("click", (e) => { e.currentTarget.hidden = true; });
+  // Offered logs, then the folder's logs that are not, disabled, with the reason.
+  function fillLogs(names, refused, value) {
+    fillSelect($("logs"), names, value);
+    for (const r of refused || []) {
+      const o = document.createElement("option");
+      o.disabled = true; o.value = ""; o.className = "refused";
+      o.textContent = `${r.name}: not offered, ${r.reason}`;
+      $("logs").append(o);
+    }
+  }
   function setStatus(text, bad) { const s = $("status"); s.textContent = text; s.classList.toggle("bad", !!bad); }
   function fillSelect(sel, names, value) {
     sel.replaceChildren(...names.map((n) => { const o = document.createElement("option"); o.value = o.textContent = n; return o; }));
