@@ -269,12 +269,25 @@ def _scenario_list(args: argparse.Namespace) -> int:
 
 
 def _scenario_check(args: argparse.Namespace) -> int:
-    from radhar import sim
+    from radhar import placement, sim
 
     s = sim.load_scenario(args.scenario)
     d = s.to_dict()
     world = radhar.World(s, args.resolution)
     occ = world.occupancy
+    bad = placement.overlaps(s, world)
+    if bad:  # the episode would collide on its first tick, or never reach the goal
+        file = (
+            sim.SCENARIO_DIR / f"{args.scenario}.yaml"
+            if args.scenario in sim.scenario_names()
+            else args.scenario
+        )
+        lines = [
+            f"{b['pose']} (field {b['field']}, at {', '.join(f'{v:g}' for v in b['at'])}): the chair's "
+            f"footprint overlaps {', '.join(b['overlaps'])}"
+            for b in bad
+        ]
+        raise radhar.ScenarioError(f"{file}: " + "; ".join(lines))
     doc = {
         "name": s.name,
         "start": list(s.start),
