@@ -20,7 +20,7 @@ SCENARIO ?=
 RUST_SOURCES := $(shell find crates bindings/python/src -name '*.rs') Cargo.toml Cargo.lock \
                 crates/radhar/Cargo.toml bindings/python/Cargo.toml bindings/python/pyproject.toml
 
-.PHONY: help setup develop test lint test-rust test-python test-random test-aarch64 bench bench-rust peers browser sim clean
+.PHONY: help setup develop test lint test-rust test-python test-random test-fuzz test-aarch64 bench bench-rust peers browser sim clean
 
 help: ## Show this help
 	@echo "radhar: semi-autonomous wheelchair navigation"
@@ -73,6 +73,12 @@ sim: develop ## Drive the simulated chair yourself in the browser (radhar sim; S
 
 test-random: ## The randomized tests (table vs reference, safety limiter, haptic overrule) with CASES and SEED
 	RADHAR_TEST_CASES=$(CASES) RADHAR_TEST_SEED=$(SEED) cargo test -p radhar --release --test collision_reference --test limiter_safety --test haptic_overrule -- --nocapture
+
+# Fuzz-style tests of every reader: malformed inputs from SEED, FUZZ_CASES per reader
+# (make test runs 200 each within test-python).
+FUZZ_CASES ?= 10000
+test-fuzz: develop ## Every reader fed FUZZ_CASES (10000) seeded malformed inputs (SEED): no panic, traceback or hang
+	RADHAR_FUZZ_CASES=$(FUZZ_CASES) RADHAR_FUZZ_SEED=$(SEED) $(BIN)/pytest -q -s bindings/python/tests/test_fuzz.py
 
 # The core cross-built for 64-bit ARM (wheelchair boards) and its tests run under
 # Debian's qemu-user: there only the portable kernel path exists.

@@ -198,8 +198,10 @@ pub enum MapError {
         image: PathBuf,
     },
     /// The image exists but cannot be read: check its permissions.
-    #[error("{}: cannot read the map image: {source}", .image.display())]
+    #[error("{}: cannot read the map image {}: {source}", .yaml.display(), .image.display())]
     ImageUnreadable {
+        /// The map's YAML file, which names the image.
+        yaml: PathBuf,
         /// The image file.
         image: PathBuf,
         /// What the system said.
@@ -335,6 +337,7 @@ impl OccupancyMap {
                 image: meta.image.clone(),
             },
             _ => MapError::ImageUnreadable {
+                yaml: yaml.to_path_buf(),
                 image: meta.image.clone(),
                 source,
             },

@@ -302,9 +302,21 @@ impl Scenario {
                 });
             }
         }
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Unreadable {
+        let bytes = std::fs::read(path).map_err(|e| ScenarioError::Unreadable {
             file: path.to_path_buf(),
             reason: e.to_string(),
+        })?;
+        // Text that is not UTF-8 is a malformed scenario (where, so that it can be fixed),
+        // not a file that cannot be read.
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let before = &e.as_bytes()[..at];
+            ScenarioError::Invalid {
+                file: path.to_path_buf(),
+                line: Some(before.iter().filter(|&&b| b == b'\n').count() + 1),
+                field: ".".into(),
+                reason: format!("not UTF-8 text (byte {at} of the file)"),
+            }
         })?;
         let mut s = Self::parse(&text, path)?;
         s.folder = path.parent().map(Path::to_path_buf).unwrap_or_default();

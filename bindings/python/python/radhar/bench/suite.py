@@ -265,6 +265,15 @@ def suite_names() -> list[str]:
     return sorted(p.stem for p in SUITE_DIR.glob("*.yaml"))
 
 
+def _reals(value: Any, source: str, where: str) -> tuple[float, ...]:
+    """A list of finite numbers (not bools), as floats; SuiteError naming `where` otherwise."""
+    if not isinstance(value, list) or any(
+        isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value
+    ):
+        raise SuiteError(f"{_where(source, where)}: a list of finite numbers, got {value!r:.60}")
+    return tuple(float(v) for v in value)
+
+
 def load_suite(suite: str | os.PathLike[str]) -> Suite:
     """A built-in suite by name, or a suite YAML file; raises :class:`SuiteError`
     (naming the file and the field) for a malformed one, ``OSError`` when unreadable."""
@@ -562,8 +571,11 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
         drv = {"name": m.get("driver", "expert"), "group": m.get("driver", "expert")}
         if "params" in m:
             drv["params"] = m["params"]
-        times = tuple(float(t) for t in m.get("times", ()))
-        fractions = tuple(float(t) for t in m.get("fractions", ()))
+        times = _reals(m.get("times", []), source, w + ".times")
+        fractions = _reals(m.get("fractions", []), source, w + ".fractions")
+        seed = m.get("seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise SuiteError(f"{_where(source, w + '.seed')}: an integer >= 0, got {seed!r:.40}")
         if not times and not fractions:
             raise SuiteError(f"{_where(source, w)}: give times [s] or fractions of the run")
         if any(not (0 <= f <= 1) for f in fractions) or any(t < 0 for t in times):
@@ -573,7 +585,7 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
                 scenario=_scenario(m.get("scenario", "elevator"), source, w + ".scenario", folder),
                 driver=_driver(drv, source, w, folder),
                 policy=_policy(m.get("policy", "haptic"), source, w + ".policy"),
-                seed=int(m.get("seed", 0)),
+                seed=seed,
                 times=times,
                 fractions=fractions,
             )
