@@ -95,6 +95,22 @@ def test_a_map_yaml_nested_100000_deep_is_refused_at_once(
     assert "Traceback" not in err
 
 
+def test_a_map_yaml_alias_bomb_is_refused_at_once(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The fuzz test's map case 3501 (seed 2012): the billion laughs, its lines repeated
+    # so that the YAML reader's own repetition limit (relative to the document's size)
+    # came only after 1.9 GiB and 5 s.
+    lines = ["bomb0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
+    lines += [f"bomb{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * 10) + "]" for k in range(1, 10)]
+    path = tmp_path / "bomb.yaml"
+    path.write_text("image: map.pgm\nresolution: 0.05\n" + "\n".join(lines * 100) + "\n")
+    started = time.monotonic()
+    assert cli.main(["map", "check", str(path)]) == 1
+    _quick(started)
+    err = capsys.readouterr().err
+    assert "bomb.yaml:4:13: malformed YAML: an alias (`*name`)" in err
+    assert "Traceback" not in err
+
+
 def test_a_scenario_nested_deep_is_refused_at_once(tmp_path: Path) -> None:
     path = tmp_path / "deep.yaml"
     path.write_text(DOCKING.read_text().replace("time_limit: 45", "time_limit: " + "[" * 100_000))

@@ -26,7 +26,51 @@ pub const MAX_YAML_DEPTH: usize = 64;
 /// assert_eq!(check_yaml_depth(&deep), Some((1, 68)));
 /// ```
 pub fn check_yaml_depth(text: &str) -> Option<(usize, usize)> {
-    let (mut depth, mut line, mut column) = (0usize, 1usize, 0usize);
+    let mut depth = 0usize;
+    let mut found = None;
+    scan_yaml(text, |line, column, _, c| {
+        if c == '[' || c == '{' {
+            depth += 1;
+            if depth > MAX_YAML_DEPTH {
+                found = Some((line, column));
+                return false;
+            }
+        } else if (c == ']' || c == '}') && depth > 0 {
+            depth -= 1;
+        }
+        true
+    });
+    found
+}
+
+/// The 1-based line and column of the first alias (`*name`) in `text` (YAML), or
+/// `None`. A reader whose files hold a few plain keys (a map's YAML) refuses every
+/// alias: an alias of an alias of a list (the billion laughs) is expanded by the
+/// YAML reader before its own repetition limit stops it, gigabytes later.
+///
+/// ```
+/// use radhar::limits::find_yaml_alias;
+/// assert_eq!(find_yaml_alias("image: 'a*b.pgm'  # *not"), None);
+/// assert_eq!(find_yaml_alias("a: &x [1]\nb: [*x, *x]"), Some((2, 5)));
+/// ```
+pub fn find_yaml_alias(text: &str) -> Option<(usize, usize)> {
+    let mut found = None;
+    scan_yaml(text, |line, column, previous, c| {
+        let starts_token =
+            previous.is_whitespace() || matches!(previous, ':' | '-' | '[' | '{' | ',');
+        if c == '*' && starts_token {
+            found = Some((line, column));
+            return false;
+        }
+        true
+    });
+    found
+}
+
+/// Calls `visit(line, column, previous, c)` (1-based) for each character of `text`
+/// (YAML) outside quoted scalars and comments, until it returns false.
+fn scan_yaml(text: &str, mut visit: impl FnMut(usize, usize, char, char) -> bool) {
+    let (mut line, mut column) = (1usize, 0usize);
     let mut quote: Option<char> = None;
     let (mut comment, mut escaped) = (false, false);
     let mut previous = '\n';
@@ -52,15 +96,9 @@ pub fn check_yaml_depth(text: &str) -> Option<(usize, usize)> {
         {
             // A quote opens a scalar only where a token starts (not in `it's`).
             quote = Some(c);
-        } else if c == '[' || c == '{' {
-            depth += 1;
-            if depth > MAX_YAML_DEPTH {
-                return Some((line, column));
-            }
-        } else if (c == ']' || c == '}') && depth > 0 {
-            depth -= 1;
+        } else if !visit(line, column, previous, c) {
+            return;
         }
         previous = c;
     }
-    None
 }

@@ -849,6 +849,15 @@ impl<'a> YamlDoc<'a> {
                 ),
             ));
         }
+        if let Some((line, column)) = crate::limits::find_yaml_alias(text) {
+            return Err(malformed(
+                Some(line),
+                Some(column),
+                "an alias (`*name`): a map's YAML is a few plain keys, and aliases are \
+                 refused (expanded, a few of them can hold gigabytes)"
+                    .into(),
+            ));
+        }
         match serde_yaml_ng::from_str::<Value>(text) {
             Ok(Value::Mapping(keys)) => Ok(Self { yaml, text, keys }),
             Ok(Value::Null) => Err(malformed(
