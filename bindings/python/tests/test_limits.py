@@ -82,6 +82,28 @@ def test_a_yaml_alias_bomb_in_driver_args_is_refused_at_once(tmp_path: Path) -> 
     assert suite.load_suite(path).max_time == 5
 
 
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        # Found by the fuzz test (suite YAML, seed 2012): each was a traceback.
+        ("seeds: 1000000000\n", r"seeds: a count of seeds from 1 to 10000"),
+        ("seeds: 100000000000000000000000000000\n", r"seeds: a count of seeds from 1 to 10000"),
+        ("seeds: [0, 9223372036854775808]\n", r"seeds: seeds are distinct integers in \[0, 2\^63\)"),
+        ("table1: {runs: 1000000000}\n", r"table1\.runs: a number of runs from 1 to 10000"),
+        ("seeds: !!float runs\n", r"not valid YAML: a value its tag cannot hold"),
+        ("scenarios: [" + "e" * 5000 + "]\n", r"scenarios\[0\]: unknown scenario"),
+    ],
+)
+def test_a_suite_s_numbers_tags_and_names_are_refused_by_name(
+    tmp_path: Path, body: str, message: str
+) -> None:
+    path = _suite(tmp_path, "drivers: [expert]\n" + body)
+    started = time.monotonic()
+    with pytest.raises(suite.SuiteError, match=message):
+        suite.load_suite(path)
+    _quick(started)
+
+
 def test_a_map_yaml_nested_100000_deep_is_refused_at_once(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

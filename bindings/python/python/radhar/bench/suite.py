@@ -87,6 +87,12 @@ import numpy as np
 import radhar
 from radhar import sim
 from radhar.io.limits import LimitError, load_yaml
+
+#: Most seeds a suite lists or counts, and most Table I runs [1]: far above any
+#: benchmark's, and small enough that expanding the suite costs nothing.
+MAX_SEEDS = 10_000
+#: Seeds are integers in [0, 2⁶³) (the core's random streams take 64-bit seeds).
+SEED_LIMIT = 2**63
 from radhar.io.outputs import check_folder
 
 __all__ = [
@@ -298,6 +304,9 @@ def load_suite(suite: str | os.PathLike[str]) -> Suite:
         raise SuiteError(f"{path}:{where} not valid YAML: {problem}") from None
     except UnicodeDecodeError as e:
         raise SuiteError(f"{path}: not UTF-8 text: {e}") from None
+    except (ValueError, TypeError, OverflowError) as e:
+        # A tagged scalar its tag cannot hold (`!!float runs`, `!!int 1e999`).
+        raise SuiteError(f"{path}: not valid YAML: a value its tag cannot hold: {e}") from None
     s = parse_suite(doc, source=str(path), folder=path.parent)
     s.sha256 = hashlib.sha256(raw).hexdigest()
     return s
@@ -348,7 +357,11 @@ def _scenario(item: Any, source: str, where: str, folder: Path | None) -> Scenar
         path = Path(item)
         if not path.is_absolute() and folder is not None:
             path = folder / path
-        if not path.is_file():
+        try:
+            found = path.is_file()
+        except OSError:  # a name the file system cannot hold (too long, ...)
+            found = False
+        if not found:
             raise SuiteError(
                 f"{_where(source, where)}: unknown scenario {item!r}; give a scenario file "
                 f"or one of the built-in scenarios: {', '.join(builtin)}"
@@ -436,16 +449,18 @@ def _seeds(value: Any, source: str, where: str) -> list[int]:
     if isinstance(value, bool):
         raise SuiteError(f"{_where(source, where)}: give a count or a list of seeds")
     if isinstance(value, int):
-        if value < 1:
-            raise SuiteError(f"{_where(source, where)}: at least one seed")
+        if not 1 <= value <= MAX_SEEDS:
+            raise SuiteError(f"{_where(source, where)}: a count of seeds from 1 to {MAX_SEEDS}")
         return list(range(value))
     if (
         isinstance(value, list)
         and value
         and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
     ):
-        if any(v < 0 for v in value) or len(set(value)) != len(value):
-            raise SuiteError(f"{_where(source, where)}: seeds are distinct integers >= 0")
+        if len(value) > MAX_SEEDS:
+            raise SuiteError(f"{_where(source, where)}: at most {MAX_SEEDS} seeds")
+        if any(not 0 <= v < SEED_LIMIT for v in value) or len(set(value)) != len(value):
+            raise SuiteError(f"{_where(source, where)}: seeds are distinct integers in [0, 2^63)")
         return list(value)
     raise SuiteError(f"{_where(source, where)}: give a count or a list of seeds (integers >= 0)")
 
@@ -548,11 +563,11 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
         t1 = _mapping(raw_t1, source, "table1")
         _check_keys(t1, _TABLE1_KEYS, source, "table1")
         runs = t1.get("runs", 10)
-        if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
-            raise SuiteError(f"{_where(source, 'table1.runs')}: a positive number of runs")
+        if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= MAX_SEEDS:
+            raise SuiteError(f"{_where(source, 'table1.runs')}: a number of runs from 1 to {MAX_SEEDS}")
         seed0 = t1.get("seed", 0)
-        if isinstance(seed0, bool) or not isinstance(seed0, int) or seed0 < 0:
-            raise SuiteError(f"{_where(source, 'table1.seed')}: the first seed, an integer >= 0")
+        if isinstance(seed0, bool) or not isinstance(seed0, int) or not 0 <= seed0 <= SEED_LIMIT - runs:
+            raise SuiteError(f"{_where(source, 'table1.seed')}: the first seed, an integer in [0, 2^63 - runs]")
         table1 = {
             "scenario": _scenario(t1.get("scenario", "elevator"), source, "table1.scenario", folder),
             "seeds": list(range(seed0, seed0 + runs)),
