@@ -567,7 +567,9 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
             raise SuiteError(f"{_where(source, 'table1.runs')}: a number of runs from 1 to {MAX_SEEDS}")
         seed0 = t1.get("seed", 0)
         if isinstance(seed0, bool) or not isinstance(seed0, int) or not 0 <= seed0 <= SEED_LIMIT - runs:
-            raise SuiteError(f"{_where(source, 'table1.seed')}: the first seed, an integer in [0, 2^63 - runs]")
+            raise SuiteError(
+                f"{_where(source, 'table1.seed')}: the first seed, an integer in [0, 2^63 - runs]"
+            )
         table1 = {
             "scenario": _scenario(t1.get("scenario", "elevator"), source, "table1.scenario", folder),
             "seeds": list(range(seed0, seed0 + runs)),
