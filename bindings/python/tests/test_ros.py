@@ -465,3 +465,20 @@ def test_a_bag_converts_into_a_calibration_log_that_learn_fits(tmp_path: Path) -
     )  # fmt: skip
     assert fit.returncode == 0, fit.stderr
     assert json.loads(model.read_text())["radhar_model"] == 1
+
+
+def test_bench_ros_gets_every_command_back_and_reports_the_node_s_latency(ros_env: dict[str, str]) -> None:
+    # Its stamps were once summed from float steps and 17 of 1000 landed on nanosec =
+    # 10^9, read by the node as the next second: those commands never matched.
+    done = subprocess.run(
+        [*RADHAR, "bench", "ros", "--decisions", "1000", "--hz", "100", "--seconds", "1", "--json"],
+        capture_output=True, text=True, timeout=300, env=ros_env, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    res = json.loads(done.stdout)
+    assert res["missed"] == 0 and res["decisions"] == 1000
+    node, trip = res["node_latency_ms"], res["latency_ms"]
+    assert 0 < node["median"] <= node["p99"] <= node["max"]
+    # The node's own time is a part of the round trip.
+    assert node["median"] < trip["median"]
+    assert res["sustained_hz"] > 0

@@ -5,16 +5,19 @@ The node runs as its own process, pinned to one core (the last this process may 
 with its defaults (one scanner on ``scan``, policy ``safety_limiter``) and
 ``cmd_vel_stamped``. This process, on another core where there is one, plays the chair:
 it publishes ``odom``, ``joy`` and 682-beam scans taken from the simulated elevator
-drive, and times each scan from its publication to the arrival of the ``cmd_vel`` that
-carries its stamp: both DDS hops and the node's whole decision (message reading, the
-assistance pipeline, publishing), so an upper bound of the node's own arrival-to-publish
-time. Two phases: ``--decisions`` scans at ``--hz`` (50 Hz), then as fast as the node
-answers (each scan published when the last one's command arrived) for ``--seconds``: the
-decision rate it sustains. Target: p99 ≤ 5 ms at 50 Hz on one core.
+drive. Two figures per decision: the node's own latency, from its scan callback to the
+publication of the command (written by the node to its ``record``), which the target
+is about; and the round trip, from the scan's publication here to the arrival here of
+the ``cmd_vel`` that carries its stamp (both DDS hops and both processes' executors: an
+upper bound, and what this shared machine's scheduling spreads most). Two phases:
+``--decisions`` scans at ``--hz`` (50 Hz), then as fast as the node answers (each scan
+published when the last one's command arrived) for ``--seconds``: the decision rate it
+sustains. Target: the node's p99 ≤ 5 ms at 50 Hz on one core.
 
 JSON (``--json``)::
 
-    {"latency_ms": {"median", "p99", "max"}, "decisions", "missed", "hz",
+    {"node_latency_ms": {"median", "p99", "max"}, "latency_ms": {"median", "p99", "max"},
+     "decisions", "missed", "hz",
      "sustained_hz", "machine": {"cpu", "node_cpu"}}
 """
 
@@ -26,6 +29,7 @@ import os
 import random
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -71,6 +75,22 @@ def _answer(got: dict[int, float], key: int) -> float:
     return 0.0
 
 
+def _node_latency(record: Path, timed: set[int]) -> np.ndarray:
+    """The node's own latencies [ms] of the decisions on the scans stamped `timed` [ns]:
+    from its scan callback to its command's publication, as its record says."""
+    out = []
+    for line in record.read_text().splitlines():
+        row = json.loads(line)
+        if row.get("kind") != "assist" or row.get("latency_us") is None:
+            continue
+        key = round(row["t"] * 1e9)
+        if any(key + d in timed for d in (0, -1, 1)):
+            out.append(row["latency_us"] / 1e3)
+    if not out:
+        raise RuntimeError(f"the node recorded none of the timed decisions in {record}")
+    return np.asarray(out)
+
+
 def run(args: argparse.Namespace) -> dict[str, Any]:
     """Runs the benchmark; returns the results dict."""
     if args.decisions < 1000 or not (args.hz > 0 and args.seconds > 0):
@@ -89,12 +109,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if len(cpus) > 1 and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, set(cpus[:-1]))
     domain = random.Random(os.getpid()).randint(1, 100)
+    # The node writes each decision, with its own latency, to this record.
+    scratch = tempfile.TemporaryDirectory(prefix="radhar-bench-ros-")
+    record = Path(scratch.name) / "decisions.jsonl"
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
 
     # preexec_fn runs before this process starts rclpy's threads.
     node_proc = subprocess.Popen(
         [sys.executable, "-c", "import sys; from radhar.cli import main; sys.exit(main())",
-         "ros", "assist", "--ros-args", "-p", "cmd_vel_stamped:=true", "-p", "scan_timeout:=1.0"],
+         "ros", "assist", "--ros-args", "-p", "cmd_vel_stamped:=true", "-p", "scan_timeout:=1.0",
+         "-p", f"record:={record}"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     if node_cpu is not None:
@@ -171,6 +195,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             ex.spin_once(timeout_sec=0.05)
         lat = np.array([(_answer(got, k) - t0) * 1e3 for k, t0 in sent.items() if _answer(got, k) > 0])
         missed = len(sent) - lat.size
+        timed = set(sent)
         # As fast as it answers.
         sent.clear()
         got.clear()
@@ -194,11 +219,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             node_proc.wait(timeout=5)
     if lat.size == 0:
         raise RuntimeError("no command came back")
+    node_lat = _node_latency(record, timed)
+    scratch.cleanup()
     return {
         "latency_ms": {
             "median": float(np.median(lat)),
             "p99": float(np.percentile(lat, 99)),
             "max": float(lat.max()),
+        },
+        "node_latency_ms": {
+            "median": float(np.median(node_lat)),
+            "p99": float(np.percentile(node_lat, 99)),
+            "max": float(node_lat.max()),
         },
         "decisions": int(lat.size),
         "missed": int(missed),
@@ -218,12 +250,17 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(res))
         return 0
-    lat = res["latency_ms"]
+    lat, node = res["latency_ms"], res["node_latency_ms"]
     print(f"radhar_assist on ROS 2 (Fast DDS, localhost), node pinned to CPU {res['machine']['node_cpu']}")
     print(
-        f"scan published -> its cmd_vel received, {res['decisions']} decisions at {res['hz']:g} Hz "
-        f"({res['missed']} without a command): median {lat['median']:.2f} ms, p99 {lat['p99']:.2f} ms, "
-        f"max {lat['max']:.2f} ms (target p99 <= {TARGET_P99_MS:g} ms)"
+        f"in the node, scan arrival -> its cmd_vel published, {res['decisions']} decisions at {res['hz']:g} Hz: "
+        f"median {node['median']:.2f} ms, p99 {node['p99']:.2f} ms, max {node['max']:.2f} ms "
+        f"(target p99 <= {TARGET_P99_MS:g} ms)"
+    )
+    print(
+        f"round trip, scan published -> its cmd_vel received here (both DDS hops; "
+        f"{res['missed']} without a command): median {lat['median']:.2f} ms, p99 {lat['p99']:.2f} ms, "
+        f"max {lat['max']:.2f} ms"
     )
     print(f"sustained decision rate (each scan after the last one's command): {res['sustained_hz']:.0f} Hz")
     print(f"cpu {res['machine']['cpu']}")

@@ -114,8 +114,6 @@ class AssistNode:
         self.safe_from = (0.0, 0.0)
         self.safe_reason = "starting: no input yet"
         self.last_out: dict[str, Any] = {}
-        self.latency_us: list[float] = []
-        self.keep_latency = False
         self.resets = 0
         self.record: IO[str] | None = open(settings.record, "w") if settings.record else None  # noqa: SIM115
         self._last_diag = 0.0
@@ -245,14 +243,14 @@ class AssistNode:
             self.safe_reason = ""
             self._publish_diagnostics(force=True)
         self._publish_command(command, t)
-        if self.keep_latency:
-            self.latency_us.append((time.monotonic() - arrival) * 1e6)
+        # The node's latency: from the scan's callback to its command's publication.
+        latency_us = (time.monotonic() - arrival) * 1e6
         self.decisions += 1
         self.last_out = out
         self.last_command = command
         self._publish_outputs(out, t)
         if self.record is not None:
-            self._record("assist", t, command, out)
+            self._record("assist", t, command, out, latency_us)
 
     def _enter_safe(self, reason: str, now: float) -> None:
         if self.safe_since is None:
@@ -387,11 +385,19 @@ class AssistNode:
         msg.status = [st]
         self.pub_diag.publish(msg)
 
-    def _record(self, kind: str, t: float, command: tuple[float, float], out: dict[str, Any] | None) -> None:
+    def _record(
+        self,
+        kind: str,
+        t: float,
+        command: tuple[float, float],
+        out: dict[str, Any] | None,
+        latency_us: float | None = None,
+    ) -> None:
         assert self.record is not None
         row: dict[str, Any] = {"kind": kind, "t": t, "command": list(command)}
         if out is not None:
             row.update(
+                latency_us=latency_us,
                 odom=self.odom_key,
                 joy=self.joy_key,
                 scans=self.scan_keys,
