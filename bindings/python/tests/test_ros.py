@@ -418,7 +418,7 @@ def test_a_bag_converts_into_a_calibration_log_that_learn_fits(tmp_path: Path) -
     result = sim.run_episode(
         "doorway", driver="expert", seed=1, on_tick=ticks.append, plans_every=1, log=tmp_path / "src.mcap"
     )
-    assert result["status"] in ("succeeded", "timeout", "failed")
+    assert result["status"] == "succeeded"  # the expert through the doorway, seed 1
     params = tmp_path / "assist.yaml"
     made = subprocess.run(
         [*RADHAR, "ros", "sim", "doorway", "--print-params"],
