@@ -6,7 +6,7 @@ use std::sync::Mutex;
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::PyDict;
 
 use radhar::assist::{
     AssistConfig, AssistInput, AssistOutput, Assistance, Perception, ScanBeams, ScanView, Status,
@@ -161,23 +161,19 @@ impl PyAssistance {
     #[new]
     #[pyo3(signature = (table, config = None))]
     fn new(
-        py: Python<'_>,
         table: PyRef<'_, PyCollisionTable>,
         config: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let config: AssistConfig = match config {
             None => AssistConfig::default(),
-            Some(c) => {
-                let text: String = if c.is_instance_of::<PyString>() {
-                    c.extract()?
-                } else {
-                    py.import("json")?.call_method1("dumps", (c,))?.extract()?
-                };
-                errors::from_json::<ConfigError, _>("assistance configuration", &text)?
-            }
+            Some(c) => crate::sim::read_config("assistance configuration", c)?,
         };
-        let a = Assistance::new(table.table.clone(), config)
-            .map_err(|e| err::<ConfigError>(e.to_string()))?;
+        let a = Assistance::new(table.table.clone(), config).map_err(|e| match e {
+            radhar::assist::AssistError::Param(p) => {
+                crate::sim::param_err("assistance configuration", &p)
+            }
+            other => err::<ConfigError>(other.to_string()),
+        })?;
         Ok(Self {
             paths: table.table.len(),
             state: Mutex::new((a, AssistOutput::default())),

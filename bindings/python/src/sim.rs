@@ -15,6 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use radhar::geometry::Pose2;
+use radhar::params::ParamError;
 use radhar::sim::{
     DriverParams, Episode, EpisodeConfig, Scenario, ScenarioError as CoreScenarioError, SimError,
     StepInput, StepOutput, World, DRIVER_GROUPS,
@@ -33,8 +34,133 @@ pyo3::create_exception!(
     radhar,
     ConfigError,
     PyValueError,
-    "An episode setting is out of range or misspelt: the message names the field."
+    "An episode setting is out of range or misspelt: the message names the field; `path` \
+     is its path in the configuration (`chair.v_max`), `value` its value and `allowed` \
+     what it must be, each None where the error is not one parameter's."
 );
+
+/// A `ConfigError` with `message` and the attributes `path`, `value`, `allowed`.
+pub fn config_error(
+    message: String,
+    path: Option<&str>,
+    value: Option<&str>,
+    allowed: Option<&str>,
+) -> PyErr {
+    let e = err::<ConfigError>(message);
+    Python::attach(|py| {
+        let v = e.value(py);
+        // Setting attributes of a fresh exception cannot fail in practice; if it
+        // did, the exception with its message is still the right one to raise.
+        let _ = v.setattr("path", path);
+        let _ = v.setattr("value", value);
+        let _ = v.setattr("allowed", allowed);
+    });
+    e
+}
+
+/// `ConfigError` of a parameter out of range, its message prefixed by `what`.
+pub fn param_err(what: &str, p: &ParamError) -> PyErr {
+    config_error(
+        format!("{what}: {p}"),
+        Some(&p.path),
+        Some(&p.value),
+        Some(&p.allowed),
+    )
+}
+
+/// Reads a configuration `obj` into `V`: a dict (lists, numbers, strings; NaN and
+/// infinities arrive as such and are refused by the parameter's check) or JSON text.
+/// A misspelt field or a wrong type raises `ConfigError` with its `path`.
+pub fn read_config<V: serde::de::DeserializeOwned>(
+    what: &str,
+    obj: &Bound<'_, PyAny>,
+) -> PyResult<V> {
+    let result = if obj.is_instance_of::<pyo3::types::PyString>() {
+        let text: String = obj.extract()?;
+        let de = &mut serde_json::Deserializer::from_str(&text);
+        serde_path_to_error::deserialize(de)
+            .map_err(|e| (e.path().to_string(), e.inner().to_string()))
+    } else {
+        let value = py_value(obj, "")?;
+        // Enums as JSON writes them: a map of one key (`kind: {parametric: ...}`).
+        let mut track = serde_path_to_error::Track::new();
+        let de = serde_path_to_error::Deserializer::new(value, &mut track);
+        serde_yaml_ng::with::singleton_map_recursive::deserialize(de)
+            .map_err(|e| (track.path().to_string(), e.to_string()))
+    };
+    result.map_err(|(path, why)| {
+        let path = (path != ".").then_some(path);
+        let at = path
+            .as_deref()
+            .map(|p| format!(", field {p}"))
+            .unwrap_or_default();
+        config_error(format!("{what}{at}: {why}"), path.as_deref(), None, None)
+    })
+}
+
+/// A Python configuration value as a YAML value (which, unlike JSON, holds NaN and
+/// the infinities); `at` names it in errors.
+fn py_value(o: &Bound<'_, PyAny>, at: &str) -> PyResult<serde_yaml_ng::Value> {
+    use pyo3::types::{PyBool, PyFloat, PyInt, PyMapping, PySequence, PyString};
+    use serde_yaml_ng::Value;
+    let field = |k: &str| {
+        if at.is_empty() {
+            k.to_string()
+        } else {
+            format!("{at}.{k}")
+        }
+    };
+    Ok(if o.is_none() {
+        Value::Null
+    } else if let Ok(b) = o.cast::<PyBool>() {
+        Value::Bool(b.is_true())
+    } else if o.is_instance_of::<PyInt>() {
+        match (o.extract::<i64>(), o.extract::<u64>()) {
+            (Ok(i), _) => Value::from(i),
+            (_, Ok(u)) => Value::from(u),
+            _ => {
+                return Err(config_error(
+                    format!("configuration, field {at}: integer {o} out of range"),
+                    Some(at),
+                    Some(&o.to_string()),
+                    None,
+                ))
+            }
+        }
+    } else if o.is_instance_of::<PyFloat>() {
+        Value::from(o.extract::<f64>()?)
+    } else if let Ok(t) = o.cast::<PyString>() {
+        Value::String(t.extract::<String>()?)
+    } else if let Ok(m) = o.cast::<PyMapping>() {
+        let mut out = serde_yaml_ng::Mapping::new();
+        for item in m.items()?.iter() {
+            let (k, v): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract()?;
+            let k: String = k.str()?.extract()?;
+            let v = py_value(&v, &field(&k))?;
+            out.insert(Value::String(k), v);
+        }
+        Value::Mapping(out)
+    } else if let Ok(seq) = o.cast::<PySequence>() {
+        let mut out = Vec::new();
+        for (k, item) in seq.try_iter()?.enumerate() {
+            out.push(py_value(&item?, &format!("{at}[{k}]"))?);
+        }
+        Value::Sequence(out)
+    } else if let Ok(x) = o.extract::<f64>() {
+        // numpy scalars and other numbers.
+        Value::from(x)
+    } else {
+        return Err(config_error(
+            format!(
+                "configuration, field {at}: a {} is not a configuration value",
+                o.get_type().name()?
+            ),
+            Some(at),
+            None,
+            None,
+        ));
+    })
+}
 
 /// Python exception of a simulator error.
 pub fn sim_err(e: SimError) -> PyErr {
@@ -46,7 +172,10 @@ pub fn sim_err(e: SimError) -> PyErr {
         SimError::Map(m) => errors::map(m),
         SimError::Grid(g) => errors::grid("world", g),
         SimError::Build(b) => errors::build(b),
-        SimError::Config(c) => err::<ConfigError>(format!("episode configuration: {c}")),
+        SimError::Config(c) => {
+            config_error(format!("episode configuration: {c}"), None, None, None)
+        }
+        SimError::Param(p) => param_err("episode configuration", &p),
     }
 }
 
@@ -351,29 +480,21 @@ fn pair(name: &str, v: Option<(f64, f64)>) -> PyResult<Option<[f64; 2]>> {
 #[pymethods]
 impl PyEpisode {
     /// An episode of `scenario` checking plans with `table` (footprint 0 upright,
-    /// footprint 1 with the arm out). `config` is the episode configuration as JSON
-    /// text (see `radhar.sim.default_config()`); `world`, when given, is shared.
+    /// footprint 1 with the arm out). `config` is the episode configuration, a dict
+    /// or JSON text (see `radhar.sim.default_config()`); `world`, when given, is
+    /// shared. A field out of range raises `ConfigError` with its `path`.
     #[new]
     #[pyo3(signature = (scenario, table, config = None, world = None))]
     fn new(
         py: Python<'_>,
         scenario: PyRef<'_, PyScenario>,
         table: PyRef<'_, PyCollisionTable>,
-        config: Option<&str>,
+        config: Option<&Bound<'_, PyAny>>,
         world: Option<PyRef<'_, PyWorld>>,
     ) -> PyResult<Self> {
         let config: EpisodeConfig = match config {
             None => EpisodeConfig::default(),
-            Some(text) => {
-                let de = &mut serde_json::Deserializer::from_str(text);
-                serde_path_to_error::deserialize(de).map_err(|e| {
-                    let path = e.path().to_string();
-                    err::<ConfigError>(format!(
-                        "episode configuration, field {path}: {}",
-                        e.inner()
-                    ))
-                })?
-            }
+            Some(c) => read_config("episode configuration", c)?,
         };
         let s = scenario.inner.clone();
         let t = table.table.clone();

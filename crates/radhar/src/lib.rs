@@ -6,6 +6,7 @@
 //! * [`geometry`]: poses, polygons and robot footprints;
 //! * [`grid`]: the robot-centred local grid and world maps (ROS map_server);
 //! * [`paths`]: sets of circular (v, ω, Δt) paths;
+//! * [`params`]: the typed error of a parameter out of range, with its path;
 //! * [`collision`]: the lookup table that gives every path's collision-free time.
 //! * [`recognition`]: the Bayesian filter of the plan the driver means;
 //! * [`control`]: shared control: the haptic joystick, deflection and the safety limiter;
@@ -40,6 +41,7 @@ pub mod geometry;
 pub mod grid;
 pub mod kernel;
 pub mod limits;
+pub mod params;
 pub mod paths;
 pub mod recognition;
 pub mod sim;

@@ -167,6 +167,6 @@ fn bad_input_is_refused_by_name_and_brakes() {
     };
     assert!(matches!(
         Assistance::new(table(), bad),
-        Err(AssistError::Config(m)) if m.contains("stale_after")
+        Err(AssistError::Param(p)) if p.path == "stale_after" && p.value == "-1"
     ));
 }

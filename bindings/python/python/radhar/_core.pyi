@@ -6,7 +6,7 @@ indices uint32.
 """
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar, final
 
 import numpy as np
@@ -500,7 +500,13 @@ class ScenarioError(ValueError):
     """A scenario file is malformed: the message names the file, the line and the field."""
 
 class ConfigError(ValueError):
-    """An episode setting is out of range or misspelt: the message names the field."""
+    """An episode setting is out of range or misspelt: the message names the field;
+    `path` is its path in the configuration (``chair.v_max``), `value` its value and
+    `allowed` what it must be, each None where the error is not one parameter's."""
+
+    path: str | None
+    value: str | None
+    allowed: str | None
 
 @final
 class Scenario:
@@ -556,7 +562,11 @@ class Episode:
     """A scenario stepped with a driver at a fixed tick; deterministic given the seed."""
 
     def __new__(
-        cls, scenario: Scenario, table: CollisionTable, config: str | None = None, world: World | None = None
+        cls,
+        scenario: Scenario,
+        table: CollisionTable,
+        config: Mapping[str, Any] | str | None = None,
+        world: World | None = None,
     ) -> Self: ...
     def step(
         self,

@@ -173,7 +173,7 @@ class WheelchairEnv(gymnasium.Env):
             for g in self.scenario.to_dict()["goals"]
         ]
         # Fails early, as radhar.ConfigError, on a bad configuration.
-        radhar.Episode(self.scenario, self._table, config=json.dumps(self._config), world=self._world)
+        radhar.Episode(self.scenario, self._table, config=self._config, world=self._world)
 
         tick_hz = float(self._config["tick_hz"])
         self.dt = self.decimation / tick_hz  # [s] per environment step
@@ -229,9 +229,7 @@ class WheelchairEnv(gymnasium.Env):
         super().reset(seed=seed)
         episode_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**63))
         config = dict(self._config, seed=episode_seed)
-        self._episode = radhar.Episode(
-            self.scenario, self._table, config=json.dumps(config), world=self._world
-        )
+        self._episode = radhar.Episode(self.scenario, self._table, config=config, world=self._world)
         self._done = False
         self._trail = []
         events: list[dict[str, Any]] = []

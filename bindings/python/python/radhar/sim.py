@@ -140,9 +140,7 @@ def make_episode(
     else:
         cfg["driver"] = merge_config(driver_params("expert"), driver)
     cfg["seed"] = int(seed)
-    return radhar.Episode(
-        load_scenario(scenario), table or default_table(), config=json.dumps(cfg), world=world
-    )
+    return radhar.Episode(load_scenario(scenario), table or default_table(), config=cfg, world=world)
 
 
 def run_episode(

@@ -1,7 +1,8 @@
 //! The assistance's settings: which components run (the policy), and the settings of
 //! plan assistance, the people's prediction and the visual-guidance screen.
 
-use crate::recognition::{PlanFilter, TransitionPrior, UserModel};
+use crate::params::{check, within, Checked, ParamError};
+use crate::recognition::{PlanFilter, RecognitionError, TransitionPrior, UserModel, UserModelKind};
 
 use super::AssistError;
 
@@ -23,6 +24,20 @@ impl Default for Screen {
             sectors: 72,
             step: 0.1,
         }
+    }
+}
+
+impl Screen {
+    /// Checks the parameters: 1 to 3600 sectors, a step from 0.01 to 10 s (finer
+    /// would cost a glance hundreds of thousands of steps).
+    pub fn validate(&self) -> Checked {
+        check(
+            (1..=crate::control::visual::MAX_SECTORS).contains(&self.sectors),
+            "sectors",
+            self.sectors,
+            "must be from 1 to 3600",
+        )?;
+        within("step", self.step, 0.01, 10.0, "s")
     }
 }
 
@@ -64,6 +79,23 @@ impl Default for Prediction {
     }
 }
 
+impl Prediction {
+    /// Checks the parameters: a horizon in [0, 60] s, windows of at least 0.05 s, a
+    /// margin in [0, 1] m and marks from 0.005 to 0.2 m apart (finer marks cost the
+    /// query, coarser ones let a footprint slip between them).
+    pub fn validate(&self) -> Checked {
+        within("horizon", self.horizon, 0.0, 60.0, "s")?;
+        check(
+            self.window >= 0.05 && self.window.is_finite(),
+            "window",
+            self.window,
+            "must be finite and at least 0.05 s",
+        )?;
+        within("margin", self.margin, 0.0, 1.0, "m")?;
+        within("spacing", self.spacing, 0.005, 0.2, "m")
+    }
+}
+
 /// Plan-based assistance: the driver's command blended with the command of the plan
 /// the recognition finds most probable, by `autonomy × its posterior probability`,
 /// then the safety limiter.
@@ -91,6 +123,35 @@ impl PlanAssist {
     pub fn filter(&self, paths: &crate::paths::PathSet) -> Result<PlanFilter, AssistError> {
         PlanFilter::new(paths, self.user_model.clone(), self.prior.clone())
             .map_err(|e| AssistError::Config(format!("assist: {e}")))
+    }
+
+    /// Checks the levels of autonomy (each in [0, 1]) and the user model and prior
+    /// against `paths`, whether or not a filter runs: a setting is never accepted
+    /// only because nothing reads it yet.
+    pub fn validate(&self, paths: &crate::paths::PathSet) -> Checked {
+        if let Some(v) = self.autonomy {
+            within("autonomy", v, 0.0, 1.0, "")?;
+        }
+        for (name, &v) in &self.levels {
+            within(&format!("levels.{name}"), v, 0.0, 1.0, "")?;
+        }
+        // The kind's own fields sit under it, as the configuration writes them.
+        let kind = match self.user_model.kind {
+            UserModelKind::Parametric { .. } => "kind.parametric",
+            UserModelKind::Table { .. } => "kind.table",
+        };
+        self.user_model.validate(paths).map_err(|e| {
+            let p = recognition_param(e);
+            let p = if p.path == "outlier" {
+                p
+            } else {
+                p.within(kind)
+            };
+            p.within("user_model")
+        })?;
+        self.prior
+            .validate()
+            .map_err(|e| recognition_param(e).within("prior"))
     }
 
     /// The level of autonomy for the driver named `driver` [1].
@@ -239,5 +300,16 @@ impl<'de> serde::Deserialize<'de> for Policy {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let text = String::deserialize(d)?;
         Policy::parse(&text).map_err(serde::de::Error::custom)
+    }
+}
+
+/// A recognition model's refusal as a parameter error (its field, value and range);
+/// any other of its errors under the model's own path.
+pub(crate) fn recognition_param(e: RecognitionError) -> ParamError {
+    match e {
+        RecognitionError::BadParameter { what, value, why } => {
+            ParamError::new(what, value, format!("must be {why}"))
+        }
+        other => ParamError::new("", "the model", other.to_string()),
     }
 }

@@ -54,40 +54,20 @@ impl Default for Memory {
 }
 
 impl Memory {
-    /// Checks the parameters.
-    pub fn validate(&self) -> Result<(), String> {
-        if !(self.seconds >= 0.0 && self.seconds <= 600.0) {
-            return Err(format!(
-                "memory.seconds {} must be in [0, 600] s",
-                self.seconds
-            ));
-        }
-        if !(self.distance >= 0.0 && self.distance.is_finite()) {
-            return Err(format!(
-                "memory.distance {} must be finite and ≥ 0 m",
-                self.distance
-            ));
-        }
-        if self.max_points > 1 << 22 {
-            return Err(format!(
-                "memory.max_points {} must be at most {}",
-                self.max_points,
-                1 << 22
-            ));
-        }
-        if !(self.tolerance >= 0.0 && self.tolerance <= 1.0) {
-            return Err(format!(
-                "memory.tolerance {} must be in [0, 1] m",
-                self.tolerance
-            ));
-        }
-        if !(self.people_margin >= 0.0 && self.people_margin <= 2.0) {
-            return Err(format!(
-                "memory.people_margin {} must be in [0, 2] m",
-                self.people_margin
-            ));
-        }
-        Ok(())
+    /// Checks the parameters: at most 600 s and 2^22 points remembered, a finite
+    /// distance [m], a tolerance in [0, 1] m and a margin round people in [0, 2] m.
+    pub fn validate(&self) -> crate::params::Checked {
+        use crate::params::{check, non_negative, within};
+        within("seconds", self.seconds, 0.0, 600.0, "s")?;
+        non_negative("distance", self.distance)?;
+        check(
+            self.max_points <= 1 << 22,
+            "max_points",
+            self.max_points,
+            "must be at most 4194304",
+        )?;
+        within("tolerance", self.tolerance, 0.0, 1.0, "m")?;
+        within("people_margin", self.people_margin, 0.0, 2.0, "m")
     }
 }
 

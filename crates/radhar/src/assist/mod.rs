@@ -46,9 +46,13 @@ use crate::recognition::{FilterStatus, PlanFilter};
 /// Errors of the assistance; each names what is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AssistError {
-    /// A setting is out of range.
+    /// A setting is out of range (other than a parameter of its own: the plan
+    /// filter's models against the paths).
     #[error("assistance configuration: {0}")]
     Config(String),
+    /// A parameter is out of range: its path, value and what is allowed.
+    #[error("assistance configuration: {0}")]
+    Param(#[from] crate::params::ParamError),
     /// An input is NaN, infinite or out of range; the chair brakes.
     #[error("invalid input: {0}")]
     BadInput(String),
@@ -247,42 +251,50 @@ pub struct Assistance {
     last_t: Option<f64>,
 }
 
+impl AssistConfig {
+    /// Checks every setting, each error under its field's path (`limiter.decel`,
+    /// `assist.levels.expert`); the plan filter's models against `paths`.
+    pub fn validate(&self, paths: &crate::paths::PathSet) -> crate::params::Checked {
+        use crate::params::{positive, within};
+        self.limiter
+            .validate()
+            .map_err(|e| in_field(e, "limiter"))?;
+        self.deflection
+            .validate()
+            .map_err(|e| in_field(e, "deflection"))?;
+        self.haptic.validate().map_err(|e| in_field(e, "haptic"))?;
+        self.memory.validate().map_err(|e| e.within("memory"))?;
+        for (what, v) in ["v_max", "v_reverse_max", "omega_max"]
+            .iter()
+            .zip(self.limits)
+        {
+            positive(what, v).map_err(|e| e.within("limits"))?;
+        }
+        positive("stale_after", self.stale_after)?;
+        within("autonomy", self.autonomy, 0.0, 1.0, "")?;
+        self.assist
+            .validate(paths)
+            .map_err(|e| e.within("assist"))?;
+        self.screen.validate().map_err(|e| e.within("screen"))?;
+        self.prediction
+            .validate()
+            .map_err(|e| e.within("prediction"))
+    }
+}
+
+/// A control component's refusal of a parameter, under the field it sits in.
+fn in_field(e: crate::control::ControlError, field: &str) -> crate::params::ParamError {
+    match e {
+        crate::control::ControlError::BadParameter(p) => p.within(field),
+        other => crate::params::ParamError::new(field, "", other.to_string()),
+    }
+}
+
 impl Assistance {
     /// The assistance with `config`, checking plans with `table`.
     pub fn new(table: Arc<CollisionTable>, config: AssistConfig) -> Result<Self, AssistError> {
-        let bad = |e: String| AssistError::Config(e);
-        config
-            .limiter
-            .validate()
-            .map_err(|e| bad(format!("limiter.{e}")))?;
-        config
-            .deflection
-            .validate()
-            .map_err(|e| bad(format!("deflection.{e}")))?;
-        config
-            .haptic
-            .validate()
-            .map_err(|e| bad(format!("haptic.{e}")))?;
-        config.memory.validate().map_err(bad)?;
+        config.validate(table.paths())?;
         let [v, vr, w] = config.limits;
-        if !([v, vr, w].iter().all(|x| x.is_finite() && *x > 0.0)) {
-            return Err(bad(format!(
-                "limits {:?} must be positive and finite (v_max, v_reverse_max, omega_max)",
-                config.limits
-            )));
-        }
-        if !(config.stale_after.is_finite() && config.stale_after > 0.0) {
-            return Err(bad(format!(
-                "stale_after {} must be positive",
-                config.stale_after
-            )));
-        }
-        if !(0.0..=1.0).contains(&config.autonomy) {
-            return Err(bad(format!(
-                "autonomy {} must be in [0, 1]",
-                config.autonomy
-            )));
-        }
         let filter = if config.policy.plan_assist {
             Some(config.assist.filter(table.paths())?)
         } else {

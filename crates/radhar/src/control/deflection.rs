@@ -71,11 +71,11 @@ impl Deflection {
         non_negative("turn_weight", self.turn_weight)?;
         non_negative("hysteresis", self.hysteresis)?;
         if !(0.0..1.0).contains(&self.posterior_weight) {
-            return Err(ControlError::BadParameter {
-                what: "posterior_weight",
-                value: self.posterior_weight,
-                why: "in [0, 1)",
-            });
+            return Err(ControlError::BadParameter(crate::params::ParamError::new(
+                "posterior_weight",
+                self.posterior_weight,
+                concat!("must be ", "in [0, 1)"),
+            )));
         }
         Ok(())
     }

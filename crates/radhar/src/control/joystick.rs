@@ -42,22 +42,34 @@ impl Default for JoystickParams {
 }
 
 impl JoystickParams {
-    /// Checks the parameters; the integration is stable for them at `max_step`.
+    /// Checks the parameters; the integration is stable for them at `max_step`, which
+    /// is from 10 µs to 10 ms [s].
     pub fn validate(&self) -> Result<(), ControlError> {
         positive("mass", self.mass)?;
         non_negative("stiffness", self.stiffness)?;
         non_negative("damping", self.damping)?;
         positive("travel", self.travel)?;
         non_negative("motor_limit", self.motor_limit)?;
-        positive("max_step", self.max_step)?;
-        // Semi-implicit Euler is stable for ω_n·h < 2 and damping·h/mass < 2.
-        let wn = (self.stiffness / self.mass).sqrt();
-        if wn * self.max_step >= 1.0 || self.damping * self.max_step / self.mass >= 1.0 {
-            return Err(ControlError::BadParameter {
-                what: "max_step",
-                value: self.max_step,
-                why: "short against the stick's natural period and damping time",
-            });
+        // Finer steps than 10 µs would cost a tick thousands of sub-steps.
+        crate::params::within("max_step", self.max_step, 1e-5, 0.01, "s")?;
+        // Semi-implicit Euler is stable for ω_n·h < 2 and damping·h/mass < 2; kept
+        // below 1, and named by the parameter that breaks it.
+        let h = self.max_step;
+        let stiff = self.mass / (h * h);
+        if self.stiffness >= stiff {
+            return Err(ControlError::BadParameter(crate::params::ParamError::new(
+                "stiffness",
+                self.stiffness,
+                format!("must be below mass / max_step² ({stiff} N/m) for stable sub-steps"),
+            )));
+        }
+        let damp = self.mass / h;
+        if self.damping >= damp {
+            return Err(ControlError::BadParameter(crate::params::ParamError::new(
+                "damping",
+                self.damping,
+                format!("must be below mass / max_step ({damp} N·s/m) for stable sub-steps"),
+            )));
         }
         Ok(())
     }
@@ -140,11 +152,11 @@ impl Joystick {
         motor: [f64; 2],
     ) -> Result<HeldStep, ControlError> {
         if !(dt.is_finite() && dt >= 0.0) {
-            return Err(ControlError::BadParameter {
-                what: "dt",
-                value: dt,
-                why: "finite and ≥ 0 s",
-            });
+            return Err(ControlError::BadParameter(crate::params::ParamError::new(
+                "dt",
+                dt,
+                concat!("must be ", "finite and ≥ 0 s"),
+            )));
         }
         for (what, f) in [
             ("hand force", hand.feedforward),
@@ -223,14 +235,19 @@ impl Hand {
         non_negative("hand stiffness", self.stiffness)?;
         non_negative("hand damping", self.damping)?;
         let wn = ((params.stiffness + self.stiffness) / params.mass).sqrt();
-        if wn * params.max_step >= 1.0
-            || (params.damping + self.damping) * params.max_step / params.mass >= 1.0
-        {
-            return Err(ControlError::BadParameter {
-                what: "hand stiffness",
-                value: self.stiffness,
-                why: "soft enough for stable 1 ms sub-steps with the stick's mass",
-            });
+        if wn * params.max_step >= 1.0 {
+            return Err(ControlError::BadParameter(crate::params::ParamError::new(
+                "hand stiffness",
+                self.stiffness,
+                "must be soft enough for stable sub-steps with the stick's stiffness, mass and max_step [N/m]",
+            )));
+        }
+        if (params.damping + self.damping) * params.max_step / params.mass >= 1.0 {
+            return Err(ControlError::BadParameter(crate::params::ParamError::new(
+                "hand damping",
+                self.damping,
+                "must be light enough for stable sub-steps with the stick's damping, mass and max_step [N·s/m]",
+            )));
         }
         Ok(())
     }
@@ -279,11 +296,11 @@ impl JoystickMap {
     /// Checks the parameters.
     pub fn validate(&self) -> Result<(), ControlError> {
         if !(0.0..1.0).contains(&self.dead_zone) {
-            return Err(ControlError::BadParameter {
-                what: "dead_zone",
-                value: self.dead_zone,
-                why: "in [0, 1)",
-            });
+            return Err(ControlError::BadParameter(crate::params::ParamError::new(
+                "dead_zone",
+                self.dead_zone,
+                concat!("must be ", "in [0, 1)"),
+            )));
         }
         positive("exponent", self.exponent)?;
         positive("v_max", self.v_max)?;

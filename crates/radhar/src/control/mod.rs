@@ -29,16 +29,9 @@ pub use limiter::{LimitReason, Limited, SafetyLimiter};
 /// Errors of shared control; the control loop gets them as values, never as panics.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ControlError {
-    /// A parameter out of its range.
-    #[error("{what} = {value}: must be {why}")]
-    BadParameter {
-        /// The parameter.
-        what: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must be.
-        why: &'static str,
-    },
+    /// A parameter out of its range: its name, value and what is allowed.
+    #[error(transparent)]
+    BadParameter(#[from] crate::params::ParamError),
     /// A force, command or speed that is NaN or infinite.
     #[error("{what} is not finite: ({0}, {1})", .value[0], .value[1])]
     NotFinite {
@@ -87,25 +80,9 @@ pub(crate) fn check_free_time(
 }
 
 pub(crate) fn positive(what: &'static str, value: f64) -> Result<(), ControlError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ControlError::BadParameter {
-            what,
-            value,
-            why: "positive and finite",
-        })
-    }
+    Ok(crate::params::positive(what, value)?)
 }
 
 pub(crate) fn non_negative(what: &'static str, value: f64) -> Result<(), ControlError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(ControlError::BadParameter {
-            what,
-            value,
-            why: "finite and ≥ 0",
-        })
-    }
+    Ok(crate::params::non_negative(what, value)?)
 }

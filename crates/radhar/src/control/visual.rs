@@ -22,11 +22,11 @@ pub fn sector_lengths(
     sectors: usize,
 ) -> Result<Vec<f64>, ControlError> {
     if !(1..=MAX_SECTORS).contains(&sectors) {
-        return Err(ControlError::BadParameter {
-            what: "sectors",
-            value: sectors as f64,
-            why: "from 1 to 3600",
-        });
+        return Err(ControlError::BadParameter(crate::params::ParamError::new(
+            "sectors",
+            sectors as f64,
+            concat!("must be ", "from 1 to 3600"),
+        )));
     }
     check_free_time(paths, free_time)?;
     let mut out = vec![0.0f64; sectors];
@@ -62,18 +62,18 @@ pub fn shown_free_time(
     out: &mut Vec<f32>,
 ) -> Result<(), ControlError> {
     if sectors.is_empty() || sectors.len() > MAX_SECTORS {
-        return Err(ControlError::BadParameter {
-            what: "sectors",
-            value: sectors.len() as f64,
-            why: "from 1 to 3600",
-        });
+        return Err(ControlError::BadParameter(crate::params::ParamError::new(
+            "sectors",
+            sectors.len() as f64,
+            concat!("must be ", "from 1 to 3600"),
+        )));
     }
     if let Some(bad) = sectors.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
-        return Err(ControlError::BadParameter {
-            what: "sector length",
-            value: *bad,
-            why: "finite and ≥ 0 m",
-        });
+        return Err(ControlError::BadParameter(crate::params::ParamError::new(
+            "sector length",
+            *bad,
+            concat!("must be ", "finite and ≥ 0 m"),
+        )));
     }
     super::positive("scale", scale)?;
     super::positive("step", step)?;

@@ -2,6 +2,7 @@
 //! integration of its motion.
 
 use crate::geometry::Pose2;
+use crate::params::{up_to, within, Checked};
 
 /// Limits and motor response of the chair.
 ///
@@ -44,6 +45,20 @@ impl Default for ChairParams {
 }
 
 impl ChairParams {
+    /// Checks every field: speeds in (0, 10] m/s and rad/s, accelerations in
+    /// (0, 100] m/s² and rad/s², the motor time constant in [0, 10] s (0: the motors
+    /// follow at once). Beyond those no powered chair drives, and a reversed range
+    /// (a negative top speed) would make the clamp of a command meaningless.
+    pub fn validate(&self) -> Checked {
+        up_to("v_max", self.v_max, 10.0, "m/s")?;
+        up_to("v_reverse_max", self.v_reverse_max, 10.0, "m/s")?;
+        up_to("omega_max", self.omega_max, 10.0, "rad/s")?;
+        up_to("accel", self.accel, 100.0, "m/s²")?;
+        up_to("decel", self.decel, 100.0, "m/s²")?;
+        up_to("alpha", self.alpha, 100.0, "rad/s²")?;
+        within("motor_tau", self.motor_tau, 0.0, 10.0, "s")
+    }
+
     /// Distance [m] to stop from speed `v` [m/s] at full braking.
     pub fn stopping_distance(&self, v: f64) -> f64 {
         v * v / (2.0 * self.decel) + v.abs() * self.motor_tau

@@ -12,6 +12,7 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::control::{Hand, JoystickParams};
 use crate::geometry::{Point, Pose2};
 use crate::grid::GridSpec;
+use crate::params::{check, non_negative, positive, up_to, within, Checked};
 use crate::paths::PathSet;
 
 use super::chair::wrap;
@@ -173,6 +174,59 @@ pub const DRIVER_GROUPS: [&str; 9] = [
 ];
 
 impl DriverParams {
+    /// Checks every field against what a driver model can mean (units as in the
+    /// fields' docs). The upper bounds are generous for people and keep the model's
+    /// steps sound: the hand's natural frequency is at most 100 rad/s (its explicit
+    /// steps are checked against the tick by the episode), rates at most 100 per s,
+    /// durations and times at most an hour. The hand's impedance on a haptic stick
+    /// is checked with the stick ([`crate::control::Hand::validate`]).
+    pub fn validate(&self) -> Checked {
+        let tau = std::f64::consts::TAU;
+        up_to("decision_rate", self.decision_rate, 1000.0, "Hz")?;
+        within("reaction_time", self.reaction_time, 0.0, 10.0, "s")?;
+        up_to("fov", self.fov, tau, "rad")?;
+        up_to("attention", self.attention, tau, "rad")?;
+        up_to("sight", self.sight, 1000.0, "m")?;
+        within("people_margin", self.people_margin, 0.0, 10.0, "m")?;
+        within("lapse_rate", self.lapse_rate, 0.0, 100.0, "1/s")?;
+        within("lapse_duration", self.lapse_duration, 0.0, 3600.0, "s")?;
+        within("safety_time", self.safety_time, 0.0, 3600.0, "s")?;
+        non_negative("persistence", self.persistence)?;
+        within("aim_noise", self.aim_noise, 0.0, 10.0, "")?;
+        up_to("hand_omega", self.hand_omega, 100.0, "rad/s")?;
+        within("hand_zeta", self.hand_zeta, 0.0, 100.0, "")?;
+        within("tremor_amplitude", self.tremor_amplitude, 0.0, 10.0, "")?;
+        within("tremor_hz", self.tremor_hz, 0.0, 1000.0, "Hz")?;
+        within("spasm_rate", self.spasm_rate, 0.0, 100.0, "1/s")?;
+        within("spasm_amplitude", self.spasm_amplitude, 0.0, 10.0, "")?;
+        up_to("spasm_duration", self.spasm_duration, 3600.0, "s")?;
+        up_to("joystick_range", self.joystick_range, 1.0, "")?;
+        within("max_left", self.max_left, 0.0, 1.0, "")?;
+        for (k, w) in self.arm_out.iter().enumerate() {
+            check(
+                !w[0].is_nan() && !w[1].is_nan() && w[0] <= w[1],
+                &format!("arm_out[{k}]"),
+                format!("[{}, {}]", w[0], w[1]),
+                "must be a window [t0, t1] of times [s] with t0 ≤ t1",
+            )?;
+        }
+        non_negative("hand_stiffness", self.hand_stiffness)?;
+        non_negative("hand_damping", self.hand_damping)?;
+        within("compliance", self.compliance, 0.0, 1.0, "")?;
+        non_negative("fight_deflection", self.fight_deflection)?;
+        check(
+            self.fight_gain.is_finite() && self.fight_gain >= 1.0,
+            "fight_gain",
+            self.fight_gain,
+            "must be finite and ≥ 1",
+        )?;
+        non_negative("blind_drift", self.blind_drift)?;
+        positive("held_patience", self.held_patience)?;
+        non_negative("refusal_memory", self.refusal_memory)?;
+        up_to("screen_rate", self.screen_rate, 1000.0, "Hz")?;
+        within("screen_noise", self.screen_noise, 0.0, 10.0, "")
+    }
+
     /// Whether its left turns are weak (`max_left` below [`WEAK_LEFT`]).
     pub fn weak_left(&self) -> bool {
         self.max_left < WEAK_LEFT
@@ -269,10 +323,16 @@ pub struct NavigationField {
 }
 
 impl NavigationField {
-    /// Dijkstra from `goal` [m] over 8-connected cells of `resolution` [m].
-    pub fn new(world: &World, goal: Point, resolution: f64, clearance: f64) -> Self {
+    /// Dijkstra from `goal` [m] over 8-connected cells of `resolution` [m]; an error
+    /// when no grid of that resolution covers the world (too fine, or not positive).
+    pub fn new(
+        world: &World,
+        goal: Point,
+        resolution: f64,
+        clearance: f64,
+    ) -> Result<Self, crate::grid::GridError> {
         let e = world.spec().extent();
-        let spec = GridSpec::covering(resolution, e[0], e[1], e[2], e[3]).expect("world is valid");
+        let spec = GridSpec::covering(resolution, e[0], e[1], e[2], e[3])?;
         let n = spec.cells();
         // Cells nearer than `clearance` are closed; those within `clearance` + 0.3 m
         // cost up to 3× more, so that the way keeps to the middle of doors.
@@ -316,7 +376,7 @@ impl NavigationField {
                 }
             }
         }
-        Self { spec, cost }
+        Ok(Self { spec, cost })
     }
 
     /// Cost to the goal from `p` [m, weighted near obstacles]; infinite where unreachable.
@@ -839,7 +899,7 @@ mod tests {
     fn navigation_field_goes_round_a_wall() {
         let wall = vec![[1.0, -1.0], [1.1, -1.0], [1.1, 2.0], [1.0, 2.0]];
         let world = World::from_convex([-1.0, -2.0, 3.0, 2.0], 0.02, &[wall]).unwrap();
-        let f = NavigationField::new(&world, [2.5, 0.0], 0.05, 0.3);
+        let f = NavigationField::new(&world, [2.5, 0.0], 0.05, 0.3).unwrap();
         let c = f.cost([0.0, 0.0]);
         assert!(c > 2.5 + 1.0, "goes round the wall's open end: {c}");
         let a = f.descent([0.0, 0.0]).unwrap();

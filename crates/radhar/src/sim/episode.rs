@@ -17,6 +17,7 @@ use crate::collision::{CollisionTable, QueryScratch};
 use crate::control::{visual, Deflection, HapticGuidance, Joystick, JoystickParams, SafetyLimiter};
 use crate::geometry::{point_segment_distance, Footprint, Point, Pose2};
 use crate::grid::{Occupancy, TimedCell};
+use crate::params::{check, up_to, within, Checked, ParamError};
 use crate::recognition::{FilterStatus, PlanFilter};
 
 use super::chair::{wrap, ChairParams, ChairState};
@@ -454,6 +455,8 @@ impl Episode {
         config: EpisodeConfig,
         table: Arc<CollisionTable>,
     ) -> Result<Self, SimError> {
+        // Before the world is rasterised at `world_resolution`.
+        config.validate()?;
         let world = Arc::new(World::from_scenario(scenario, config.world_resolution)?);
         Self::with_world(scenario, config, table, world)
     }
@@ -479,29 +482,13 @@ impl Episode {
         fields: Vec<Option<Arc<NavigationField>>>,
     ) -> Result<Self, SimError> {
         debug_assert_eq!(fields.len(), scenario.goals.len());
-        if !(config.tick_hz.is_finite() && config.tick_hz > 0.0) {
-            return Err(SimError::Config(format!(
-                "tick_hz {} must be positive",
-                config.tick_hz
-            )));
-        }
-        if config.scanners.len() > 32 {
-            return Err(SimError::Config("at most 32 scanners".into()));
-        }
-        for s in &config.scanners {
-            if !(s.rate > 0.0 && s.beams > 0 && s.range_max > s.range_min && s.fov > 0.0) {
-                return Err(SimError::Config(format!(
-                    "scanner {}: rate, beams, fov and range_max > range_min must be positive",
-                    s.name
-                )));
-            }
-        }
-        if config.driver.decision_rate.is_nan() || config.driver.decision_rate <= 0.0 {
-            return Err(SimError::Config(
-                "driver.decision_rate must be positive".into(),
-            ));
-        }
-        validate_assistance(&config)?;
+        config.validate()?;
+        // What needs the table: the recognition's models against its paths (checked
+        // whether or not a filter runs).
+        config
+            .assist
+            .validate(table.paths())
+            .map_err(|e| e.within("assist"))?;
         let lim = config.chair;
         let assistance = Assistance::new(
             table.clone(),
@@ -521,11 +508,6 @@ impl Episode {
         )
         .map_err(sim_config)?;
         let r = config.score_recognition_hz;
-        if !(r >= 0.0 && r <= config.tick_hz) {
-            return Err(SimError::Config(format!(
-                "score_recognition_hz {r} must be in [0, tick_hz]"
-            )));
-        }
         let scorer = if r > 0.0 {
             let f = config.assist.filter(table.paths()).map_err(sim_config)?;
             Some((f, ((config.tick_hz / r).round() as u64).max(1)))
@@ -549,6 +531,7 @@ impl Episode {
         let n = table.len();
         let stick = Joystick::new(config.joystick)
             .map_err(|e| SimError::Config(format!("joystick.{e}")))?;
+        let nav_check = config.nav_resolution;
         let mut ep = Self {
             stick,
             screen: Vec::new(),
@@ -600,7 +583,15 @@ impl Episode {
             pieces,
             outlines,
         };
-        ep.field(0);
+        // Every goal's field has the same grid (the world's extent at
+        // `nav_resolution`): the first one built shows that it fits.
+        ep.field(0).map_err(|e| {
+            ParamError::new(
+                "nav_resolution",
+                nav_check,
+                format!("must give a grid that covers the world ({e})"),
+            )
+        })?;
         Ok(ep)
     }
 
@@ -648,7 +639,9 @@ impl Episode {
         }
     }
 
-    fn field(&mut self, k: usize) -> &NavigationField {
+    /// Builds the way to goal `k` if not yet built; an error when its grid does not
+    /// fit (checked for goal 0 when the episode is made; the others share its grid).
+    fn field(&mut self, k: usize) -> Result<(), crate::grid::GridError> {
         if self.fields[k].is_none() {
             let g = self.scenario.goals[k].pose;
             self.fields[k] = Some(Arc::new(NavigationField::new(
@@ -656,9 +649,15 @@ impl Episode {
                 [g.x, g.y],
                 self.config.nav_resolution,
                 self.config.nav_clearance,
-            )));
+            )?));
         }
-        self.fields[k].as_deref().expect("just built")
+        Ok(())
+    }
+
+    /// [`Episode::field`] for a goal after the first, whose grid is goal 0's.
+    fn next_field(&mut self, k: usize) {
+        self.field(k)
+            .expect("every goal's field has goal 0's grid, built when the episode was made");
     }
 
     /// The scenario.
@@ -858,7 +857,7 @@ impl Episode {
                     }
                     self.driver_sees(fp);
                     let goal = self.goal;
-                    self.field(goal);
+                    self.next_field(goal);
                     let view = DriverView {
                         t,
                         pose: self.driver.believed(pose),
@@ -1035,7 +1034,7 @@ impl Episode {
             } else {
                 self.goal += 1;
                 let k = self.goal;
-                self.field(k);
+                self.next_field(k);
             }
         }
         if self.status == Status::Running {
@@ -1268,79 +1267,109 @@ impl Episode {
     }
 }
 
-/// Checks the settings of the assistance and of the driver's reactions to it.
-fn validate_assistance(config: &EpisodeConfig) -> Result<(), SimError> {
-    let bad = |what: &str, v: f64, want: &str| {
-        Err(SimError::Config(format!("{what} {v} must be {want}")))
-    };
-    let a = &config.assist;
-    if let Some(v) = a.autonomy {
-        if !(0.0..=1.0).contains(&v) {
-            return bad("assist.autonomy", v, "in [0, 1]");
+impl EpisodeConfig {
+    /// Checks every setting that needs no collision table, each error under its
+    /// path in the configuration (`chair.v_max`, `scanners[1].fov`, `driver.sight`);
+    /// [`Episode::new`] adds the recognition's models against the table's paths.
+    ///
+    /// Bounds beyond each part's own: a tick rate in [1, 10000] Hz, a world of cells
+    /// from 5 mm to 1 m and a driver's way of cells from 1 cm to 1 m (finer grids of
+    /// a building take gigabytes), stale perception after (0, 3600] s, a clearance
+    /// in [0, 5] m, at most 32 scanners, recognition scored at most every tick, and
+    /// the driver's hand stepped stably at the tick (ω·Δt ≤ 1).
+    pub fn validate(&self) -> Checked {
+        within("tick_hz", self.tick_hz, 1.0, 10_000.0, "Hz")?;
+        self.chair.validate().map_err(|e| e.within("chair"))?;
+        check(
+            self.scanners.len() <= 32,
+            "scanners",
+            format!("{} scanners", self.scanners.len()),
+            "must be at most 32",
+        )?;
+        for (k, s) in self.scanners.iter().enumerate() {
+            s.validate()
+                .map_err(|e| e.within(&format!("scanners[{k}]")))?;
         }
-    }
-    for (name, &v) in &a.levels {
-        if !(0.0..=1.0).contains(&v) {
-            return bad(&format!("assist.levels.{name}"), v, "in [0, 1]");
+        self.odometry.validate().map_err(|e| e.within("odometry"))?;
+        up_to("stale_after", self.stale_after, 3600.0, "s")?;
+        within("world_resolution", self.world_resolution, 0.005, 1.0, "m")?;
+        within("nav_resolution", self.nav_resolution, 0.01, 1.0, "m")?;
+        within("nav_clearance", self.nav_clearance, 0.0, 5.0, "m")?;
+        self.driver.validate().map_err(|e| e.within("driver"))?;
+        check(
+            self.driver.hand_omega <= self.tick_hz,
+            "driver.hand_omega",
+            self.driver.hand_omega,
+            &format!(
+                "must be at most tick_hz ({} Hz) [rad/s]: the hand is stepped once a tick",
+                self.tick_hz
+            ),
+        )?;
+        self.limiter
+            .validate()
+            .map_err(|e| control_param(e, "limiter"))?;
+        self.deflection
+            .validate()
+            .map_err(|e| control_param(e, "deflection"))?;
+        self.memory.validate().map_err(|e| e.within("memory"))?;
+        if let Some(v) = self.assist.autonomy {
+            within("assist.autonomy", v, 0.0, 1.0, "")?;
         }
+        for (name, &v) in &self.assist.levels {
+            within(&format!("assist.levels.{name}"), v, 0.0, 1.0, "")?;
+        }
+        self.joystick
+            .validate()
+            .map_err(|e| control_param(e, "joystick"))?;
+        self.haptic
+            .validate()
+            .map_err(|e| control_param(e, "haptic"))?;
+        self.screen.validate().map_err(|e| e.within("screen"))?;
+        self.prediction
+            .validate()
+            .map_err(|e| e.within("prediction"))?;
+        within(
+            "score_recognition_hz",
+            self.score_recognition_hz,
+            0.0,
+            self.tick_hz,
+            "Hz (at most tick_hz)",
+        )?;
+        // The hand's grip, and its stiffest (fighting), must keep the stick's
+        // sub-steps stable: the relaxed grip names the hand's own parameter, the
+        // fighting one the gain that stiffens it.
+        let d = &self.driver;
+        let grip = |stiffness: f64| {
+            crate::control::Hand::holding(&self.joystick, [0.0; 2], stiffness, d.hand_damping)
+                .validate(&self.joystick)
+        };
+        let hand = |e: crate::control::ControlError| match e {
+            crate::control::ControlError::BadParameter(p) if p.path == "hand damping" => {
+                ParamError::new("driver.hand_damping", d.hand_damping, p.allowed)
+            }
+            crate::control::ControlError::BadParameter(p) => {
+                ParamError::new("driver.hand_stiffness", d.hand_stiffness, p.allowed)
+            }
+            other => ParamError::new("driver", "", other.to_string()),
+        };
+        grip(d.hand_stiffness).map_err(hand)?;
+        grip(d.hand_stiffness * d.fight_gain).map_err(|e| match hand(e) {
+            p if p.path == "driver.hand_stiffness" => ParamError::new(
+                "driver.fight_gain",
+                d.fight_gain,
+                format!("× hand_stiffness {} N/m {}", d.hand_stiffness, p.allowed),
+            ),
+            p => p,
+        })
     }
-    // The limiter, deflection, haptic guidance and memory are checked by
-    // `Assistance::new`.
-    let d = &config.driver;
-    if !(0.0..=1.0).contains(&d.compliance) {
-        return bad("driver.compliance", d.compliance, "in [0, 1]");
+}
+
+/// A control component's refusal of a parameter, under the field it sits in.
+fn control_param(e: crate::control::ControlError, field: &str) -> ParamError {
+    match e {
+        crate::control::ControlError::BadParameter(p) => p.within(field),
+        other => ParamError::new(field, "", other.to_string()),
     }
-    if !(d.fight_gain >= 1.0 && d.fight_gain.is_finite()) {
-        return bad("driver.fight_gain", d.fight_gain, "finite and ≥ 1");
-    }
-    if !(d.fight_deflection.is_finite() && d.fight_deflection >= 0.0) {
-        return bad("driver.fight_deflection", d.fight_deflection, "≥ 0");
-    }
-    if !(d.held_patience > 0.0 && d.held_patience.is_finite()) {
-        return bad("driver.held_patience", d.held_patience, "positive");
-    }
-    if !(d.refusal_memory >= 0.0 && d.refusal_memory.is_finite()) {
-        return bad("driver.refusal_memory", d.refusal_memory, "finite and ≥ 0");
-    }
-    if !(d.blind_drift >= 0.0 && d.blind_drift.is_finite()) {
-        return bad("driver.blind_drift", d.blind_drift, "finite and ≥ 0");
-    }
-    if !(d.screen_rate > 0.0 && d.screen_rate.is_finite()) {
-        return bad("driver.screen_rate", d.screen_rate, "positive");
-    }
-    if !(d.screen_noise >= 0.0 && d.screen_noise.is_finite()) {
-        return bad("driver.screen_noise", d.screen_noise, "finite and ≥ 0");
-    }
-    // The stiffest grip (fighting) must keep the stick's sub-steps stable.
-    crate::control::Hand::holding(
-        &config.joystick,
-        [0.0; 2],
-        d.hand_stiffness * d.fight_gain,
-        d.hand_damping,
-    )
-    .validate(&config.joystick)
-    .map_err(|e| SimError::Config(format!("driver.hand_stiffness × fight_gain: {e}")))?;
-    let sc = &config.screen;
-    if !(1..=visual::MAX_SECTORS).contains(&sc.sectors) {
-        return bad("screen.sectors", sc.sectors as f64, "from 1 to 3600");
-    }
-    if !(sc.step > 0.0 && sc.step.is_finite()) {
-        return bad("screen.step", sc.step, "positive");
-    }
-    let pr = &config.prediction;
-    if !(pr.horizon >= 0.0 && pr.horizon <= 60.0) {
-        return bad("prediction.horizon", pr.horizon, "in [0, 60] s");
-    }
-    if !(pr.window >= 0.05 && pr.window.is_finite()) {
-        return bad("prediction.window", pr.window, "at least 0.05 s");
-    }
-    if !(pr.margin >= 0.0 && pr.margin <= 1.0) {
-        return bad("prediction.margin", pr.margin, "in [0, 1] m");
-    }
-    if !(pr.spacing >= 0.005 && pr.spacing <= 0.2) {
-        return bad("prediction.spacing", pr.spacing, "in [0.005, 0.2] m");
-    }
-    Ok(())
 }
 
 /// Distance [m] from `q` (robot frame) to the footprint; 0 inside.
@@ -1359,6 +1388,7 @@ fn footprint_distance(f: &Footprint, q: Point) -> f64 {
 fn sim_config(e: crate::assist::AssistError) -> SimError {
     match e {
         crate::assist::AssistError::Config(m) => SimError::Config(m),
+        crate::assist::AssistError::Param(p) => SimError::Param(p),
         other => SimError::Config(other.to_string()),
     }
 }

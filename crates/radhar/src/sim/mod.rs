@@ -60,7 +60,11 @@ pub enum SimError {
     /// The collision table cannot be built.
     #[error(transparent)]
     Build(#[from] crate::collision::BuildError),
-    /// A setting is out of range.
+    /// A setting is out of range (other than one parameter's own range).
     #[error("episode configuration: {0}")]
     Config(String),
+    /// A parameter is out of range: its path in the configuration, its value and
+    /// what is allowed (`chair.v_max: -1 must be in (0, 10] m/s`).
+    #[error("episode configuration: {0}")]
+    Param(#[from] crate::params::ParamError),
 }

@@ -7,6 +7,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::geometry::Pose2;
 pub use crate::grid::{Cloud, LocalGridBuilder};
+use crate::params::{check, non_negative, up_to, within, Checked};
 
 use super::people::Person;
 use super::world::World;
@@ -64,6 +65,46 @@ impl Default for ScannerParams {
 }
 
 impl ScannerParams {
+    /// Checks every field: field of view in (0, 2π] rad, 1 to 100,000 beams, ranges
+    /// 0 ≤ range_min < range_max ≤ 1000 m, rate in (0, 1000] Hz, phase ≥ 0 s, noise
+    /// in [0, 1] m and [0, 1] per m, dropout a probability, `fails_at` not NaN, and
+    /// the mount finite within 10 m of the drive axle.
+    pub fn validate(&self) -> Checked {
+        up_to("fov", self.fov, std::f64::consts::TAU, "rad")?;
+        check(
+            (1..=100_000).contains(&self.beams),
+            "beams",
+            self.beams,
+            "must be from 1 to 100000",
+        )?;
+        within("range_max", self.range_max, 0.0, 1000.0, "m")?;
+        within("range_min", self.range_min, 0.0, 1000.0, "m")?;
+        check(
+            self.range_max > self.range_min,
+            "range_max",
+            self.range_max,
+            &format!("must be above range_min ({} m)", self.range_min),
+        )?;
+        up_to("rate", self.rate, 1000.0, "Hz")?;
+        non_negative("phase", self.phase)?;
+        within("sigma", self.sigma, 0.0, 1.0, "m")?;
+        within("sigma_per_m", self.sigma_per_m, 0.0, 1.0, "")?;
+        within("dropout", self.dropout, 0.0, 1.0, "")?;
+        if let Some(f) = self.fails_at {
+            check(!f.is_nan(), "fails_at", f, "must be a time [s], not NaN")?;
+        }
+        let m = self.mount;
+        for (what, v) in [("mount.x", m.x), ("mount.y", m.y)] {
+            within(what, v, -10.0, 10.0, "m")?;
+        }
+        check(
+            m.theta.is_finite(),
+            "mount.theta",
+            m.theta,
+            "must be finite [rad]",
+        )
+    }
+
     /// The RADHAR demonstrator's layout: three scanners, at the two front corners
     /// looking diagonally out and at the back looking backward, each a URG-04LX,
     /// staggered in time. Mounts fit [`crate::geometry::Footprint::wheelchair`].
@@ -300,6 +341,16 @@ impl Default for OdometryParams {
             sigma_omega: 0.02,
             sigma_omega_abs: 0.005,
         }
+    }
+}
+
+impl OdometryParams {
+    /// Checks every field: relative noises in [0, 1], the absolute turn-rate noise
+    /// in [0, 1] rad/s.
+    pub fn validate(&self) -> Checked {
+        within("sigma_v", self.sigma_v, 0.0, 1.0, "")?;
+        within("sigma_omega", self.sigma_omega, 0.0, 1.0, "")?;
+        within("sigma_omega_abs", self.sigma_omega_abs, 0.0, 1.0, "rad/s")
     }
 }
 
