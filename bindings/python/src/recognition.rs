@@ -40,7 +40,43 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPlanFilter>()?;
     m.add_function(wrap_pyfunction!(default_user_model, m)?)?;
     m.add_function(wrap_pyfunction!(default_transition_prior, m)?)?;
+    m.add_function(wrap_pyfunction!(score_recognition, m)?)?;
+    m.add("LOG_LOSS_FLOOR", radhar::recognition::score::LOG_LOSS_FLOOR)?;
     Ok(())
+}
+
+/// The core's recognition scorer (`radhar::recognition::score`, ties count against
+/// the true plan) of `posteriors` (T, N) against `true_plans` (T,; negative: left
+/// out): (ticks, true_plan_mass, top1, top5, log_loss, per-tick mass, per-tick rank).
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn score_recognition<'py>(
+    py: Python<'py>,
+    posteriors: PyReadonlyArray2<'py, f64>,
+    true_plans: PyReadonlyArray1<'py, i64>,
+) -> PyResult<(
+    usize,
+    f64,
+    f64,
+    f64,
+    f64,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<i64>>,
+)> {
+    let plans = posteriors.shape()[1];
+    let post = posteriors.as_slice()?;
+    let truth = true_plans.as_slice()?;
+    let s = radhar::recognition::score::score(post, plans, truth).map_err(rec_err)?;
+    let rank: Vec<i64> = s.rank.iter().map(|&r| r as i64).collect();
+    Ok((
+        s.ticks,
+        s.true_plan_mass,
+        s.top1,
+        s.top5,
+        s.log_loss,
+        PyArray1::from_vec(py, s.mass),
+        PyArray1::from_vec(py, rank),
+    ))
 }
 
 /// The default (parametric) user model as JSON text.

@@ -34,6 +34,20 @@ def test_score_by_hand() -> None:
         recognition.score(post, np.array([0, 1, 2, 3]))
 
 
+def test_a_tie_is_no_hit() -> None:
+    # Issue 18: counting a tie as a hit credited a uniform posterior with top-1 = 1.
+    s = recognition.score(np.array([[0.5, 0.5]]), np.array([1]))
+    assert s["top1"] == 0.0 and s["top5"] == 1.0
+    assert list(s["per_tick"]["rank"]) == [1]
+    uniform = np.full((4, 4), 0.25)
+    assert recognition.score(uniform, np.arange(4))["top1"] == 0.0
+    # Tied for second place: rank 2 (both others at least as probable).
+    s = recognition.score(np.array([[0.6, 0.2, 0.2]]), np.array([2]))
+    assert list(s["per_tick"]["rank"]) == [2]
+    # Strictly the most probable is a hit.
+    assert recognition.score(np.array([[0.2, 0.8]]), np.array([1]))["top1"] == 1.0
+
+
 def test_the_filter_follows_the_joystick_and_stays_a_distribution() -> None:
     f = recognition.make_filter(PATHS)
     for _ in range(20):

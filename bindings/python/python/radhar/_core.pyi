@@ -20,6 +20,7 @@ _U32: TypeAlias = npt.NDArray[np.uint32]
 
 __all__ = [
     "DRIVER_GROUPS",
+    "LOG_LOSS_FLOOR",
     "AssistError",
     "Assistance",
     "BuildError",
@@ -57,6 +58,7 @@ __all__ = [
     "kernel",
     "kernel_from_env",
     "kernels",
+    "score_recognition",
     "set_kernel",
     "time_build",
     "time_plain_queries",
@@ -614,6 +616,7 @@ class Episode:
 def default_config() -> str:
     """The default episode configuration as JSON text."""
 
+
 def driver_params(group: str) -> str:
     """The parameters of a driver group as JSON text."""
 
@@ -655,6 +658,15 @@ def default_user_model() -> str:
 
 def default_transition_prior() -> str:
     """The default transition prior as JSON text."""
+
+#: Probability floor in the recognition scorer's log loss.
+LOG_LOSS_FLOOR: float
+
+def score_recognition(
+    posteriors: npt.NDArray[np.float64], true_plans: npt.NDArray[np.int64]
+) -> tuple[int, float, float, float, float, npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+    """The core's recognition scorer (ties count against the true plan): (ticks,
+    true_plan_mass, top1, top5, log_loss, per-tick mass, per-tick rank)."""
 
 class ControlError(ValueError):
     """Bad shared-control input or parameter: the message names it."""

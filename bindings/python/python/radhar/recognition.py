@@ -35,7 +35,7 @@ from radhar import _core, sim
 __all__ = ["default_prior", "default_user_model", "make_filter", "recognise_drive", "score"]
 
 #: Probability floor in the log loss, so that one tick with zero mass does not make it infinite.
-LOG_LOSS_FLOOR = 1e-12
+LOG_LOSS_FLOOR: float = _core.LOG_LOSS_FLOOR
 
 
 def default_user_model() -> dict[str, Any]:
@@ -66,32 +66,29 @@ def make_filter(
 def score(posteriors: npt.ArrayLike, true_plans: npt.ArrayLike) -> dict[str, Any]:
     """Recognition quality of posteriors (T, N) against the true plan of each tick (T,).
 
-    Ticks whose true plan is -1 (none yet) are left out. Returns ``true_plan_mass``
-    (mean posterior probability of the true plan), ``top1`` and ``top5`` (fraction of
-    ticks whose true plan is the most likely one, or among the five most likely),
+    The core's scorer (``radhar::recognition::score``), the one the episode's
+    ``recognition_top1`` uses. Ticks whose true plan is -1 (none yet) are left out.
+    Returns ``true_plan_mass`` (mean posterior probability of the true plan), ``top1``
+    and ``top5`` (fraction of ticks whose true plan's rank is below 1, or 5),
     ``log_loss`` (mean of -ln p(true plan), floored at :data:`LOG_LOSS_FLOOR`),
     ``ticks``, and ``per_tick`` arrays of the mass and the rank of the true plan.
+
+    The rank is the number of other plans at least as probable: **ties count against
+    the true plan**, so a uniform posterior scores no top-1 hit (``[[0.5, 0.5]]``
+    with true plan 1 has rank 1).
     """
-    post = np.asarray(posteriors, dtype=np.float64)
-    truth = np.asarray(true_plans, dtype=np.int64)
+    post = np.ascontiguousarray(posteriors, dtype=np.float64)
+    truth = np.ascontiguousarray(true_plans, dtype=np.int64)
     if post.ndim != 2 or truth.shape != (post.shape[0],):
         raise ValueError(f"posteriors must be (T, N) and true_plans (T,); got {post.shape} and {truth.shape}")
-    keep = truth >= 0
-    if np.any(truth[keep] >= post.shape[1]):
-        raise ValueError("a true plan index is not a plan of the posteriors")
-    post, truth = post[keep], truth[keep]
-    if len(truth) == 0:
-        raise ValueError("no tick has a true plan")
-    mass = post[np.arange(len(truth)), truth]
-    # Rank 0 = the most likely; ties count against the true plan.
-    rank = (post > mass[:, None]).sum(axis=1)
+    ticks, mass, top1, top5, log_loss, per_mass, per_rank = _core.score_recognition(post, truth)
     return {
-        "ticks": len(truth),
-        "true_plan_mass": float(mass.mean()),
-        "top1": float((rank < 1).mean()),
-        "top5": float((rank < 5).mean()),
-        "log_loss": float(-np.log(np.maximum(mass, LOG_LOSS_FLOOR)).mean()),
-        "per_tick": {"mass": mass, "rank": rank},
+        "ticks": ticks,
+        "true_plan_mass": mass,
+        "top1": top1,
+        "top5": top5,
+        "log_loss": log_loss,
+        "per_tick": {"mass": per_mass, "rank": per_rank},
     }
 
 

@@ -28,6 +28,7 @@
 
 mod filter;
 mod model;
+pub mod score;
 
 pub use filter::{FilterStatus, PlanFilter};
 pub use model::{TransitionPrior, UserModel, UserModelKind};

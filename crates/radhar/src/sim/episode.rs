@@ -327,9 +327,11 @@ pub struct Metrics {
     /// Mean strength of the interventions [1]: the larger of the command's change and
     /// the guidance force as a share of its largest, over the ticks intervening.
     pub intervention_strength: f64,
-    /// Share of updates on which the recognition's most likely plan is the one the
-    /// driver means [1]: of the scoring filter when `score_recognition_hz` is set,
-    /// else of `plan_assist`'s own; `None` when nothing recognises.
+    /// Share of updates on which the plan the driver means is strictly the most
+    /// probable [1] (ties count against it: [`crate::recognition::score`], the
+    /// rule of `radhar.recognition.score`'s `top1`): of the scoring filter when
+    /// `score_recognition_hz` is set, else of `plan_assist`'s own; `None` when
+    /// nothing recognises.
     pub recognition_top1: Option<f64>,
     /// Mean posterior probability of the plan the driver means [1], likewise.
     pub recognition_mass: Option<f64>,
@@ -354,12 +356,13 @@ struct Sums {
 }
 
 impl Sums {
-    /// Scores one recognition update: its most likely plan `best`, the posterior
-    /// probability `p` [1] of the plan the driver means, `intended`.
-    fn score(&mut self, best: usize, p: f64, intended: i32) {
+    /// Scores one recognition update's `posterior` against the plan the driver means,
+    /// `intended` (an index into it): a hit only when it is strictly the most
+    /// probable ([`crate::recognition::score::rank`]: ties count against it).
+    fn score(&mut self, posterior: &[f64], intended: usize) {
         self.recognised += 1;
-        self.top1 += (best as i32 == intended) as u64;
-        self.mass += p;
+        self.top1 += (crate::recognition::score::rank(posterior, intended) == 0) as u64;
+        self.mass += posterior[intended];
     }
 }
 
@@ -912,8 +915,7 @@ impl Episode {
                 let intended = self.driver.intended_plan();
                 if let Ok(FilterStatus::Updated) = f.update(joystick, &out.free_time, dt) {
                     if outside.is_none() && intended >= 0 {
-                        let p = f.posterior()[intended as usize];
-                        self.sums.score(f.most_likely(), p, intended);
+                        self.sums.score(f.posterior(), intended as usize);
                     }
                 }
             }
@@ -921,11 +923,10 @@ impl Episode {
         let decided = self
             .assistance
             .decide(joystick, command, bad_joystick, self.dt);
-        if let (Some(k), Some(f)) = (decided.recognised, self.assistance.filter()) {
+        if let (Some(_), Some(f)) = (decided.recognised, self.assistance.filter()) {
             let intended = self.driver.intended_plan();
             if self.scorer.is_none() && outside.is_none() && intended >= 0 {
-                self.sums
-                    .score(k, f.posterior()[intended as usize], intended);
+                self.sums.score(f.posterior(), intended as usize);
             }
         }
         if decided.began_stop {
