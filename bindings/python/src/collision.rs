@@ -107,7 +107,7 @@ fn lock_fresh<'a, T>(m: &'a Mutex<T>, fresh: impl FnOnce() -> T) -> MutexGuard<'
 }
 
 impl PyCollisionTable {
-    fn wrap(table: CollisionTable) -> Self {
+    pub(crate) fn wrap(table: CollisionTable) -> Self {
         let table = Arc::new(table);
         let online = Mutex::new(Online::new(table.spec()));
         let clear = Mutex::new((Occupancy::empty(table.spec()), ClearanceScratch::default()));

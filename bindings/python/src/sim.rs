@@ -190,7 +190,17 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DRIVER_GROUPS", DRIVER_GROUPS.to_vec())?;
     m.add_function(wrap_pyfunction!(driver_params, m)?)?;
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
+    m.add_function(wrap_pyfunction!(default_table, m)?)?;
     Ok(())
+}
+
+/// The table episodes use by default (`radhar::sim::Episode::default_table`): the
+/// paper's 1000 paths, the default chair upright and with the left arm out, on the
+/// paper's 2 cm local grid. Builds a new one (about 0.3 s); share it.
+#[pyfunction]
+fn default_table(py: Python<'_>) -> PyResult<PyCollisionTable> {
+    let t = py.detach(Episode::default_table).map_err(sim_err)?;
+    Ok(PyCollisionTable::wrap(t))
 }
 
 fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {

@@ -51,6 +51,7 @@ __all__ = [
     "__version__",
     "cache_eviction_bytes",
     "default_config",
+    "default_table",
     "default_transition_prior",
     "default_user_model",
     "driver_params",
@@ -615,6 +616,10 @@ class Episode:
 
 def default_config() -> str:
     """The default episode configuration as JSON text."""
+
+def default_table() -> CollisionTable:
+    """The table episodes use by default (``Episode::default_table``): the paper's 1000
+    paths, the default chair upright and with the left arm out, on the 2 cm grid."""
 
 
 def driver_params(group: str) -> str:

@@ -38,8 +38,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import pathlib
-import threading
 from typing import Any
 
 import gymnasium
@@ -47,6 +45,7 @@ import numpy as np
 from gymnasium import spaces
 
 import radhar
+from radhar import sim
 from radhar.sim import merge_config
 
 __all__ = ["ENV_ID", "WheelchairEnv", "builtin_scenarios", "shared_collision_table"]
@@ -54,49 +53,25 @@ __all__ = ["ENV_ID", "WheelchairEnv", "builtin_scenarios", "shared_collision_tab
 #: The id under which :class:`WheelchairEnv` is registered with Gymnasium.
 ENV_ID = "radhar/Wheelchair-v0"
 
-_SCENARIO_DIR = pathlib.Path(radhar.__file__).parent / "scenarios"
-_TABLE: radhar.CollisionTable | None = None
-_TABLE_LOCK = threading.Lock()
 _SEED_LIMIT = 2**64  # the core's seeds are u64
 
 
 def shared_collision_table() -> radhar.CollisionTable:
-    """The collision table every :class:`WheelchairEnv` of this process shares.
-
-    :meth:`radhar.PathSet.paper_1000` against the wheelchair footprint, upright and with
-    the left arm out, on :meth:`radhar.GridSpec.paper`; built (about a second) on first use.
-    """
-    global _TABLE
-    with _TABLE_LOCK:
-        if _TABLE is None:
-            _TABLE = radhar.CollisionTable.build(
-                radhar.PathSet.paper_1000(),
-                [radhar.Footprint.wheelchair(), radhar.Footprint.wheelchair_arm_out_left()],
-                radhar.GridSpec.paper(),
-            )
-        return _TABLE
+    """The collision table every :class:`WheelchairEnv` of this process shares:
+    :func:`radhar.sim.default_table` (the core's default, built once per process)."""
+    return sim.default_table()
 
 
 def builtin_scenarios() -> list[str]:
-    """Names of the scenarios shipped with the package (``radhar/scenarios/*.yaml``)."""
-    return sorted(p.stem for p in _SCENARIO_DIR.glob("*.yaml"))
+    """Names of the scenarios shipped with the package: :func:`radhar.sim.scenario_names`."""
+    return sim.scenario_names()
 
 
 def _load_scenario(scenario: str | os.PathLike | radhar.Scenario) -> radhar.Scenario:
-    if isinstance(scenario, radhar.Scenario):
-        return scenario
-    if not isinstance(scenario, (str, os.PathLike)):
+    # One lookup, one precedence: :func:`radhar.sim.load_scenario`'s.
+    if not isinstance(scenario, (str, os.PathLike, radhar.Scenario)):
         raise TypeError(f"scenario must be a built-in name, a path or a radhar.Scenario, not {scenario!r}")
-    path = pathlib.Path(scenario)
-    if path.is_file():
-        return radhar.Scenario.load(str(path))
-    builtin = _SCENARIO_DIR / f"{scenario}.yaml"
-    if isinstance(scenario, str) and path.name == scenario and builtin.is_file():
-        return radhar.Scenario.load(str(builtin))
-    raise ValueError(
-        f"scenario {str(scenario)!r} is neither a file nor a built-in scenario "
-        f"(built-in: {', '.join(builtin_scenarios())})"
-    )
+    return sim.load_scenario(scenario)
 
 
 def _wrap(angle: float) -> float:

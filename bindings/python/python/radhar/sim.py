@@ -27,6 +27,7 @@ from __future__ import annotations
 import copy
 import json
 import os
+import threading
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Callable, Protocol, Union
@@ -40,6 +41,7 @@ __all__ = [
     "DRIVER_GROUPS",
     "SCENARIO_DIR",
     "Driver",
+    "ScenarioNotFoundError",
     "default_config",
     "default_table",
     "driver_params",
@@ -71,13 +73,27 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
 
+class ScenarioNotFoundError(FileNotFoundError, ValueError):
+    """A scenario that is neither a built-in name nor a file: an OSError, as a missing
+    file is, and a ValueError, as a bad argument is."""
+
+
 def load_scenario(scenario: ScenarioLike) -> radhar.Scenario:
-    """A built-in scenario by name, a scenario file, or a :class:`radhar.Scenario` as is."""
+    """A built-in scenario by name, a scenario file, or a :class:`radhar.Scenario` as is.
+
+    The one lookup (the gym environment and the suites use it too): a name of
+    :func:`scenario_names` is the built-in scenario, even where a file of that name
+    lies in the working directory; anything else is read as a file
+    (:class:`ScenarioNotFoundError` when there is none)."""
     if isinstance(scenario, radhar.Scenario):
         return scenario
     text = os.fspath(scenario)
     if text in scenario_names():
         return radhar.Scenario.load(SCENARIO_DIR / f"{text}.yaml")
+    if not os.path.exists(text):
+        raise ScenarioNotFoundError(
+            f"scenario {text!r} is neither a file nor a built-in scenario (built-in: {', '.join(scenario_names())})"
+        )
     return radhar.Scenario.load(text)
 
 
@@ -106,19 +122,18 @@ def merge_config(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, 
 
 
 _TABLE: radhar.CollisionTable | None = None
+_TABLE_LOCK = threading.Lock()
 
 
 def default_table() -> radhar.CollisionTable:
     """The paper's 1000 paths with the default chair upright and with the left arm out,
     on the paper's 2 cm grid; built once per process (about 0.3 s) and shared."""
     global _TABLE
-    if _TABLE is None:
-        _TABLE = radhar.CollisionTable.build(
-            radhar.PathSet.paper_1000(),
-            [radhar.Footprint.wheelchair(), radhar.Footprint.wheelchair_arm_out_left()],
-            radhar.GridSpec.paper(),
-        )
-    return _TABLE
+    with _TABLE_LOCK:
+        if _TABLE is None:
+            # The core's own default (`Episode::default_table`): one definition.
+            _TABLE = _core.default_table()
+        return _TABLE
 
 
 def make_episode(
