@@ -191,6 +191,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(driver_params, m)?)?;
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
     m.add_function(wrap_pyfunction!(default_table, m)?)?;
+    m.add_function(wrap_pyfunction!(chair_responses, m)?)?;
     Ok(())
 }
 
@@ -201,6 +202,55 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 fn default_table(py: Python<'_>) -> PyResult<PyCollisionTable> {
     let t = py.detach(Episode::default_table).map_err(sim_err)?;
     Ok(PyCollisionTable::wrap(t))
+}
+
+/// Where the chair `chair` (a dict of `radhar::sim::ChairParams`, defaults for what
+/// it leaves out; checked, `ConfigError` naming `chair.<field>`) goes holding each
+/// of `commands` (P, 2) (v [m/s], ω [rad/s]) from speed `v0` [m/s] and turn rate
+/// `w0` [rad/s], stepped in ticks of `dt` [s] as the simulator steps it: poses
+/// (P, S, 3) [m, m, rad] in the start's robot frame after each of `ticks` (S,).
+#[pyfunction]
+fn chair_responses<'py>(
+    py: Python<'py>,
+    chair: &Bound<'py, PyAny>,
+    commands: numpy::PyReadonlyArray2<'py, f64>,
+    v0: f64,
+    w0: f64,
+    dt: f64,
+    ticks: Vec<usize>,
+) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+    let params: radhar::sim::ChairParams = read_config("chair", chair)?;
+    params
+        .validate()
+        .map_err(|e| param_err("chair", &e.within("chair")))?;
+    if !(dt.is_finite() && dt > 0.0 && v0.is_finite() && w0.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "dt {dt} s must be positive, v0 {v0} m/s and w0 {w0} rad/s finite"
+        )));
+    }
+    if !ticks.windows(2).all(|w| w[0] <= w[1]) {
+        return Err(PyValueError::new_err("ticks must be ascending"));
+    }
+    let cmds = commands.as_array().to_owned();
+    let shape = cmds.shape().to_vec();
+    if shape[1] != 2 {
+        return Err(PyValueError::new_err(format!(
+            "commands must be (P, 2), got {shape:?}"
+        )));
+    }
+    let s = ticks.len();
+    let flat = py.detach(|| {
+        let mut flat = Vec::with_capacity(shape[0] * s * 3);
+        let mut poses = Vec::with_capacity(s);
+        for row in cmds.rows() {
+            params.response([row[0], row[1]], v0, w0, dt, &ticks, &mut poses);
+            flat.extend(poses.iter().flat_map(|p| [p.x, p.y, p.theta]));
+        }
+        flat
+    });
+    let a = numpy::ndarray::Array3::from_shape_vec((shape[0], s, 3), flat)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(numpy::PyArray3::from_owned_array(py, a))
 }
 
 fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -196,3 +197,37 @@ def radhar_default_model() -> dict:
     from radhar import recognition
 
     return recognition.default_user_model()
+
+
+def test_a_log_from_another_chair_is_matched_with_its_chair() -> None:
+    # Issue 18: the response was a 20 ms midpoint copy with the default chair's limits;
+    # now it is the core's chair, stepped at the log's tick, with the log's chair.
+    chair = {"v_max": 0.5, "accel": 0.3, "decel": 0.5, "alpha": 0.8, "motor_tau": 0.4}
+    text = (
+        "radhar_scenario: 1\nname: open\nworld: {bounds: [-5, -5, 10, 10]}\n"
+        "start: [0, 0, 0]\ngoals: [{pose: [9, 9, 0]}]\ntime_limit: 30\n"
+    )
+    table = sim.default_table()
+    paths = table.paths.array
+    k = int(np.argmin(np.abs(paths[:, 0] - 0.45) + np.abs(paths[:, 1] - 0.3)))
+    cmd = (float(paths[k, 0]), float(paths[k, 1]))
+    ep = radhar.Episode(radhar.Scenario.parse(text), table, config={"chair": chair})
+    recs = [ep.step(joystick=(0.0, 0.0), command=cmd) for _ in range(300)]
+    t = np.array([r["t"] for r in recs])
+    pose = np.array([r["pose"] for r in recs])
+    vel = np.array([r["velocity"] for r in recs])
+    full = {**learn.DEFAULT_CHAIR, **chair}
+    # From standstill every command above 0.13 m/s is the same acceleration-limited
+    # motion for the 0.4 s matched: the ticks are taken once the chair has speed.
+    ticks = [60, 100, 150]
+    assert list(learn.match_arrays(paths, t, pose, vel, full, ticks=ticks)[ticks]) == [k, k, k]
+    # The default chair (faster motors, 0.8 m/s^2) would take it for a slower plan.
+    assert learn.match_arrays(paths, t, pose, vel, None, ticks=ticks)[60] != k
+    # The core's chair is the simulator's: its response is the log's motion exactly.
+    r = radhar._core.chair_responses(full, paths[[k], :2], vel[0, 0], vel[0, 1], 0.01, [100])
+    c, s = math.cos(pose[0, 2]), math.sin(pose[0, 2])
+    d = pose[100, :2] - pose[0, :2]
+    assert r[0, 0, :2] == pytest.approx([c * d[0] + s * d[1], -s * d[0] + c * d[1]], abs=1e-9)
+    with pytest.raises(radhar.ConfigError) as info:
+        radhar._core.chair_responses({"v_max": -1}, paths[[k], :2], 0.0, 0.0, 0.01, [1])
+    assert info.value.path == "chair.v_max"

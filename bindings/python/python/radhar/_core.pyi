@@ -50,6 +50,7 @@ __all__ = [
     "World",
     "__version__",
     "cache_eviction_bytes",
+    "chair_responses",
     "default_config",
     "default_table",
     "default_transition_prior",
@@ -621,6 +622,16 @@ def default_table() -> CollisionTable:
     """The table episodes use by default (``Episode::default_table``): the paper's 1000
     paths, the default chair upright and with the left arm out, on the 2 cm grid."""
 
+def chair_responses(
+    chair: Mapping[str, Any] | str,
+    commands: npt.NDArray[np.float64],
+    v0: float,
+    w0: float,
+    dt: float,
+    ticks: Sequence[int],
+) -> npt.NDArray[np.float64]:
+    """Poses (P, S, 3) [m, m, rad] of the chair holding each command (P, 2) from
+    (v0 [m/s], w0 [rad/s]), stepped in ticks of `dt` [s], after each of `ticks`."""
 
 def driver_params(group: str) -> str:
     """The parameters of a driver group as JSON text."""

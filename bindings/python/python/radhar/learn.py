@@ -45,7 +45,7 @@ from typing import Any, Union
 import numpy as np
 
 import radhar
-from radhar import recognition
+from radhar import _core, recognition
 
 __all__ = [
     "BINS",
@@ -135,51 +135,20 @@ def _commands(paths: np.ndarray, limits: tuple[float, float, float] = (1.0, 0.6,
     return np.c_[np.clip(fwd, -1, 1), np.clip(w / limits[2], -1, 1)]
 
 
-#: The default chair's limits and motor response, when a log does not carry its own.
-DEFAULT_CHAIR = {
-    "v_max": 1.0,
-    "v_reverse_max": 0.6,
-    "omega_max": 1.0,
-    "accel": 0.8,
-    "decel": 1.2,
-    "alpha": 2.0,
-    "motor_tau": 0.15,
-}
+#: The default chair's limits and motor response, when a log does not carry its own:
+#: the core's (``radhar::sim::ChairParams::default``), not a copy of it.
+DEFAULT_CHAIR: dict[str, float] = json.loads(_core.default_config())["chair"]
 
 
 def _responses(
-    paths: np.ndarray, v0: float, w0: float, chair: Mapping[str, float], ts: np.ndarray
+    paths: np.ndarray, v0: float, w0: float, chair: Mapping[str, float], ahead: np.ndarray, dt: float
 ) -> np.ndarray:
-    """Where the chair goes (poses (P, S, 3) at times `ts`, robot frame) when each
-    path's command is held from speed `v0` and turn rate `w0`: the motors' first-order
-    response within the acceleration limits, as the simulator's chair
-    (``ChairState::advance``), stepped every 20 ms."""
-    dt = 0.02
-    k = 1.0 - math.exp(-dt / max(chair["motor_tau"], 1e-9))
-    vt = np.clip(paths[:, 0], -chair["v_reverse_max"], chair["v_max"])
-    wt = np.clip(paths[:, 1], -chair["omega_max"], chair["omega_max"])
-    v = np.full(len(paths), v0)
-    w = np.full(len(paths), w0)
-    x = np.zeros(len(paths))
-    y = np.zeros(len(paths))
-    th = np.zeros(len(paths))
-    out = np.zeros((len(paths), len(ts), 3))
-    steps = np.rint(ts / dt).astype(int)
-    j = 0
-    for n in range(1, steps[-1] + 1):
-        dv = (vt - v) * k
-        lim = np.where(np.abs(v + dv) > np.abs(v), chair["accel"], chair["decel"]) * dt
-        v = v + np.clip(dv, -lim, lim)
-        w = w + np.clip((wt - w) * k, -chair["alpha"] * dt, chair["alpha"] * dt)
-        # Midpoint heading: close enough to the exact arc over 20 ms.
-        mid = th + 0.5 * w * dt
-        x += v * dt * np.cos(mid)
-        y += v * dt * np.sin(mid)
-        th += w * dt
-        while j < len(steps) and steps[j] == n:
-            out[:, j, 0], out[:, j, 1], out[:, j, 2] = x, y, th
-            j += 1
-    return out
+    """Where the chair goes (poses (P, S, 3), robot frame) `ahead` [s] later (S,)
+    when each path's command is held from speed `v0` and turn rate `w0`: the core's
+    chair (``ChairParams::response``, the simulator's ``ChairState::advance`` with its
+    exact arcs), stepped at the log's tick `dt` [s]."""
+    ticks = [int(n) for n in np.maximum(np.rint(np.asarray(ahead) / dt), 1)]
+    return _core.chair_responses(dict(chair), np.ascontiguousarray(paths[:, :2]), v0, w0, dt, ticks)
 
 
 def matched_plans(
@@ -213,9 +182,11 @@ def match_arrays(
 ) -> np.ndarray:
     """:func:`matched_plans` on arrays: paths (N, 3), times t (T,) [s], poses (T, 3)
     [m, m, rad], velocities (T, 2) [m/s, rad/s], the chair's limits (default
-    :data:`DEFAULT_CHAIR`)."""
+    :data:`DEFAULT_CHAIR`); the chair is stepped at the log's tick (the median
+    spacing of `t`)."""
     chair = {**DEFAULT_CHAIR, **(chair or {})}
     ts = np.linspace(horizon / samples, horizon, samples)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
     out = np.full(len(t), -1, dtype=np.int64)
     for k in range(len(t)) if ticks is None else sorted(int(i) for i in ticks):
         idx = np.searchsorted(t, t[k] + ts)
@@ -225,7 +196,8 @@ def match_arrays(
         dx, dy = pose[idx, 0] - pose[k, 0], pose[idx, 1] - pose[k, 1]
         lx, ly = c * dx + s * dy, -s * dx + c * dy
         dth = np.unwrap(pose[np.r_[k, idx], 2])[1:] - pose[k, 2]
-        r = _responses(paths, vel[k, 0], vel[k, 1], chair, ts)
+        # At the log's own later ticks, not at the nominal sample times.
+        r = _responses(paths, vel[k, 0], vel[k, 1], chair, t[idx] - t[k], dt)
         err = (
             (r[:, :, 0] - lx) ** 2 + (r[:, :, 1] - ly) ** 2 + (HEADING_LENGTH * (r[:, :, 2] - dth)) ** 2
         ).mean(axis=1)

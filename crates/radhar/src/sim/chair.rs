@@ -59,6 +59,36 @@ impl ChairParams {
         within("motor_tau", self.motor_tau, 0.0, 10.0, "s")
     }
 
+    /// Where the chair goes when it holds `command` (v [m/s], ω [rad/s]) from speed
+    /// `v0` [m/s] and turn rate `w0` [rad/s], stepped as the simulator steps it
+    /// ([`ChairState::advance`], ticks of `dt` [s]): its pose [m, m, rad] in the
+    /// robot frame it started in, after each of `ticks` (ascending tick counts), into
+    /// `out` (replaced). What a calibration fit compares a log's motion with.
+    pub fn response(
+        &self,
+        command: [f64; 2],
+        v0: f64,
+        w0: f64,
+        dt: f64,
+        ticks: &[usize],
+        out: &mut Vec<Pose2>,
+    ) {
+        out.clear();
+        let mut s = ChairState {
+            v: v0,
+            omega: w0,
+            ..ChairState::default()
+        };
+        let mut n = 0;
+        for &k in ticks {
+            while n < k {
+                s.advance(self, command[0], command[1], dt);
+                n += 1;
+            }
+            out.push(s.pose);
+        }
+    }
+
     /// Distance [m] to stop from speed `v` [m/s] at full braking.
     pub fn stopping_distance(&self, v: f64) -> f64 {
         v * v / (2.0 * self.decel) + v.abs() * self.motor_tau
@@ -140,6 +170,24 @@ mod tests {
         assert!(s.pose.y.abs() < 1e-12 && s.pose.x > 3.0);
         s.advance(&p, f64::NAN, 0.0, 0.01);
         assert!(s.v < p.v_max, "NaN brakes");
+    }
+
+    #[test]
+    fn response_is_the_stepped_chair() {
+        let p = ChairParams::default();
+        let mut out = Vec::new();
+        p.response([0.8, 0.3], 0.2, 0.0, 0.01, &[10, 50], &mut out);
+        let mut s = ChairState {
+            v: 0.2,
+            ..ChairState::default()
+        };
+        for k in 1..=50 {
+            s.advance(&p, 0.8, 0.3, 0.01);
+            if k == 10 {
+                assert_eq!(out[0], s.pose);
+            }
+        }
+        assert_eq!(out[1], s.pose);
     }
 
     #[test]
