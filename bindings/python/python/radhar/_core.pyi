@@ -6,7 +6,7 @@ indices uint32.
 """
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar, final
 
 import numpy as np
@@ -20,6 +20,7 @@ _U32: TypeAlias = npt.NDArray[np.uint32]
 
 __all__ = [
     "DRIVER_GROUPS",
+    "LOG_LOSS_FLOOR",
     "AssistError",
     "Assistance",
     "BuildError",
@@ -49,7 +50,9 @@ __all__ = [
     "World",
     "__version__",
     "cache_eviction_bytes",
+    "chair_responses",
     "default_config",
+    "default_table",
     "default_transition_prior",
     "default_user_model",
     "driver_params",
@@ -57,6 +60,7 @@ __all__ = [
     "kernel",
     "kernel_from_env",
     "kernels",
+    "score_recognition",
     "set_kernel",
     "time_build",
     "time_plain_queries",
@@ -500,7 +504,13 @@ class ScenarioError(ValueError):
     """A scenario file is malformed: the message names the file, the line and the field."""
 
 class ConfigError(ValueError):
-    """An episode setting is out of range or misspelt: the message names the field."""
+    """An episode setting is out of range or misspelt: the message names the field;
+    `path` is its path in the configuration (``chair.v_max``), `value` its value and
+    `allowed` what it must be, each None where the error is not one parameter's."""
+
+    path: str | None
+    value: str | None
+    allowed: str | None
 
 @final
 class Scenario:
@@ -556,7 +566,11 @@ class Episode:
     """A scenario stepped with a driver at a fixed tick; deterministic given the seed."""
 
     def __new__(
-        cls, scenario: Scenario, table: CollisionTable, config: str | None = None, world: World | None = None
+        cls,
+        scenario: Scenario,
+        table: CollisionTable,
+        config: Mapping[str, Any] | str | None = None,
+        world: World | None = None,
     ) -> Self: ...
     def step(
         self,
@@ -604,6 +618,21 @@ class Episode:
 def default_config() -> str:
     """The default episode configuration as JSON text."""
 
+def default_table() -> CollisionTable:
+    """The table episodes use by default (``Episode::default_table``): the paper's 1000
+    paths, the default chair upright and with the left arm out, on the 2 cm grid."""
+
+def chair_responses(
+    chair: Mapping[str, Any] | str,
+    commands: npt.NDArray[np.float64],
+    v0: float,
+    w0: float,
+    dt: float,
+    ticks: Sequence[int],
+) -> npt.NDArray[np.float64]:
+    """Poses (P, S, 3) [m, m, rad] of the chair holding each command (P, 2) from
+    (v0 [m/s], w0 [rad/s]), stepped in ticks of `dt` [s], after each of `ticks`."""
+
 def driver_params(group: str) -> str:
     """The parameters of a driver group as JSON text."""
 
@@ -645,6 +674,15 @@ def default_user_model() -> str:
 
 def default_transition_prior() -> str:
     """The default transition prior as JSON text."""
+
+#: Probability floor in the recognition scorer's log loss.
+LOG_LOSS_FLOOR: float
+
+def score_recognition(
+    posteriors: npt.NDArray[np.float64], true_plans: npt.NDArray[np.int64]
+) -> tuple[int, float, float, float, float, npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+    """The core's recognition scorer (ties count against the true plan): (ticks,
+    true_plan_mass, top1, top5, log_loss, per-tick mass, per-tick rank)."""
 
 class ControlError(ValueError):
     """Bad shared-control input or parameter: the message names it."""

@@ -2,6 +2,7 @@
 //! integration of its motion.
 
 use crate::geometry::Pose2;
+use crate::params::{up_to, within, Checked};
 
 /// Limits and motor response of the chair.
 ///
@@ -44,6 +45,50 @@ impl Default for ChairParams {
 }
 
 impl ChairParams {
+    /// Checks every field: speeds in (0, 10] m/s and rad/s, accelerations in
+    /// (0, 100] m/s² and rad/s², the motor time constant in [0, 10] s (0: the motors
+    /// follow at once). Beyond those no powered chair drives, and a reversed range
+    /// (a negative top speed) would make the clamp of a command meaningless.
+    pub fn validate(&self) -> Checked {
+        up_to("v_max", self.v_max, 10.0, "m/s")?;
+        up_to("v_reverse_max", self.v_reverse_max, 10.0, "m/s")?;
+        up_to("omega_max", self.omega_max, 10.0, "rad/s")?;
+        up_to("accel", self.accel, 100.0, "m/s²")?;
+        up_to("decel", self.decel, 100.0, "m/s²")?;
+        up_to("alpha", self.alpha, 100.0, "rad/s²")?;
+        within("motor_tau", self.motor_tau, 0.0, 10.0, "s")
+    }
+
+    /// Where the chair goes when it holds `command` (v [m/s], ω [rad/s]) from speed
+    /// `v0` [m/s] and turn rate `w0` [rad/s], stepped as the simulator steps it
+    /// ([`ChairState::advance`], ticks of `dt` [s]): its pose [m, m, rad] in the
+    /// robot frame it started in, after each of `ticks` (ascending tick counts), into
+    /// `out` (replaced). What a calibration fit compares a log's motion with.
+    pub fn response(
+        &self,
+        command: [f64; 2],
+        v0: f64,
+        w0: f64,
+        dt: f64,
+        ticks: &[usize],
+        out: &mut Vec<Pose2>,
+    ) {
+        out.clear();
+        let mut s = ChairState {
+            v: v0,
+            omega: w0,
+            ..ChairState::default()
+        };
+        let mut n = 0;
+        for &k in ticks {
+            while n < k {
+                s.advance(self, command[0], command[1], dt);
+                n += 1;
+            }
+            out.push(s.pose);
+        }
+    }
+
     /// Distance [m] to stop from speed `v` [m/s] at full braking.
     pub fn stopping_distance(&self, v: f64) -> f64 {
         v * v / (2.0 * self.decel) + v.abs() * self.motor_tau
@@ -125,6 +170,24 @@ mod tests {
         assert!(s.pose.y.abs() < 1e-12 && s.pose.x > 3.0);
         s.advance(&p, f64::NAN, 0.0, 0.01);
         assert!(s.v < p.v_max, "NaN brakes");
+    }
+
+    #[test]
+    fn response_is_the_stepped_chair() {
+        let p = ChairParams::default();
+        let mut out = Vec::new();
+        p.response([0.8, 0.3], 0.2, 0.0, 0.01, &[10, 50], &mut out);
+        let mut s = ChairState {
+            v: 0.2,
+            ..ChairState::default()
+        };
+        for k in 1..=50 {
+            s.advance(&p, 0.8, 0.3, 0.01);
+            if k == 10 {
+                assert_eq!(out[0], s.pose);
+            }
+        }
+        assert_eq!(out[1], s.pose);
     }
 
     #[test]
