@@ -86,8 +86,8 @@ def test_a_yaml_alias_bomb_in_driver_args_is_refused_at_once(tmp_path: Path) -> 
     ("body", "message"),
     [
         # Found by the fuzz test (suite YAML, seed 2012): each was a traceback.
-        ("seeds: 1000000000\n", r"seeds: a count of seeds from 1 to 10000"),
-        ("seeds: 100000000000000000000000000000\n", r"seeds: a count of seeds from 1 to 10000"),
+        ("seeds: 1000000000\n", r"seeds: at least one seed and at most 10000"),
+        ("seeds: 100000000000000000000000000000\n", r"seeds: at least one seed and at most 10000"),
         ("seeds: [0, 9223372036854775808]\n", r"seeds: seeds are distinct integers in \[0, 2\^63\)"),
         ("table1: {runs: 1000000000}\n", r"table1\.runs: a number of runs from 1 to 10000"),
         ("seeds: !!float runs\n", r"not valid YAML: a value its tag cannot hold"),

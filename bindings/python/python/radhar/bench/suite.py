@@ -450,7 +450,7 @@ def _seeds(value: Any, source: str, where: str) -> list[int]:
         raise SuiteError(f"{_where(source, where)}: give a count or a list of seeds")
     if isinstance(value, int):
         if not 1 <= value <= MAX_SEEDS:
-            raise SuiteError(f"{_where(source, where)}: a count of seeds from 1 to {MAX_SEEDS}")
+            raise SuiteError(f"{_where(source, where)}: at least one seed and at most {MAX_SEEDS}")
         return list(range(value))
     if (
         isinstance(value, list)
