@@ -391,6 +391,15 @@ def test_a_drive_is_recorded_and_replayed(server: Server) -> None:
 # ----------------------------------------------------------------------------- browser
 
 
+def _launch(pw: Any, exe: str) -> Any:
+    """Headless chromium `exe` under Playwright `pw`, as a CI container runs it."""
+    return pw.chromium.launch(
+        executable_path=exe,
+        headless=True,
+        args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"],
+    )
+
+
 def _chromium() -> tuple[Any, str]:
     """Playwright's sync API and Debian's chromium, or a failure that says what to install."""
     if os.environ.get("RADHAR_NO_BROWSER") == "1":
@@ -424,11 +433,7 @@ def _wait_attribute(page: Any, name: str, ok: Any, timeout: float = 20.0) -> str
 def test_a_person_drives_in_the_browser(server: Server, tmp_path: Path) -> None:
     sync_api, exe = _chromium()
     with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(
-            executable_path=exe,
-            headless=True,
-            args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"],
-        )
+        browser = _launch(pw, exe)
         try:
             # bypass_csp: Playwright evaluates its waits as strings, which the page's CSP forbids.
             context = browser.new_context(viewport={"width": 1280, "height": 800}, bypass_csp=True)
@@ -1000,11 +1005,7 @@ def test_the_page_says_what_it_cannot_replay_and_when_a_recording_ends(server: S
     if not link.is_symlink():
         link.symlink_to("/etc/hostname")
     with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(
-            executable_path=exe,
-            headless=True,
-            args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"],
-        )
+        browser = _launch(pw, exe)
         try:
             page = browser.new_context(viewport={"width": 1280, "height": 800}, bypass_csp=True).new_page()
             errors: list[str] = []

@@ -872,11 +872,9 @@ def _step_loop(ep: radhar.Episode, act: Callable[[Any], Any], job: Job) -> str:
     return ep.status
 
 
-def failed_output(job: Job, kind: str, message: str, wall_s: float = 0.0) -> dict[str, Any]:
-    """The output of an episode that failed: a row with the job's fields, status
-    ``"error"``, ``error_kind`` (see :class:`EpisodeFailure`) and ``error`` (the
-    message), no metrics, and an empty trajectory."""
-    row: dict[str, Any] = {
+def _job_fields(job: Job) -> dict[str, Any]:
+    """The fields of a row that name its episode (before the status), in row order."""
+    return {
         "key": job.key,
         "part": job.part,
         "condition": job.condition,
@@ -884,6 +882,15 @@ def failed_output(job: Job, kind: str, message: str, wall_s: float = 0.0) -> dic
         "driver": job.driver,
         "policy": job.policy,
         "seed": job.seed,
+    }
+
+
+def failed_output(job: Job, kind: str, message: str, wall_s: float = 0.0) -> dict[str, Any]:
+    """The output of an episode that failed: a row with the job's fields, status
+    ``"error"``, ``error_kind`` (see :class:`EpisodeFailure`) and ``error`` (the
+    message), no metrics, and an empty trajectory."""
+    row: dict[str, Any] = {
+        **_job_fields(job),
         "status": "error",
         "error_kind": kind,
         "error": message,
@@ -933,13 +940,7 @@ def run_job(job: Job) -> dict[str, Any]:
     # The core's own 10 Hz record of the true pose, whoever drove.
     traj = np.asarray(ep.trajectory(), dtype=np.float64).reshape(-1, 4)
     row: dict[str, Any] = {
-        "key": job.key,
-        "part": job.part,
-        "condition": job.condition,
-        "scenario": job.scenario,
-        "driver": job.driver,
-        "policy": job.policy,
-        "seed": job.seed,
+        **_job_fields(job),
         "status": status,
     }
     for k, v in ep.metrics().items():
