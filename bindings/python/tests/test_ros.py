@@ -182,7 +182,10 @@ def test_elevator_through_two_processes_gets_in_with_the_pipelines_commands(
             for sc, key in zip(settings.scanners, d["scans"])
         ]
         for reading, key in zip(readings, d["scan_poses"]):
-            reading["pose"] = messages.odom_reading(odoms[tuple(key)], base_frame="base_link").pose
+            # A scan that came before the first odometry has no pose of its own: the node
+            # left it unplaced (the pipeline then takes the odometry pose), and so does this.
+            if key is not None:
+                reading["pose"] = messages.odom_reading(odoms[tuple(key)], base_frame="base_link").pose
         t = max([odom.t] + [s["t"] for s in readings])
         assert t == d["t"]
         out = assist.update(t, odom.pose, joystick, readings, velocity=odom.velocity)
