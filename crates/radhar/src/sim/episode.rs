@@ -21,7 +21,8 @@ use crate::params::{check, up_to, within, Checked, ParamError};
 use crate::recognition::{FilterStatus, PlanFilter};
 
 use super::chair::{wrap, ChairParams, ChairState};
-use super::driver::{DriverModel, DriverParams, DriverView, NavigationField};
+use super::driver::{DriverModel, DriverParams, DriverView};
+use super::navigation::NavigationField;
 use super::people::Person;
 use super::scenario::{Direction, Scenario, Success};
 use super::sensors::{Cloud, LocalGridBuilder, Odometry, OdometryParams, Scanner, ScannerParams};

@@ -26,18 +26,20 @@
 pub mod chair;
 pub mod driver;
 pub mod episode;
+pub mod navigation;
 pub mod people;
 pub mod scenario;
 pub mod sensors;
 pub mod world;
 
 pub use chair::{ChairParams, ChairState};
-pub use driver::{DriverModel, DriverParams, NavigationField, DRIVER_GROUPS};
+pub use driver::{DriverModel, DriverParams, DRIVER_GROUPS};
 pub use episode::{
     Contact, Episode, EpisodeConfig, Event, Metrics, PhaseTimes, PlanAssist, Policy, Posture,
     Prediction, Screen, Status, StepInput, StepOutput, DEFAULT_AUTONOMY, INTERVENTION,
     POLICY_COMPONENTS, TRAJECTORY_PERIOD,
 };
+pub use navigation::NavigationField;
 pub use people::Person;
 pub use scenario::{Scenario, ScenarioError, SCENARIO_VERSION};
 pub use sensors::{
