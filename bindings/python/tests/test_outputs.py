@@ -82,12 +82,13 @@ def test_learn_checks_its_output_before_fitting(
 def test_a_suite_checks_its_results_folder_before_the_episodes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from radhar.bench import suite
+    from radhar.bench.suite import cli as suite_cli
 
     def no_run(*a: object, **k: object) -> None:
         raise AssertionError("the suite ran before its results folder was checked")
 
-    monkeypatch.setattr(suite, "run_suite", no_run)
+    # Where `radhar bench` looks run_suite up (radhar.bench.suite re-exports it).
+    monkeypatch.setattr(suite_cli, "run_suite", no_run)
     a_file = tmp_path / "passwd"
     a_file.write_text("root\n")
     assert cli.main(["bench", "--suite", "quick", "--out", str(a_file), "--quiet"]) == 2
