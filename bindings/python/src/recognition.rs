@@ -41,8 +41,30 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_user_model, m)?)?;
     m.add_function(wrap_pyfunction!(default_transition_prior, m)?)?;
     m.add_function(wrap_pyfunction!(score_recognition, m)?)?;
+    m.add_function(wrap_pyfunction!(plan_commands, m)?)?;
     m.add("LOG_LOSS_FLOOR", radhar::recognition::score::LOG_LOSS_FLOOR)?;
     Ok(())
+}
+
+/// The joystick signal each of `paths`' plans predicts for a chair of `limits`
+/// (v_max [m/s], v_reverse_max [m/s], omega_max [rad/s]): (N, 2) deflections
+/// [forward, turn], each clamped to [-1, 1] (`radhar::recognition::plan_commands`,
+/// the parametric user model's mean).
+#[pyfunction]
+fn plan_commands<'py>(
+    py: Python<'py>,
+    paths: PyRef<'py, PyPathSet>,
+    limits: (f64, f64, f64),
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (v, vr, w) = limits;
+    if ![v, vr, w].iter().all(|x| x.is_finite() && *x > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "limits ({v}, {vr}, {w}) must be positive and finite (v_max, v_reverse_max, omega_max)"
+        )));
+    }
+    let cmds = radhar::recognition::plan_commands(&paths.inner, [v, vr, w]);
+    let rows: Vec<Vec<f64>> = cmds.iter().map(|c| c.to_vec()).collect();
+    PyArray2::from_vec2(py, &rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 /// The core's recognition scorer (`radhar::recognition::score`, ties count against

@@ -231,3 +231,30 @@ def test_a_log_from_another_chair_is_matched_with_its_chair() -> None:
     with pytest.raises(radhar.ConfigError) as info:
         radhar._core.chair_responses({"v_max": -1}, paths[[k], :2], 0.0, 0.0, 0.01, [1])
     assert info.value.path == "chair.v_max"
+
+
+def test_a_calibration_log_from_a_slow_chair_is_fitted_with_its_own_limits(tmp_path: Path) -> None:
+    # Issue 18: learn's plan commands used the default chair's limits (1 m/s, 1 rad/s)
+    # whatever chair the log came from. A chair of half the speed asks for a plan of
+    # 0.5 m/s with full deflection: the plans' commands, the table's base and the
+    # prior's kernel are now the core's for the log's chair.
+    slow = {"v_max": 0.5, "v_reverse_max": 0.3, "omega_max": 0.6}
+    log = tmp_path / "slow.mcap"
+    sim.run_episode("doorway", driver="expert", seed=2, log=log, plans_every=1, config={"chair": slow})
+    paths = sim.default_table().paths
+    cmds = learn._commands(paths.array, slow)
+    assert np.array_equal(cmds, radhar._core.plan_commands(paths, (0.5, 0.3, 0.6)))
+    v, w = paths.array[:, 0], paths.array[:, 1]
+    assert np.allclose(cmds[:, 0], np.clip(np.where(v >= 0, v / 0.5, v / 0.3), -1, 1))
+    assert np.allclose(cmds[:, 1], np.clip(w / 0.6, -1, 1))
+    doc = learn.fit(log, max_points=200, prior_ticks=300)
+    assert doc["prior"]["limits"] == [0.5, 0.3, 0.6]
+    mean = np.array(doc["user_model"]["kind"]["table"]["mean"]).reshape(len(paths), len(learn.BINS), 2)
+    kept = doc["diagnostics"]["mean_kept"]
+    for axis in range(2):
+        if not kept[axis]:  # without the GP's departure, the table is the chair's commands
+            assert np.allclose(mean[:, :, axis], cmds[:, None, axis])
+    # The same samples fitted as if from the default chair give other commands.
+    assert not np.allclose(cmds, learn._commands(paths.array))
+    # And the model reads back and scores the drive.
+    assert 0.0 <= learn.evaluate(doc, log)["top1"] <= 1.0

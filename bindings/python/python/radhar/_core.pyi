@@ -684,6 +684,10 @@ def score_recognition(
     """The core's recognition scorer (ties count against the true plan): (ticks,
     true_plan_mass, top1, top5, log_loss, per-tick mass, per-tick rank)."""
 
+def plan_commands(paths: PathSet, limits: tuple[float, float, float]) -> npt.NDArray[np.float64]:
+    """Each plan's command as deflections (N, 2) for a chair of `limits` (v_max,
+    v_reverse_max, omega_max), clamped to [-1, 1]: the parametric user model's mean."""
+
 class ControlError(ValueError):
     """Bad shared-control input or parameter: the message names it."""
 

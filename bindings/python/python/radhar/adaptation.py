@@ -196,7 +196,7 @@ class AdaptiveRecogniser:
         prev = np.array([by_row[r][1] for r in keep])
         free = np.array([by_row[r][2][p] for r, p in zip(keep, plans)], dtype=np.float64)
         model, diag = learn.fit_user_model(
-            self._array, joy, plans, free, previous=prev, dt=self._dt, seed=self.seed
+            self._array, joy, plans, free, previous=prev, dt=self._dt, seed=self.seed, chair=self.chair
         )
         self._filters["candidate"] = recognition.make_filter(self.paths, model, self._prior)
         self._born["candidate"] = self._t

@@ -49,9 +49,11 @@ from radhar import _core, recognition
 
 __all__ = [
     "BINS",
+    "DEFAULT_CHAIR",
     "MATCH_HORIZON",
     "MODEL_VERSION",
     "ModelFileError",
+    "chair_limits",
     "evaluate",
     "fit",
     "fit_delay",
@@ -129,15 +131,23 @@ def _paths_of(log: Any) -> np.ndarray:
     return np.asarray(paths, dtype=np.float64)
 
 
-def _commands(paths: np.ndarray, limits: tuple[float, float, float] = (1.0, 0.6, 1.0)) -> np.ndarray:
-    v, w = paths[:, 0], paths[:, 1]
-    fwd = np.where(v >= 0, v / limits[0], v / limits[1])
-    return np.c_[np.clip(fwd, -1, 1), np.clip(w / limits[2], -1, 1)]
-
-
 #: The default chair's limits and motor response, when a log does not carry its own:
 #: the core's (``radhar::sim::ChairParams::default``), not a copy of it.
 DEFAULT_CHAIR: dict[str, float] = json.loads(_core.default_config())["chair"]
+
+
+def chair_limits(chair: Mapping[str, float] | None = None) -> tuple[float, float, float]:
+    """The chair's full-deflection limits (v_max [m/s], v_reverse_max [m/s],
+    omega_max [rad/s]): `chair`'s own, the default chair's where it leaves one out."""
+    c = {**DEFAULT_CHAIR, **(chair or {})}
+    return (float(c["v_max"]), float(c["v_reverse_max"]), float(c["omega_max"]))
+
+
+def _commands(paths: np.ndarray, chair: Mapping[str, float] | None = None) -> np.ndarray:
+    """Each path's command as the joystick deflection (N, 2) that asks for it on
+    `chair` (default :data:`DEFAULT_CHAIR`), clamped to [-1, 1]: the core's
+    (``radhar::recognition::plan_commands``, the parametric user model's mean)."""
+    return _core.plan_commands(radhar.PathSet(np.asarray(paths, dtype=np.float64)), chair_limits(chair))
 
 
 def _responses(
@@ -413,14 +423,17 @@ def fit_user_model(
     dt: float = 0.01,
     seed: int = 0,
     outlier: float = 0.05,
+    chair: Mapping[str, float] | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The GP user model from samples: joystick signals (M, 2) [deflection], the plan
     each was matched to (M,), and that plan's collision-free time (M,) [s]; with
     `previous` (M, 2), the signal one tick (`dt` [s]) before each, the hand's lag is
-    fitted too (:func:`fit_delay`) and undone before the GP. Returns the user model
-    (a table over every plan and band of free time, as :class:`radhar.PlanFilter`
-    reads it) and fit diagnostics."""
-    cmds = _commands(paths)
+    fitted too (:func:`fit_delay`) and undone before the GP. The plans' commands are
+    the deflections that ask for them on `chair` (its limits; default
+    :data:`DEFAULT_CHAIR`): a signal departs from what its plan needs on the chair
+    that was driven. Returns the user model (a table over every plan and band of
+    free time, as :class:`radhar.PlanFilter` reads it) and fit diagnostics."""
+    cmds = _commands(paths, chair)
     free = np.nan_to_num(np.asarray(free, dtype=np.float64), nan=0.0, posinf=4.0)
     x = _features(cmds[plans], free)
     joystick = np.asarray(joystick, dtype=np.float64)
@@ -528,8 +541,9 @@ def fit(
     # The signal a tick before each sample (the first tick: itself), for the lag.
     previous = np.array([log.ticks[max(k - 1, 0)]["joystick"] for k in rows], dtype=np.float64)
     dt = float(np.median(np.diff([tick["t"] for tick in log.ticks[:200]]))) if len(log.ticks) > 1 else 0.01
+    chair = {**DEFAULT_CHAIR, **log.meta.get("chair", {})}
     user_model, diag = fit_user_model(
-        paths, joystick, plan, free, previous=previous, dt=dt, seed=seed, outlier=outlier
+        paths, joystick, plan, free, previous=previous, dt=dt, seed=seed, outlier=outlier, chair=chair
     )
     # The prior from a contiguous stretch of ticks (up to `prior_ticks`), filtered
     # with the user model just fitted, scored against their matched plans.
@@ -539,7 +553,11 @@ def fit(
     seq_match = matched_plans(log, ticks=seq)[seq]
     seq_free = np.array([log.ticks[k]["plans"] for k in seq], dtype=np.float64)
     seq_joy = np.array([log.ticks[k]["joystick"] for k in seq], dtype=np.float64)
-    prior, prior_fit = fit_prior_filtered(paths, user_model, seq_joy, seq_free, seq_match, dt_seq)
+    # The prior's kernel over the plans' commands on the same chair.
+    start = {**recognition.default_prior(), "limits": list(chair_limits(chair))}
+    prior, prior_fit = fit_prior_filtered(
+        paths, user_model, seq_joy, seq_free, seq_match, dt_seq, start=start
+    )
     diag["prior"] = {"ticks": len(seq), "calibration_log_loss": prior_fit}
     return {
         "radhar_model": MODEL_VERSION,

@@ -7,6 +7,24 @@ use super::RecognitionError;
 /// Density of the outlier component: uniform over the joystick's square [−1, 1]².
 const OUTLIER_DENSITY: f64 = 0.25;
 
+/// The joystick signal each plan predicts for a chair whose full deflection gives
+/// `limits` = [forward speed, backward speed, turn rate] [m/s, m/s, rad/s]: the
+/// plan's command as deflections (v / forward or v / backward, ω / turn rate),
+/// each clamped to [−1, 1] [1] (a plan faster than the chair is meant by full
+/// deflection). The parametric user model's mean, and the base a learned table's
+/// means depart from (`radhar.learn` fits against these).
+pub fn plan_commands(paths: &PathSet, limits: [f64; 3]) -> Vec<[f64; 2]> {
+    paths
+        .paths()
+        .iter()
+        .map(|p| clamped(p.deflection(limits)))
+        .collect()
+}
+
+fn clamped(d: [f64; 2]) -> [f64; 2] {
+    [d[0].clamp(-1.0, 1.0), d[1].clamp(-1.0, 1.0)]
+}
+
 /// The likelihood of a joystick signal under each plan.
 ///
 /// A mixture: with probability 1 − `outlier` the signal is Gaussian around what the
@@ -179,8 +197,7 @@ impl UserModel {
             } => {
                 let x = lead(*delay);
                 for (o, p) in out.iter_mut().zip(paths.paths()) {
-                    let d = p.deflection([*v_max, *v_reverse_max, *omega_max]);
-                    let m = [d[0].clamp(-1.0, 1.0), d[1].clamp(-1.0, 1.0)];
+                    let m = clamped(p.deflection([*v_max, *v_reverse_max, *omega_max]));
                     *o = (keep * gauss(x, m, *sigma) + floor).ln();
                 }
             }
