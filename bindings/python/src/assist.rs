@@ -31,7 +31,23 @@ pyo3::create_exception!(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyAssistance>()?;
     m.add("AssistError", m.py().get_type::<AssistError>())?;
+    m.add(
+        "POLICY_COMPONENTS",
+        pyo3::types::PyTuple::new(m.py(), radhar::assist::POLICY_COMPONENTS)?,
+    )?;
+    m.add_function(wrap_pyfunction!(parse_policy, m)?)?;
     Ok(())
+}
+
+/// The policy `text` names, in its canonical form (`radhar::assist::Policy::parse`,
+/// then `Policy::name`: `none`, or the components of `POLICY_COMPONENTS` that it
+/// names, in that order, joined by `+`). `ValueError` with the core's reason
+/// (an unknown component, one given twice) otherwise.
+#[pyfunction]
+fn parse_policy(text: &str) -> PyResult<String> {
+    radhar::assist::Policy::parse(text)
+        .map(|p| p.name())
+        .map_err(PyValueError::new_err)
 }
 
 /// One scan as the binding owns it: points in the robot frame at the scan [m].

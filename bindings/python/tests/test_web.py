@@ -1042,3 +1042,20 @@ def test_the_page_says_what_it_cannot_replay_and_when_a_recording_ends(server: S
         finally:
             browser.close()
     assert server.alive() and "Traceback" not in server.log()
+
+
+def test_the_policy_grammar_is_the_cores_and_the_page_builds_its_checkboxes_from_hello() -> None:
+    # Issue 18: the grammar was written in Rust, in protocol.py, in the page and here.
+    from radhar import _core
+
+    assert protocol.POLICY_COMPONENTS == tuple(_core.POLICY_COMPONENTS)
+    # What the core accepts, in the core's canonical order.
+    assert protocol.check_policy("safety_limiter+haptic") == "haptic+safety_limiter"
+    assert protocol.check_policy("none") == "none"
+    for bad, why in (("haptic+haptic", "twice"), ("autopilot", "unknown"), ("", "short string")):
+        with pytest.raises(protocol.MessageError, match=why):
+            protocol.check_policy(bad)
+    static = Path(protocol.__file__).parent / "static"
+    page = (static / "index.html").read_text()
+    assert 'type="checkbox"' not in page and 'id="policy"' in page
+    assert "policy_components" in (static / "app.js").read_text()

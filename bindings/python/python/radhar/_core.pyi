@@ -688,6 +688,12 @@ def plan_commands(paths: PathSet, limits: tuple[float, float, float]) -> npt.NDA
     """Each plan's command as deflections (N, 2) for a chair of `limits` (v_max,
     v_reverse_max, omega_max), clamped to [-1, 1]: the parametric user model's mean."""
 
+#: The shared-control policy's components, in the order a policy's name lists them.
+POLICY_COMPONENTS: tuple[str, ...]
+
+def parse_policy(text: str) -> str:
+    """The canonical name of the policy `text` names (ValueError with the reason)."""
+
 class ControlError(ValueError):
     """Bad shared-control input or parameter: the message names it."""
 

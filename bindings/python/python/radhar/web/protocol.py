@@ -38,6 +38,7 @@ import math
 from collections.abc import Collection, Mapping
 from typing import Any
 
+from radhar import _core
 from radhar.io.limits import loads_json
 
 __all__ = [
@@ -51,8 +52,9 @@ __all__ = [
 
 #: Largest page message accepted [bytes of UTF-8]; larger ones are dropped unread.
 MAX_MESSAGE_BYTES = 4096
-#: Components of a shared-control policy; a policy is ``none`` or some of them joined by ``+``.
-POLICY_COMPONENTS: tuple[str, ...] = ("safety_limiter", "plan_assist", "haptic", "visual")
+#: Components of a shared-control policy; a policy is ``none`` or some of them joined by
+#: ``+``: the core's (``radhar::assist::POLICY_COMPONENTS``), in its order.
+POLICY_COMPONENTS: tuple[str, ...] = tuple(_core.POLICY_COMPONENTS)
 #: Fastest replay [times real time].
 MAX_REPLAY_SPEED = 10.0
 #: Replay control actions.
@@ -99,23 +101,18 @@ def _real(value: Any, field: str, lo: float, hi: float, *, lo_open: bool = False
 
 
 def check_policy(value: Any) -> str:
-    """A policy name: ``none`` or distinct :data:`POLICY_COMPONENTS` joined by ``+``.
+    """A policy name, checked by the core's own grammar (``radhar::assist::Policy``):
+    ``none`` or distinct :data:`POLICY_COMPONENTS` joined by ``+``; returns its
+    canonical form (the components in the core's order).
 
-    :raises MessageError: anything else (the core is never asked to parse it).
+    :raises MessageError: anything else, with the core's reason.
     """
     if not isinstance(value, str) or not 0 < len(value) <= 80:
         raise MessageError(f"policy must be a short string, got {_show(value)}")
-    if value == "none":
-        return value
-    parts = value.split("+")
-    for part in parts:
-        if part not in POLICY_COMPONENTS:
-            raise MessageError(
-                f"policy component {_show(part)} unknown; use none or {', '.join(POLICY_COMPONENTS)} joined by +"
-            )
-    if len(set(parts)) != len(parts):
-        raise MessageError(f"policy {_show(value)} names a component twice")
-    return value
+    try:
+        return _core.parse_policy(value)
+    except ValueError as e:
+        raise MessageError(str(e)) from None
 
 
 def parse_message(

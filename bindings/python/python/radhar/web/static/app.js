@@ -59,6 +59,7 @@
       paths = m.paths; footprints = m.footprints; maxForce = m.max_force || 2.5;
       fillSelect($("scenario"), m.scenarios, m.scenario);
       fillLogs(m.logs, m.logs_refused, null);
+      policyBoxes(m.policy_components || []);
       setPolicyBoxes(m.policy);
       $("record").disabled = !m.can_record;
     },
@@ -124,6 +125,18 @@
   function fillSelect(sel, names, value) {
     sel.replaceChildren(...names.map((n) => { const o = document.createElement("option"); o.value = o.textContent = n; return o; }));
     if (value !== null && names.includes(value)) sel.value = value;
+  }
+  // The policy's checkboxes: one per component the server names (the core's grammar).
+  function policyBoxes(components) {
+    const group = $("policy");
+    group.replaceChildren(...components.map((name) => {
+      const label = document.createElement("label"), box = document.createElement("input");
+      box.type = "checkbox"; box.value = name;
+      box.addEventListener("change", () => send({ type: "policy", policy: policyFromBoxes() }));
+      box.addEventListener("keydown", (e) => { if (e.code === "Space") e.preventDefault(); });
+      label.append(box, " " + name.replace(/_/g, " "));
+      return label;
+    }));
   }
   function setPolicyBoxes(policy) {
     const parts = (policy || "none").split("+");
@@ -416,7 +429,6 @@
   // ------------------------------------------------------------------ controls
   $("scenario").addEventListener("change", (e) => { send({ type: "scenario", scenario: e.target.value }); e.target.blur(); });
   $("reset").addEventListener("click", () => send({ type: "reset" }));
-  for (const box of document.querySelectorAll("#policy input")) box.addEventListener("change", () => send({ type: "policy", policy: policyFromBoxes() }));
   $("shade").addEventListener("change", (e) => { dirty = true; e.target.blur(); });
   $("record").addEventListener("click", () => send({ type: "record", on: !(R.state && R.state.recording) }));
   $("replay").addEventListener("click", () => { const v = $("logs").value; if (v) send({ type: "replay", log: v, speed: parseFloat($("speed").value) }); });
