@@ -12,7 +12,7 @@ use std::time::Instant;
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 use radhar::geometry::Pose2;
 use radhar::params::ParamError;
@@ -192,6 +192,24 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
     m.add_function(wrap_pyfunction!(default_table, m)?)?;
     m.add_function(wrap_pyfunction!(chair_responses, m)?)?;
+    // The tick record's fields (`radhar::sim::TICK_FIELDS`): (name, kind, length,
+    // entry names, required, lowest, highest, description), lowest and highest
+    // None where unbounded.
+    let fields = radhar::sim::TICK_FIELDS
+        .iter()
+        .map(|f| {
+            let (n, hint) = match f.kind {
+                radhar::sim::TickKind::Vector(n, hint) => (n, hint),
+                _ => (0, ""),
+            };
+            let bound = |x: f64| x.is_finite().then_some(x);
+            let (lo, hi) = f
+                .range
+                .map_or((None, None), |(lo, hi)| (bound(lo), bound(hi)));
+            (f.name, f.kind.name(), n, hint, f.required, lo, hi, f.doc)
+        })
+        .collect::<Vec<_>>();
+    m.add("TICK_FIELDS", PyTuple::new(m.py(), fields)?)?;
     Ok(())
 }
 
@@ -308,6 +326,7 @@ impl PyScenario {
     fn time_limit(&self) -> f64 {
         self.inner.time_limit
     }
+
 
     /// The map file the world stands on, if any (resolved).
     #[getter]
@@ -458,6 +477,8 @@ fn tick_dict<'py>(
     plans: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let o = &st.out;
+    // Only fields of the one tick record (`radhar::sim::TICK_FIELDS`, checked at the
+    // end in debug builds), and the events (which the log keeps on a topic of its own).
     let d = PyDict::new(py);
     d.set_item("t", o.t)?;
     d.set_item("pose", pose3(o.pose).to_vec())?;
@@ -523,6 +544,10 @@ fn tick_dict<'py>(
         ed.set_item("detail", &e.detail)?;
         events.append(ed)?;
     }
+    debug_assert!(d.keys().iter().all(|k| {
+        let k: String = k.extract().unwrap_or_default();
+        k == "events" || radhar::sim::tick_field(&k).is_some()
+    }));
     d.set_item("events", events)?;
     Ok(d)
 }

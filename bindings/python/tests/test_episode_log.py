@@ -804,3 +804,31 @@ def test_a_recording_cut_in_its_first_chunk_has_nothing_to_recover(long_log: Pat
     with pytest.raises(EpisodeLogError, match="nothing to recover") as info:
         EpisodeLog.open(cut, recover=True)
     assert str(info.value).startswith(f"{cut}: ")
+
+
+def test_the_tick_schema_and_checks_come_from_the_cores_one_list_of_fields() -> None:
+    # Issue 18: the tick's fields were written in StepOutput, the binding's dict (which
+    # renames guidance_force to force), the schema, the checks and a docstring.
+    import hashlib
+
+    from radhar import _core, sim
+    from radhar.io.episode_schemas import TICK
+
+    names = [f[0] for f in _core.TICK_FIELDS]
+    assert list(TICK["properties"]) == names
+    assert TICK["required"] == [f[0] for f in _core.TICK_FIELDS if f[4]]
+    assert episode_log._TICK_REQUIRED + episode_log._TICK_OPTIONAL == tuple(names)
+    # The schema the log files carry is the same, byte for byte, as before the change.
+    text = json.dumps(SCHEMAS["radhar.Tick"], separators=(",", ":"))
+    assert hashlib.sha256(text.encode()).hexdigest() == (
+        "4c36c36aa99bd85f3de78898f43ba37051afd58762ca6dfb3e712ec09c6f10f8"
+    )
+    # The episode's record has only fields of the list, every required one among them.
+    ep = sim.make_episode("doorway")
+    rec = ep.step(plans=True)
+    keys = set(rec) - {"events"}
+    assert keys <= set(names) and set(TICK["required"]) <= keys and "force" in keys
+    # The bounds of the list are the checks' bounds.
+    bad = {**rec, "t": 0.0, "hand_force": -0.5}
+    with pytest.raises(episode_log.EpisodeRecordError, match="hand_force"):
+        episode_log._check_tick({k: v for k, v in bad.items() if k != "events"}, None, decoded=False)

@@ -622,6 +622,10 @@ def default_table() -> CollisionTable:
     """The table episodes use by default (``Episode::default_table``): the paper's 1000
     paths, the default chair upright and with the left arm out, on the 2 cm grid."""
 
+#: The tick record's fields (``radhar::sim::TICK_FIELDS``): name, kind, length (of a
+#: vector), entry names, required, lowest, highest (None: unbounded), description.
+TICK_FIELDS: tuple[tuple[str, str, int, str, bool, float | None, float | None, str], ...]
+
 def chair_responses(
     chair: Mapping[str, Any] | str,
     commands: npt.NDArray[np.float64],

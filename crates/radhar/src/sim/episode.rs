@@ -208,6 +208,9 @@ pub struct Event {
 }
 
 /// What a tick produced. Reused between ticks: allocates nothing once warm.
+///
+/// As a record (the Python binding's dict, an episode log's tick) its fields are
+/// [`crate::sim::TICK_FIELDS`], where `guidance_force` is named `force`.
 #[derive(Debug, Clone, Default)]
 pub struct StepOutput {
     /// Time at the end of the tick [s].

@@ -29,6 +29,7 @@ pub mod episode;
 pub mod people;
 pub mod scenario;
 pub mod sensors;
+pub mod tick;
 pub mod world;
 
 pub use chair::{ChairParams, ChairState};
@@ -43,6 +44,7 @@ pub use scenario::{Scenario, ScenarioError, SCENARIO_VERSION};
 pub use sensors::{
     Cloud, LocalGridBuilder, Odometry, OdometryParams, Scan, Scanner, ScannerParams,
 };
+pub use tick::{tick_field, TickField, TickKind, TICK_FIELDS};
 pub use world::World;
 
 /// Errors of building a simulation; each says what to fix.

@@ -30,18 +30,13 @@ Records
 -------
 ``meta`` is a free-form dict of JSON values (numpy scalars and arrays are converted);
 when it has ``paths`` (rows ``[v, omega, dt]``), every tick's ``plans`` and ``posterior``
-must have one entry per path and ``intended_plan`` must index one. A ``tick`` has
-``t`` [s], ``pose`` and ``odom`` ``[x, y, theta]`` [m, m, rad], ``velocity``,
-``user_command`` and ``command`` ``[v, omega]`` [m/s, rad/s], ``joystick`` ``[forward,
-turn]`` in [-1, 1] (turn > 0 is left), ``intended_plan`` (int, -1 for none), ``status``
-and ``posture`` (str), ``people`` (rows ``[x, y, vx, vy]`` [m, m/s], world frame), and
-optionally (absent or None) ``plans`` [s], ``posterior``, ``force`` (the haptic
-guidance's motor force) ``[forward, turn]`` [N], ``aim`` (where the hand aims the
-stick) ``[forward, turn]``, ``hand_force`` [N] and
-``scans`` (dicts with ``name``, ``t`` [s], ``mount`` ``[x, y, theta]`` in the robot frame,
-``angle_min`` and ``angle_increment`` [rad], ``range_max`` [m] and ``ranges`` [m]),
-``perception_stale`` (bool), ``clearance`` [m], ``goal`` (index of the goal driven to)
-and ``occupied_cells`` (of the scan-built local grid). An ``event`` has ``t`` [s], ``kind`` (``"contact"``, ``"goal"``, ...), ``x``, ``y`` [m],
+must have one entry per path and ``intended_plan`` must index one. A ``tick`` is the
+core's tick record: its fields, their kinds, units, frames and bounds, and which are
+required (the others may be absent or None) are the one list
+``radhar::sim::TICK_FIELDS`` (``radhar._core.TICK_FIELDS``), from which both the schema
+``radhar.Tick`` and this module's checks are built; a scan in ``scans`` is a dict with
+``name``, ``t`` [s], ``mount`` ``[x, y, theta]`` in the robot frame, ``angle_min`` and
+``angle_increment`` [rad], ``range_max`` [m] and ``ranges`` [m]. An ``event`` has ``t`` [s], ``kind`` (``"contact"``, ``"goal"``, ...), ``x``, ``y`` [m],
 ``speed`` [m/s] and ``detail`` (str). Arrays may be lists or numpy arrays.
 
 Every number must be finite, except in ``plans`` and scan ``ranges``, where NaN and ±inf
@@ -113,7 +108,9 @@ try:
 except ImportError as _e:  # pragma: no cover - depends on the environment
     raise ImportError("radhar.io.episode_log needs the 'mcap' package: pip install 'mcap>=1.1,<2'") from _e
 
-from .episode_schemas import EVENT, NONFINITE_TOKENS, SCAN, SCHEMAS, TICK
+from radhar import _core
+
+from .episode_schemas import EVENT, NONFINITE_TOKENS, SCAN, SCHEMAS
 from .limits import loads_json
 
 if TYPE_CHECKING:
@@ -160,9 +157,10 @@ _MAGIC = b"\x89MCAP0\r\n"
 _TOKEN_VALUE = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
 _SCAN_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 
-# The record keys, from the schemas (one list of fields, not two).
-_TICK_REQUIRED = tuple(TICK["required"])
-_TICK_OPTIONAL = tuple(k for k in TICK["properties"] if k not in _TICK_REQUIRED)
+# The record keys: the tick's from the core's one list of its fields (from which
+# the schema is built too), the others from their schemas.
+_TICK_REQUIRED = tuple(f[0] for f in _core.TICK_FIELDS if f[4])
+_TICK_OPTIONAL = tuple(f[0] for f in _core.TICK_FIELDS if not f[4])
 _SCAN_KEYS = tuple(SCAN["required"])
 _EVENT_KEYS = tuple(EVENT["required"])
 
@@ -441,73 +439,78 @@ def _check_scan(c: _Checker, value: Any, field: str) -> dict[str, Any]:
     return out
 
 
+def _check_tick_field(c: _Checker, key: str, value: Any, field: tuple[Any, ...], n_paths: int | None) -> Any:
+    """One tick field checked by its kind and bounds in the core's list of the tick
+    record's fields (``radhar::sim::TICK_FIELDS``)."""
+    _, kind, n, entries, _, lo, hi, _ = field
+    if kind == "number":
+        x = c.real(value, key)
+        if lo is not None and x < lo:
+            raise c.fail(key, f"must be >= {lo:g}, got {x}")
+        if hi is not None and x > hi:
+            raise c.fail(key, f"must be <= {hi:g}, got {x}")
+        return x
+    if kind == "vector":
+        v = c.vector(value, key, n, entries)
+        if lo is not None or hi is not None:
+            low, high = -math.inf if lo is None else lo, math.inf if hi is None else hi
+            for i, x in enumerate(v):
+                if not low <= x <= high:
+                    raise c.fail(f"{key}[{i}]", f"must be in [{low:g}, {high:g}], got {x}")
+        return v
+    if kind == "integer":
+        i = c.integer(value, key)
+        if lo is not None and i < lo:
+            raise c.fail(key, f"must be >= {lo:g}, got {i}")
+        return i
+    if kind == "plan_index":
+        plan = c.integer(value, key)
+        if plan < -1 or (n_paths is not None and plan >= n_paths):
+            limit = f"{n_paths - 1}" if n_paths is not None else "the last path"
+            raise c.fail(key, f"must be -1 (none) or a path index 0..{limit}, got {plan}")
+        return plan
+    if kind == "text":
+        return c.string(value, key)
+    if kind == "flag":
+        if not isinstance(value, bool):
+            raise c.fail(key, f"must be true or false, got {_show(value)}")
+        return value
+    if kind == "people":
+        return [c.vector(p, f"{key}[{i}]", 4, "x, y, vx, vy") for i, p in enumerate(c.sequence(value, key))]
+    if kind == "plans":
+        return c.reals(value, key, finite=False)
+    if kind == "posterior":
+        ps = c.reals(value, key)
+        for i, p in enumerate(ps):
+            if not 0.0 <= p <= 1.0:
+                raise c.fail(f"{key}[{i}]", f"must be a probability in [0, 1], got {p}")
+        return ps
+    if kind == "scans":
+        scans = [_check_scan(c, s, f"{key}[{i}]") for i, s in enumerate(c.sequence(value, key))]
+        names = [s["name"] for s in scans]
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                raise c.fail(f"{key}[{i}].name", f"{name!r} appears twice in the tick")
+        return scans
+    raise AssertionError(f"tick field kind {kind!r} unknown to this module")  # pragma: no cover
+
+
 def _check_tick(tick: Any, n_paths: int | None, *, decoded: bool) -> dict[str, Any]:
     c = _Checker("tick", decoded=decoded)
     tick = c.mapping(tick, "")
     c.keys(tick, "", _TICK_REQUIRED, _TICK_REQUIRED + _TICK_OPTIONAL)
-    t = c.real(tick["t"], "t")
-    if t < 0:
-        raise c.fail("t", f"must be >= 0, got {t}")
-    out: dict[str, Any] = {
-        "t": t,
-        "pose": c.vector(tick["pose"], "pose", 3, "x, y, theta"),
-        "odom": c.vector(tick["odom"], "odom", 3, "x, y, theta"),
-        "velocity": c.vector(tick["velocity"], "velocity", 2, "v, omega"),
-        "joystick": c.vector(tick["joystick"], "joystick", 2, "forward, turn"),
-        "user_command": c.vector(tick["user_command"], "user_command", 2, "v, omega"),
-        "command": c.vector(tick["command"], "command", 2, "v, omega"),
-        "intended_plan": c.integer(tick["intended_plan"], "intended_plan"),
-        "status": c.string(tick["status"], "status"),
-        "posture": c.string(tick["posture"], "posture"),
-        "people": [
-            c.vector(p, f"people[{i}]", 4, "x, y, vx, vy")
-            for i, p in enumerate(c.sequence(tick["people"], "people"))
-        ],
-    }
-    for i, x in enumerate(out["joystick"]):
-        if not -1.0 <= x <= 1.0:
-            raise c.fail(f"joystick[{i}]", f"must be in [-1, 1], got {x}")
-    plan = out["intended_plan"]
-    if plan < -1 or (n_paths is not None and plan >= n_paths):
-        limit = f"{n_paths - 1}" if n_paths is not None else "the last path"
-        raise c.fail("intended_plan", f"must be -1 (none) or a path index 0..{limit}, got {plan}")
-    for key in _TICK_OPTIONAL:
-        if key not in tick:
+    out: dict[str, Any] = {}
+    # Required fields first, then the optional ones present, in the core's order.
+    for field in _core.TICK_FIELDS:
+        key, required = field[0], field[4]
+        if not required and key not in tick:
             continue
         value = tick[key]
-        if value is None:
+        if not required and value is None:
             out[key] = None
-        elif key == "plans":
-            out[key] = c.reals(value, key, finite=False)
-        elif key == "posterior":
-            out[key] = c.reals(value, key)
-            for i, p in enumerate(out[key]):
-                if not 0.0 <= p <= 1.0:
-                    raise c.fail(f"posterior[{i}]", f"must be a probability in [0, 1], got {p}")
-        elif key in ("force", "aim"):
-            out[key] = c.vector(value, key, 2, "forward, turn")
-        elif key == "hand_force":
-            out[key] = c.real(value, key)
-            if out[key] < 0:
-                raise c.fail(key, f"must be >= 0, got {out[key]}")
-        elif key == "perception_stale":
-            if not isinstance(value, bool):
-                raise c.fail(key, f"must be true or false, got {_show(value)}")
-            out[key] = value
-        elif key == "clearance":
-            out[key] = c.real(value, key)
-        elif key in ("goal", "occupied_cells"):
-            out[key] = c.integer(value, key)
-            if out[key] < 0:
-                raise c.fail(key, f"must be >= 0, got {out[key]}")
-        else:
-            scans = [_check_scan(c, s, f"scans[{i}]") for i, s in enumerate(c.sequence(value, key))]
-            names = [s["name"] for s in scans]
-            for i, name in enumerate(names):
-                if name in names[:i]:
-                    raise c.fail(f"scans[{i}].name", f"{name!r} appears twice in the tick")
-            out[key] = scans
-        counted = key in ("plans", "posterior") and n_paths is not None and out[key] is not None
+            continue
+        out[key] = _check_tick_field(c, key, value, field, n_paths)
+        counted = key in ("plans", "posterior") and n_paths is not None
         if counted and len(out[key]) != n_paths:
             raise c.fail(key, f"expected one entry per path of meta.paths ({n_paths}), got {len(out[key])}")
     for key in tick:

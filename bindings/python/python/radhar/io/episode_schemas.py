@@ -7,7 +7,9 @@ Two kinds of schema live here:
   from their documented fields, so that Foxglove's 3D, plot and raw-message panels know
   the topics;
 * radhar's own records (``radhar.EpisodeMeta``, ``radhar.Tick``, ``radhar.Event``), which
-  carry the simulator's records losslessly.
+  carry the simulator's records losslessly; ``radhar.Tick`` is built from the core's
+  list of the tick record's fields (``radhar::sim::TICK_FIELDS``, ``_core.TICK_FIELDS``),
+  the one definition of the record.
 
 :data:`SCHEMAS` maps each schema name to its JSON schema (a plain dict). See
 :mod:`radhar.io.episode_log` for the topics and for the rule on non-finite numbers.
@@ -16,6 +18,8 @@ Two kinds of schema live here:
 from __future__ import annotations
 
 from typing import Any
+
+from radhar import _core
 
 __all__ = ["EVENT", "NONFINITE_TOKENS", "SCAN", "SCHEMAS", "TICK"]
 
@@ -171,62 +175,58 @@ SCAN: Schema = {
     "required": ["name", "t", "mount", "angle_min", "angle_increment", "range_max", "ranges"],
 }
 
-TICK: Schema = {
-    "type": "object",
-    "title": "radhar.Tick",
-    "description": "One control tick of a radhar episode (SI units, robot frame x forward, y left)",
-    "properties": {
-        "t": _number("Simulation time [s]"),
-        "pose": _vector(3, "True world pose: x [m], y [m], theta [rad]"),
-        "odom": _vector(3, "Odometry estimate of the world pose: x [m], y [m], theta [rad]"),
-        "velocity": _vector(2, "Chair velocity: v [m/s], omega [rad/s]"),
-        "joystick": _vector(2, "Joystick deflection: forward, turn (> 0 left), each in [-1, 1]"),
-        "user_command": _vector(2, "The driver's joystick mapped to a command: v [m/s], omega [rad/s]"),
-        "command": _vector(2, "Executed command: v [m/s], omega [rad/s]"),
-        "intended_plan": {"type": "integer", "minimum": -1, "description": "Path index, -1 for none"},
-        "status": {"type": "string"},
-        "posture": {"type": "string"},
-        "people": {
-            "type": "array",
-            "items": _vector(4, "A person: x [m], y [m], vx [m/s], vy [m/s] in the world frame"),
-        },
-        "plans": _maybe(
-            {
-                "type": "array",
-                "items": _NONFINITE_NUMBER,
-                "description": "Collision-free time of each path [s]",
-            }
-        ),
-        "posterior": _maybe(
-            {
-                "type": "array",
-                "items": {"type": "number", "minimum": 0, "maximum": 1},
-                "description": "Probability of each path",
-            }
-        ),
-        "force": _maybe(_vector(2, "Haptic guidance's motor force on the joystick: forward, turn [N]")),
-        "aim": _maybe(_vector(2, "Where the driver's hand aims the joystick: forward, turn in [-1, 1]")),
-        "hand_force": _maybe(_number("The driver's hand force on the joystick [N]")),
-        "scans": _maybe({"type": "array", "items": SCAN}),
-        "perception_stale": _maybe({"type": "boolean", "description": "A scanner is overdue"}),
-        "clearance": _maybe(_number("Clearance of the true footprint to the world and people [m]")),
-        "goal": _maybe({"type": "integer", "minimum": 0, "description": "Index of the goal driven to"}),
-        "occupied_cells": _maybe({"type": "integer", "minimum": 0, "description": "Cells of the local grid"}),
-    },
-    "required": [
-        "t",
-        "pose",
-        "odom",
-        "velocity",
-        "joystick",
-        "user_command",
-        "command",
-        "intended_plan",
-        "status",
-        "posture",
-        "people",
-    ],
-}
+
+def _entry_bound(x: float) -> float | int:
+    """A bound as the schema writes it (0, not 0.0)."""
+    return int(x) if float(x).is_integer() else x
+
+
+def _field_schema(kind: str, n: int, lo: float | None, hi: float | None, doc: str) -> Schema:
+    """The JSON schema of one tick field of the core's kind (``radhar::sim::TickKind``).
+    Bounds of integers and of probabilities are in the schema; those of reals only in
+    the log's checks."""
+    if kind == "number":
+        return _number(doc)
+    if kind == "vector":
+        return _vector(n, doc)
+    if kind in ("integer", "plan_index"):
+        out: Schema = {"type": "integer"}
+        if lo is not None:
+            out["minimum"] = _entry_bound(lo)
+        return {**out, "description": doc}
+    if kind == "text":
+        return {"type": "string", **({"description": doc} if doc else {})}
+    if kind == "flag":
+        return {"type": "boolean", "description": doc}
+    if kind == "people":
+        return {"type": "array", "items": _vector(4, doc)}
+    if kind == "plans":
+        return {"type": "array", "items": _NONFINITE_NUMBER, "description": doc}
+    if kind == "posterior":
+        bounds = {"minimum": _entry_bound(lo or 0.0), "maximum": _entry_bound(1.0 if hi is None else hi)}
+        return {"type": "array", "items": {"type": "number", **bounds}, "description": doc}
+    if kind == "scans":
+        return {"type": "array", "items": SCAN}
+    raise AssertionError(f"tick field kind {kind!r} unknown to this module")  # pragma: no cover
+
+
+def _tick_schema() -> Schema:
+    """``radhar.Tick`` from the core's one list of the tick record's fields
+    (``radhar::sim::TICK_FIELDS``): an optional field is its schema or null."""
+    properties: dict[str, Schema] = {}
+    for name, kind, n, _entries, required, lo, hi, doc in _core.TICK_FIELDS:
+        schema = _field_schema(kind, n, lo, hi, doc)
+        properties[name] = schema if required else _maybe(schema)
+    return {
+        "type": "object",
+        "title": "radhar.Tick",
+        "description": "One control tick of a radhar episode (SI units, robot frame x forward, y left)",
+        "properties": properties,
+        "required": [f[0] for f in _core.TICK_FIELDS if f[4]],
+    }
+
+
+TICK: Schema = _tick_schema()
 
 EVENT: Schema = {
     "type": "object",
