@@ -803,6 +803,20 @@ impl PyEpisode {
         self.with(|st| Ok(serde_json::to_string(st.ep.config()).expect("serialisable")))
     }
 
+    /// The posterior over the paths of the plan filter that acts on the chair (plan
+    /// assistance's, updated every tick), or None when no `plan_assist` policy runs.
+    fn acting_posterior<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        self.with(|st| {
+            Ok(st
+                .ep
+                .acting_posterior()
+                .map(|p| PyArray1::from_slice(py, p)))
+        })
+    }
+
     /// The occupied cells of the scan-built local grid of the last tick (uint32).
     fn local_cells<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u32>>> {
         self.with(|st| Ok(PyArray1::from_slice(py, st.ep.local_grid().cells())))

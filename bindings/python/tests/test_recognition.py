@@ -114,7 +114,7 @@ def test_a_table_model_equal_to_the_parametric_one_gives_the_same_posterior() ->
 
 
 def test_a_simulated_driver_is_recognised_far_better_than_chance() -> None:
-    res = recognition.recognise_drive("doorway", driver="expert", seed=0)
+    res = sim.recognise_drive("doorway", driver="expert", seed=0)
     n = len(sim.default_table())
     assert res["status"] == "succeeded" and res["ticks"] > 300
     assert res["top5"] > 50 * 5 / n
@@ -173,3 +173,43 @@ def test_bench_recognition_writes_its_figure(tmp_path, capsys) -> None:  # type:
     capsys.readouterr()
     assert json.loads((tmp_path / "recognition.json").read_text())["plans"] == 1000
     assert (tmp_path / "fig2_plans.png").stat().st_size > 10_000
+
+
+def test_one_follower_shows_the_filter_that_acts_under_plan_assist() -> None:
+    # Issue 18: "follow a drive with a filter" was written six times, and under
+    # plan_assist the page showed a second filter, not the one that acts.
+    table = sim.default_table()
+    ep = sim.make_episode("doorway", config={"policy": "plan_assist"}, table=table)
+    follower = recognition.PlanFollower(table.paths)
+    own = recognition.PlanFollower(table.paths, recognition.default_user_model())
+    for _ in range(50):
+        rec = ep.step(plans=True)
+        post = follower.follow(ep, rec, 0.01)
+        own.follow(ep, rec, 0.01)
+    acting = ep.acting_posterior()
+    assert acting is not None and follower.acting and np.array_equal(post, acting)
+    assert not own.acting and own.posterior is not None and own.posterior.shape == acting.shape
+    # Without plan assistance nothing acts: the follower runs its own filter.
+    ep = sim.make_episode("doorway", table=table)
+    rec = ep.step(plans=True)
+    follower = recognition.PlanFollower(table.paths)
+    follower.follow(ep, rec, 0.01)
+    assert ep.acting_posterior() is None and not follower.acting
+    # Non-finite free times (as logs may hold them) count as the horizon.
+    ft = recognition.free_times([np.inf, np.nan, 1.0], [4.0, 3.0, 2.0])
+    assert ft.tolist() == [4.0, 3.0, 1.0]
+
+
+def test_recognition_imports_no_simulator() -> None:
+    # The sim -> recognition -> sim circle is gone: recognition is below sim and learn.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, radhar.recognition, radhar.learn; "
+        "print(sorted(m for m in sys.modules if m in ('radhar.sim', 'radhar.learn', 'radhar.recognition')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['radhar.learn', 'radhar.recognition']"
+    with pytest.warns(DeprecationWarning, match="radhar.sim.recognise_drive"):
+        assert recognition.recognise_drive is sim.recognise_drive

@@ -606,6 +606,8 @@ class Episode:
         """Wall-clock seconds per phase of the ticks stepped since profiling was switched on."""
     def config(self) -> str:
         """The configuration as JSON text."""
+    def acting_posterior(self) -> _F64 | None:
+        """The posterior of the plan filter that acts (plan assistance's), None without one."""
     def local_cells(self) -> _U32:
         """Occupied cells of the scan-built local grid of the last tick."""
     def trajectory(self) -> _F64:

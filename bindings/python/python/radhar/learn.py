@@ -611,8 +611,7 @@ def evaluate(model: PathLike | Mapping[str, Any] | None, drive: Any) -> dict[str
         doc = load_model(model) if not isinstance(model, Mapping) else model
     if np.asarray(doc["paths"]).shape != paths.shape or not np.allclose(doc["paths"], paths):
         raise ValueError(f"{log.path}: the drive's path set is not the model's")
-    f = recognition.make_filter(radhar.PathSet(paths), doc["user_model"], doc["prior"])
-    posts, truth = [], []
+    follower = recognition.PlanFollower(radhar.PathSet(paths), doc["user_model"], doc["prior"])
     last_t = None
     for tick in log.ticks:
         plans = tick.get("plans")
@@ -620,9 +619,7 @@ def evaluate(model: PathLike | Mapping[str, Any] | None, drive: Any) -> dict[str
             continue
         dt = 0.01 if last_t is None else max(tick["t"] - last_t, 1e-6)
         last_t = tick["t"]
-        f.update(tuple(tick["joystick"]), np.nan_to_num(np.asarray(plans, np.float32), nan=0.0), dt)
-        posts.append(f.posterior)
-        truth.append(tick["intended_plan"])
-    res = recognition.score(np.array(posts), np.array(truth))
+        follower.update(tick["joystick"], plans, dt, intended=tick["intended_plan"])
+    res = recognition.score(np.array(follower.posteriors), np.array(follower.truth))
     res.pop("per_tick")
     return res

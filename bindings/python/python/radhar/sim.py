@@ -12,7 +12,9 @@ driver model, or with a driver written in Python -- optionally logging them as M
   driver groups (:data:`DRIVER_GROUPS`) as plain dicts;
 * :func:`default_table` -- the paper's 1000 paths × (upright, arm out) on the 2 cm grid;
 * :func:`make_episode`, :func:`run_episode` -- episodes; a Python driver is any object
-  with ``act(record) -> (forward, turn)`` (see :class:`Driver`).
+  with ``act(record) -> (forward, turn)`` (see :class:`Driver`);
+* :func:`recognise_drive` -- an episode followed by a plan filter, scored against the
+  plan the driver meant.
 
 Example::
 
@@ -35,7 +37,7 @@ from typing import Any, Callable, Protocol, Union
 import numpy as np
 
 import radhar
-from radhar import _core
+from radhar import _core, recognition
 
 __all__ = [
     "DRIVER_GROUPS",
@@ -48,6 +50,7 @@ __all__ = [
     "load_scenario",
     "make_episode",
     "merge_config",
+    "recognise_drive",
     "run_episode",
     "scenario_names",
 ]
@@ -204,23 +207,20 @@ def run_episode(
     events: list[dict[str, Any]] = []
     ticks = 0
     record: dict[str, Any] | None = None
-    filt, posts, truth = None, [], []
+    follower = None
     if recognise is not False:
-        from radhar import learn, recognition
-
         doc = None if recognise is True else recognise
         if doc is not None and not isinstance(doc, Mapping):
+            from radhar import learn
+
             doc = learn.load_model(doc)
-        paths = (table or default_table()).paths
-        filt = recognition.make_filter(
-            paths, None if doc is None else doc["user_model"], None if doc is None else doc["prior"]
-        )
+        follower = recognition.PlanFollower.for_model((table or default_table()).paths, doc)
     dt = 1.0 / float(json.loads(ep.config())["tick_hz"])
     try:
         status = "running"
         while status == "running":
             log_plans = writer is not None and ticks % plans_every == 0
-            want_plans = python_driver is not None or filt is not None or log_plans
+            want_plans = python_driver is not None or follower is not None or log_plans
             if python_driver is not None:
                 joystick = (0.0, 0.0) if record is None else python_driver.act(record)
                 record = ep.step(joystick=tuple(joystick), plans=True)
@@ -229,12 +229,8 @@ def run_episode(
             ticks += 1
             status = record["status"]
             events.extend(record["events"])
-            if filt is not None:
-                filt.update(tuple(record["joystick"]), np.asarray(record["plans"], dtype=np.float32), dt)
-                post = filt.posterior
-                record["posterior"] = post.tolist()
-                posts.append(post)
-                truth.append(record["intended_plan"])
+            if follower is not None:
+                record["posterior"] = follower.follow(ep, record, dt).tolist()
             if on_tick is not None:
                 on_tick(record)
             if writer is not None:
@@ -249,10 +245,36 @@ def run_episode(
         if writer is not None:
             writer.close()
     result = {"status": status, "metrics": ep.metrics(), "events": events, "ticks": ticks}
-    if filt is not None and any(k >= 0 for k in truth):
-        from radhar import recognition
-
-        score = recognition.score(np.array(posts), np.array(truth))
-        score.pop("per_tick")
+    score = None if follower is None else follower.score()
+    if score is not None:
         result["recognition"] = score
     return result
+
+
+def recognise_drive(
+    scenario: ScenarioLike,
+    *,
+    driver: str | Mapping[str, Any] = "expert",
+    seed: int = 0,
+    user_model: Mapping[str, Any] | None = None,
+    prior: Mapping[str, Any] | None = None,
+    config: Mapping[str, Any] | None = None,
+    table: radhar.CollisionTable | None = None,
+) -> dict[str, Any]:
+    """Runs a simulated episode with a driver model and follows its joystick signal
+    tick by tick with a plan filter (:class:`radhar.recognition.PlanFollower`: the
+    models given, or the defaults; under ``plan_assist`` without models of its own,
+    the filter that acts); returns :func:`radhar.recognition.score` against the plan
+    the driver meant, plus ``status``."""
+    table = table or default_table()
+    ep = make_episode(scenario, driver=driver, seed=seed, config=config, table=table)
+    follower = recognition.PlanFollower(table.paths, user_model, prior)
+    dt = 1.0 / float(json.loads(ep.config())["tick_hz"])
+    status = "running"
+    while status == "running":
+        rec = ep.step(plans=True)
+        status = rec["status"]
+        follower.follow(ep, rec, dt)
+    res = recognition.score(np.array(follower.posteriors), np.array(follower.truth))
+    res["status"] = status
+    return res

@@ -691,6 +691,14 @@ impl Episode {
         &self.chair
     }
 
+    /// The posterior over the paths [1] of the plan filter that acts on the chair
+    /// (plan assistance's, updated in every tick's [`Episode::step`]); None when no
+    /// policy with `plan_assist` runs. What a display of the recognition shows, rather
+    /// than a second filter of its own.
+    pub fn acting_posterior(&self) -> Option<&[f64]> {
+        self.assistance.filter().map(|f| f.posterior())
+    }
+
     /// The people.
     pub fn people(&self) -> &[Person] {
         &self.people

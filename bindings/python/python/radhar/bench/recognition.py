@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 models.append(("learned", learned[d]))
             for name, doc in models:
                 runs = [
-                    recognition.recognise_drive(
+                    sim.recognise_drive(
                         scen,
                         driver=d,
                         seed=s,
@@ -187,14 +187,14 @@ def figure(path: Path, *, scenario: str = "doorway", tick: int = 400, ahead: int
 
     table = sim.default_table()
     ep = sim.make_episode(scenario, table=table)
-    f = recognition.make_filter(table.paths)
+    follower = recognition.PlanFollower(table.paths, keep=False)
     poses, rec, post, cells = [], None, None, None
     for k in range(tick + ahead):
         r = ep.step(plans=True)
-        f.update(tuple(r["joystick"]), np.asarray(r["plans"], dtype=np.float32), 0.01)
+        follower.follow(ep, r, 0.01)
         poses.append(r["pose"])
         if k == tick:
-            rec, post, cells = r, f.posterior, ep.local_cells()
+            rec, post, cells = r, follower.posterior, ep.local_cells()
         if r["status"] != "running":
             break
     if rec is None or post is None or cells is None:

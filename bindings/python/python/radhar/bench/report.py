@@ -350,7 +350,9 @@ def _trajectories_section(res: Any) -> str:
 
 def moment_figures(moment: Any) -> list[tuple[str, Any, Any]]:
     """For a :class:`radhar.bench.suite.Moment`: the episode stepped with a plan filter
-    (the default user model) following the joystick; at each chosen instant, the
+    following the joystick (:class:`radhar.recognition.PlanFollower`: plan assistance's
+    own filter where the policy runs one, else the default user model's); at each
+    chosen instant, the
     caption, the paper's Fig. 10 (force field) and Fig. 2 (plans and posterior)."""
     from radhar import plots, recognition
 
@@ -373,7 +375,8 @@ def moment_figures(moment: Any) -> list[tuple[str, Any, Any]]:
         except ValueError:
             guidance = None
     dt = 1.0 / float(full["tick_hz"])
-    filt = recognition.make_filter(table.paths)
+    # The filter that acts where plan assistance runs, the default one beside it otherwise.
+    follower = recognition.PlanFollower(table.paths, keep=False)
     snaps: list[tuple[float, dict[str, Any], np.ndarray, np.ndarray]] = []
     poses: list[list[float]] = []
     pending = list(times)
@@ -382,7 +385,7 @@ def moment_figures(moment: Any) -> list[tuple[str, Any, Any]]:
         r = ep.step(plans=True)
         status = r["status"]
         free = np.asarray(r["plans"], dtype=np.float32)
-        filt.update(tuple(r["joystick"]), free, dt)
+        post = follower.follow(ep, r, dt)
         poses.append(list(r["pose"]))
         while pending and (r["t"] >= pending[0] - 1e-9 or status != "running"):
             pending.pop(0)
@@ -391,7 +394,7 @@ def moment_figures(moment: Any) -> list[tuple[str, Any, Any]]:
                     float(r["t"]),
                     {"pose": r["pose"], "plans": free, "k": len(poses) - 1},
                     ep.local_cells().copy(),
-                    filt.posterior.copy(),
+                    np.array(post, copy=True),
                 )
             )
         if not pending and len(poses) - snaps[-1][1]["k"] > 200:

@@ -1,8 +1,9 @@
 """One page's session: a drive (episode, plan filter, recording) or a replay.
 
 A :class:`DriveSession` owns one :class:`radhar.Episode` stepped at its tick (100 Hz by
-default) with the person's latest joystick deflection, a :class:`radhar.PlanFilter`
-following that signal (the posterior over the path set and the recognised plan), the
+default) with the person's latest joystick deflection, a plan filter following that
+signal (:class:`radhar.recognition.PlanFollower`: the posterior over the path set and
+the recognised plan; under ``plan_assist`` the filter that acts on the chair), the
 visual-guidance display the benchmark's simulated drivers read, and optionally an
 episode log being written (MCAP, every tick with its plans, so that ``radhar learn``
 can fit the person's own user model to it).
@@ -72,11 +73,8 @@ def _fix(values: Any, digits: int = 4) -> list[float]:
     return out
 
 
-def free_times(plans: Any, horizons: np.ndarray) -> np.ndarray:
-    """Collision-free times [s] as float32 for the core, a non-finite one (no contact
-    within the horizon, as logs may hold it) read as the path's horizon."""
-    ft = np.asarray(plans, dtype=np.float32)
-    return np.where(np.isfinite(ft), ft, horizons.astype(np.float32))
+#: Non-finite free times read as the path's horizon (:func:`radhar.recognition.free_times`).
+free_times = recognition.free_times
 
 
 def free_fractions(free_time: Any, horizons: np.ndarray) -> str:
@@ -385,7 +383,8 @@ class DriveSession:
         self.config = cfg
         self.dt = 1.0 / float(cfg["tick_hz"])
         self.sectors = int(cfg.get("screen", {}).get("sectors", 72))
-        self.filter = recognition.make_filter(self.paths)
+        # Under plan_assist the page shows the filter that acts, else the default one.
+        self.follower = recognition.PlanFollower(self.paths, keep=False)
         self.joystick = (0.0, 0.0)
         self.joystick_wall: float | None = None
         self.record: dict[str, Any] | None = None
@@ -427,10 +426,7 @@ class DriveSession:
             self.joystick = (0.0, 0.0)
         rec = self.ep.step(joystick=self.joystick, plans=True)
         self.record = rec
-        plans = np.asarray(rec["plans"], dtype=np.float32)
-        self.filter.update(tuple(rec["joystick"]), free_times(plans, self.horizons), self.dt)
-        post = self.filter.posterior
-        self.posterior = post
+        self.posterior = self.follower.follow(self.ep, rec, self.dt)
         if "scans" in rec:
             self.scans.extend(rec["scans"])
             del self.scans[:-12]
