@@ -192,6 +192,12 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
     m.add_function(wrap_pyfunction!(default_table, m)?)?;
     m.add_function(wrap_pyfunction!(chair_responses, m)?)?;
+    m.add_function(wrap_pyfunction!(chair_preset, m)?)?;
+    m.add_function(wrap_pyfunction!(chair_table, m)?)?;
+    m.add(
+        "CHAIR_PRESETS",
+        PyTuple::new(m.py(), radhar::sim::CHAIR_PRESETS)?,
+    )?;
     // The tick record's fields (`radhar::sim::TICK_FIELDS`): (name, kind, length,
     // entry names, required, lowest, highest, description), lowest and highest
     // None where unbounded.
@@ -219,6 +225,60 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 #[pyfunction]
 fn default_table(py: Python<'_>) -> PyResult<PyCollisionTable> {
     let t = py.detach(Episode::default_table).map_err(sim_err)?;
+    Ok(PyCollisionTable::wrap(t))
+}
+
+fn preset(name: &str) -> PyResult<radhar::sim::ChairPreset> {
+    radhar::sim::ChairPreset::named(name).map_err(|e| {
+        let e = e.within("chair");
+        config_error(
+            e.to_string(),
+            Some(&e.path),
+            Some(&e.value),
+            Some(&e.allowed),
+        )
+    })
+}
+
+/// The built-in chair `name` (`radhar::sim::ChairPreset`) as JSON text: `name`,
+/// `source`, `config` (what it sets in an episode configuration: `chair`, `scanners`
+/// and the recognition's limits under `assist`) and `footprints` (upright, arm out:
+/// lists of polygons of [x, y] [m]). `ConfigError` at `chair.preset` for another name.
+#[pyfunction]
+fn chair_preset(name: &str) -> PyResult<String> {
+    let p = preset(name)?;
+    let mut config = radhar::sim::EpisodeConfig::default();
+    p.apply(&mut config);
+    let full = serde_json::to_value(&config).expect("serialisable");
+    let overlay = serde_json::json!({
+        "chair": full["chair"],
+        "scanners": full["scanners"],
+        "assist": {
+            "user_model": full["assist"]["user_model"],
+            "prior": full["assist"]["prior"],
+        },
+    });
+    let footprints: Vec<Vec<Vec<[f64; 2]>>> = p
+        .footprints
+        .iter()
+        .map(|f| f.polygons().iter().map(|g| g.vertices().to_vec()).collect())
+        .collect();
+    Ok(serde_json::json!({
+        "name": p.name,
+        "source": p.source,
+        "config": overlay,
+        "footprints": footprints,
+    })
+    .to_string())
+}
+
+/// The collision table of the built-in chair `name` (`Episode::table_for`): the
+/// paper's 1000 paths, the chair upright and with the left arm out, on the 2 cm grid.
+/// Builds a new one (about 0.3 s); share it.
+#[pyfunction]
+fn chair_table(py: Python<'_>, name: &str) -> PyResult<PyCollisionTable> {
+    let p = preset(name)?;
+    let t = py.detach(|| Episode::table_for(&p)).map_err(sim_err)?;
     Ok(PyCollisionTable::wrap(t))
 }
 
@@ -327,6 +387,11 @@ impl PyScenario {
         self.inner.time_limit
     }
 
+    /// The chair preset the scenario is meant for (`chair:` in the file), or None.
+    #[getter]
+    fn chair(&self) -> Option<String> {
+        self.inner.chair.clone()
+    }
 
     /// The map file the world stands on, if any (resolved).
     #[getter]

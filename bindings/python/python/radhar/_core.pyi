@@ -535,6 +535,9 @@ class Scenario:
     def time_limit(self) -> float:
         """[s]"""
     @property
+    def chair(self) -> str | None:
+        """The chair preset the scenario is meant for, or None."""
+    @property
     def map_path(self) -> str | None:
         """The map file the world stands on, if any."""
     def to_dict(self) -> dict[str, Any]:
@@ -623,6 +626,16 @@ def default_config() -> str:
 def default_table() -> CollisionTable:
     """The table episodes use by default (``Episode::default_table``): the paper's 1000
     paths, the default chair upright and with the left arm out, on the 2 cm grid."""
+
+#: Names of the built-in chairs (``radhar::sim::CHAIR_PRESETS``).
+CHAIR_PRESETS: tuple[str, ...]
+
+def chair_preset(name: str) -> str:
+    """The built-in chair `name` as JSON text: name, source, config (chair, scanners,
+    the recognition's limits), footprints; ConfigError at ``chair.preset`` otherwise."""
+
+def chair_table(name: str) -> CollisionTable:
+    """The collision table of the built-in chair `name` (about 0.3 s to build)."""
 
 #: The tick record's fields (``radhar::sim::TICK_FIELDS``): name, kind, length (of a
 #: vector), entry names, required, lowest, highest (None: unbounded), description.

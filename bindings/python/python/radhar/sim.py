@@ -40,10 +40,14 @@ import radhar
 from radhar import _core, recognition
 
 __all__ = [
+    "CHAIR_PRESETS",
     "DRIVER_GROUPS",
     "SCENARIO_DIR",
     "Driver",
     "ScenarioNotFoundError",
+    "chair_of",
+    "chair_preset",
+    "chair_table",
     "default_config",
     "default_table",
     "driver_params",
@@ -51,6 +55,7 @@ __all__ = [
     "make_episode",
     "merge_config",
     "recognise_drive",
+    "resolve_chair",
     "run_episode",
     "scenario_names",
 ]
@@ -124,8 +129,74 @@ def merge_config(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, 
     return out
 
 
+#: Names of the built-in chairs (``radhar::sim::CHAIR_PRESETS``): ``default`` and chairs
+#: from measured figures (``whill_model_cr``).
+CHAIR_PRESETS: tuple[str, ...] = tuple(_core.CHAIR_PRESETS)
+
+
+def chair_preset(name: str) -> dict[str, Any]:
+    """The built-in chair `name` (:data:`CHAIR_PRESETS`): ``name``, ``source`` (which
+    figures are measured, which our choice), ``config`` (what it sets in an episode
+    configuration: ``chair``, ``scanners`` and the recognition's limits under
+    ``assist``) and ``footprints`` (upright, arm out). :class:`radhar.ConfigError` at
+    ``chair.preset`` for another name."""
+    preset: dict[str, Any] = json.loads(_core.chair_preset(name))
+    return preset
+
+
+def chair_of(config: Mapping[str, Any] | None) -> str | None:
+    """The built-in chair an episode configuration names, or None: ``chair:
+    whill_model_cr``, or ``chair: {preset: whill_model_cr, ...}`` (the preset with the
+    rest of the mapping over it)."""
+    chair = (config or {}).get("chair")
+    if isinstance(chair, str):
+        return chair
+    if isinstance(chair, Mapping) and "preset" in chair:
+        name = chair["preset"]
+        if not isinstance(name, str):
+            allowed = f"is not a chair preset (one of {', '.join(CHAIR_PRESETS)})"
+            e = radhar.ConfigError(f"chair.preset: {name!r} {allowed}")
+            e.path, e.value, e.allowed = "chair.preset", repr(name), allowed
+            raise e
+        return name
+    return None
+
+
+def resolve_chair(config: Mapping[str, Any] | None, default: str | None = None) -> dict[str, Any]:
+    """`config` (overrides of :func:`default_config`) with the chair preset it names
+    (:func:`chair_of`; else `default`, e.g. the scenario's ``chair``) put in: the
+    preset's settings, then the configuration's own over them (the chair's fields
+    given beside ``preset`` over the preset's chair). Without a preset, `config` as
+    it is."""
+    config = dict(config or {})
+    name = chair_of(config) or default
+    if name is None:
+        return config
+    chair = config.pop("chair", None)
+    over = {k: v for k, v in chair.items() if k != "preset"} if isinstance(chair, Mapping) else {}
+    out = merge_config(chair_preset(name)["config"], config)
+    if over:
+        out["chair"] = merge_config(out["chair"], over)
+    return out
+
+
 _TABLE: radhar.CollisionTable | None = None
 _TABLE_LOCK = threading.Lock()
+_CHAIR_TABLES: dict[str, radhar.CollisionTable] = {}
+
+
+def chair_table(config: Mapping[str, Any] | str | None = None) -> radhar.CollisionTable:
+    """The collision table of the chair a configuration names (:func:`chair_of`; or a
+    preset's name): :func:`default_table` for the default chair, else that preset's
+    footprints on the same paths and grid; built once per process and shared."""
+    name = config if isinstance(config, str) else chair_of(config)
+    if name is None or name == "default":
+        return default_table()
+    with _TABLE_LOCK:
+        table = _CHAIR_TABLES.get(name)
+        if table is None:
+            table = _CHAIR_TABLES[name] = _core.chair_table(name)
+        return table
 
 
 def default_table() -> radhar.CollisionTable:
@@ -149,16 +220,21 @@ def make_episode(
     world: radhar.World | None = None,
 ) -> radhar.Episode:
     """A :class:`radhar.Episode`: `driver` is a group name or a parameter dict (merged
-    over the expert's), `config` overrides merged over :func:`default_config`."""
-    cfg = default_config()
-    if config:
-        cfg = merge_config(cfg, config)
+    over the expert's), `config` overrides merged over :func:`default_config`. The chair
+    preset the configuration names (``chair: whill_model_cr``), else the scenario's
+    (its ``chair``), brings its settings (:func:`resolve_chair`) and, without a
+    `table`, its table (:func:`chair_table`)."""
+    scen = load_scenario(scenario)
+    name = chair_of(config) or scen.chair
+    if table is None:
+        table = chair_table(name)
+    cfg = merge_config(default_config(), resolve_chair(config, scen.chair))
     if isinstance(driver, str):
         cfg["driver"] = driver_params(driver)
     else:
         cfg["driver"] = merge_config(driver_params("expert"), driver)
     cfg["seed"] = int(seed)
-    return radhar.Episode(load_scenario(scenario), table or default_table(), config=cfg, world=world)
+    return radhar.Episode(scen, table, config=cfg, world=world)
 
 
 def run_episode(
@@ -266,9 +342,8 @@ def recognise_drive(
     models given, or the defaults; under ``plan_assist`` without models of its own,
     the filter that acts); returns :func:`radhar.recognition.score` against the plan
     the driver meant, plus ``status``."""
-    table = table or default_table()
     ep = make_episode(scenario, driver=driver, seed=seed, config=config, table=table)
-    follower = recognition.PlanFollower(table.paths, user_model, prior)
+    follower = recognition.PlanFollower((table or default_table()).paths, user_model, prior)
     dt = 1.0 / float(json.loads(ep.config())["tick_hz"])
     status = "running"
     while status == "running":

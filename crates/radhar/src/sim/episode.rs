@@ -444,12 +444,16 @@ impl Episode {
     /// on the paper's 2 cm local grid: the table episodes use by default (built in
     /// about a quarter of a second; share it between episodes).
     pub fn default_table() -> Result<CollisionTable, SimError> {
+        Self::table_for(&super::ChairPreset::default_chair())
+    }
+
+    /// The table episodes of the chair `preset` use: the paper's 1000 paths, the
+    /// chair's footprints upright and with the left arm out, on the paper's 2 cm
+    /// local grid.
+    pub fn table_for(preset: &super::ChairPreset) -> Result<CollisionTable, SimError> {
         Ok(CollisionTable::build(
             &crate::paths::PathSet::paper_1000(),
-            &[
-                Footprint::wheelchair(),
-                Footprint::wheelchair_arm_out_left(),
-            ],
+            &preset.footprints,
             &crate::grid::GridSpec::paper(),
         )?)
     }

@@ -27,6 +27,7 @@ pub mod chair;
 pub mod driver;
 pub mod episode;
 pub mod people;
+pub mod presets;
 pub mod scenario;
 pub mod sensors;
 pub mod tick;
@@ -40,6 +41,7 @@ pub use episode::{
     POLICY_COMPONENTS, TRAJECTORY_PERIOD,
 };
 pub use people::Person;
+pub use presets::{ChairPreset, CHAIR_PRESETS};
 pub use scenario::{Scenario, ScenarioError, SCENARIO_VERSION};
 pub use sensors::{
     Cloud, LocalGridBuilder, Odometry, OdometryParams, Scan, Scanner, ScannerParams,

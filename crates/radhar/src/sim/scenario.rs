@@ -16,6 +16,7 @@
 //!   - {name: through, pose: [6, 0, 0], tolerance: [0.25, 0.5], direction: any}
 //! time_limit: 60                    # [s]
 //! success: all_goals                # or first_goal
+//! chair: whill_model_cr             # optional: the chair preset it is meant for
 //! people:
 //!   - {name: walker, waypoints: [[6, -2], [0, -2]], speed: 1.1, radius: 0.25,
 //!      start_time: 0, loop: true, trigger_distance: null}
@@ -258,6 +259,13 @@ pub struct Scenario {
     /// Pedestrians.
     #[serde(default)]
     pub people: Vec<PersonSpec>,
+    /// The built-in chair the scenario is meant for ([`super::CHAIR_PRESETS`]), if
+    /// any. The episode's configuration and table say which chair drives; the Python
+    /// layer (`radhar.sim.make_episode`, the suites) puts this one into them unless the
+    /// configuration names a chair itself. A Rust caller applies it with
+    /// [`super::ChairPreset::apply`] and [`super::Episode::table_for`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chair: Option<String>,
     /// Folder the file was read from (for the map path); not in the file.
     #[serde(skip)]
     pub folder: PathBuf,
@@ -400,6 +408,11 @@ impl Scenario {
         }
         if self.goals.is_empty() {
             return Err(bad("goals", "give at least one goal".into()));
+        }
+        if let Some(chair) = &self.chair {
+            if let Err(e) = super::ChairPreset::named(chair) {
+                return Err(bad("chair", format!("{} {}", e.value, e.allowed)));
+            }
         }
         if self.people.len() > MAX_PEOPLE {
             return Err(bad(

@@ -356,8 +356,8 @@ def moment_figures(moment: Any) -> list[tuple[str, Any, Any]]:
     caption, the paper's Fig. 10 (force field) and Fig. 2 (plans and posterior)."""
     from radhar import plots, recognition
 
-    table = sim.default_table()
     cfg = dict(moment.policy.config)
+    table = sim.chair_table(cfg)
     params = dict(moment.driver.params)
     scen = sim.load_scenario(moment.scenario.file)
     times = list(moment.times)

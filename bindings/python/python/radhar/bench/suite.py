@@ -924,12 +924,13 @@ def run_job(job: Job) -> dict[str, Any]:
     t [s], x [m], y [m], theta [rad] at 10 Hz.
     """
     t0 = time.perf_counter()
-    table = sim.default_table()
     config = json.loads(job.config)
     resolution = float(sim.merge_config(sim.default_config(), config).get("world_resolution", 0.02))
     scen, world = _scenario_and_world(job.scenario_file, resolution)
     params = json.loads(job.driver_params) if job.driver_params is not None else "expert"
-    ep = sim.make_episode(scen, driver=params, seed=job.seed, config=config, table=table, world=world)
+    # No table given: the chair's (the default, or the preset the configuration or
+    # the scenario names), built once per process.
+    ep = sim.make_episode(scen, driver=params, seed=job.seed, config=config, world=world)
     if job.driver_class is not None:
         obj = _load_class(job.driver_class)(**json.loads(job.driver_args))
         if hasattr(obj, "reset"):
