@@ -114,3 +114,11 @@ def test_a_scenario_names_the_chair_it_is_meant_for() -> None:
     with pytest.raises(radhar.ScenarioError, match="chair") as info:
         radhar.Scenario.parse(text.replace("whill_model_cr", "tank"))
     assert "default, whill_model_cr" in str(info.value)
+
+
+def test_a_table_of_another_chair_is_refused() -> None:
+    with pytest.raises(radhar.ConfigError, match="not built for chair 'whill_model_cr'"):
+        sim.make_episode("doorway", config={"chair": "whill_model_cr"}, table=sim.default_table())
+    # The chair's own table, given, is taken; without a chair named, any table is.
+    sim.make_episode("doorway", config={"chair": "whill_model_cr"}, table=sim.chair_table("whill_model_cr"))
+    sim.make_episode("doorway", table=sim.chair_table("whill_model_cr"))

@@ -180,6 +180,17 @@ def resolve_chair(config: Mapping[str, Any] | None, default: str | None = None) 
     return out
 
 
+def _check_table(table: radhar.CollisionTable, name: str) -> None:
+    """Refuses a collision table built for another chair than the preset `name`."""
+    want = chair_preset(name)["footprints"]
+    got = [[p.tolist() for p in f.polygons] for f in table.footprints]
+    if got != want:
+        raise radhar.ConfigError(
+            f"chair: the collision table given was not built for chair {name!r} (its footprints differ); "
+            f"give no table, or radhar.sim.chair_table({name!r})"
+        )
+
+
 _TABLE: radhar.CollisionTable | None = None
 _TABLE_LOCK = threading.Lock()
 _CHAIR_TABLES: dict[str, radhar.CollisionTable] = {}
@@ -223,11 +234,14 @@ def make_episode(
     over the expert's), `config` overrides merged over :func:`default_config`. The chair
     preset the configuration names (``chair: whill_model_cr``), else the scenario's
     (its ``chair``), brings its settings (:func:`resolve_chair`) and, without a
-    `table`, its table (:func:`chair_table`)."""
+    `table`, its table (:func:`chair_table`); a `table` built for another chair is
+    refused (:class:`radhar.ConfigError`)."""
     scen = load_scenario(scenario)
     name = chair_of(config) or scen.chair
     if table is None:
         table = chair_table(name)
+    elif name is not None:
+        _check_table(table, name)
     cfg = merge_config(default_config(), resolve_chair(config, scen.chair))
     if isinstance(driver, str):
         cfg["driver"] = driver_params(driver)

@@ -376,8 +376,10 @@ class DriveSession:
         self.close_recording("a new episode began")
         scen, world = self.catalogue.scenario(self.scenario_name)
         self.scen, self.world = scen, world
+        # A scenario meant for another chair drives with that chair's table.
+        table = self.table if scen.chair in (None, "default") else None
         self.ep = sim.make_episode(
-            scen, seed=self.seed, config={"policy": self.policy}, table=self.table, world=world
+            scen, seed=self.seed, config={"policy": self.policy}, table=table, world=world
         )
         cfg = json.loads(self.ep.config())
         self.config = cfg
