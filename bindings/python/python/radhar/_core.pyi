@@ -19,8 +19,11 @@ _F32: TypeAlias = npt.NDArray[np.float32]
 _U32: TypeAlias = npt.NDArray[np.uint32]
 
 __all__ = [
+    "CHAIR_PRESETS",
     "DRIVER_GROUPS",
     "LOG_LOSS_FLOOR",
+    "POLICY_COMPONENTS",
+    "TICK_FIELDS",
     "AssistError",
     "Assistance",
     "BuildError",
@@ -50,7 +53,9 @@ __all__ = [
     "World",
     "__version__",
     "cache_eviction_bytes",
+    "chair_preset",
     "chair_responses",
+    "chair_table",
     "default_config",
     "default_table",
     "default_transition_prior",
@@ -60,6 +65,8 @@ __all__ = [
     "kernel",
     "kernel_from_env",
     "kernels",
+    "parse_policy",
+    "plan_commands",
     "score_recognition",
     "set_kernel",
     "time_build",
