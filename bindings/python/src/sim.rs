@@ -12,7 +12,7 @@ use std::time::Instant;
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 use radhar::geometry::Pose2;
 use radhar::params::ParamError;
@@ -192,6 +192,30 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
     m.add_function(wrap_pyfunction!(default_table, m)?)?;
     m.add_function(wrap_pyfunction!(chair_responses, m)?)?;
+    m.add_function(wrap_pyfunction!(chair_preset, m)?)?;
+    m.add_function(wrap_pyfunction!(chair_table, m)?)?;
+    m.add(
+        "CHAIR_PRESETS",
+        PyTuple::new(m.py(), radhar::sim::CHAIR_PRESETS)?,
+    )?;
+    // The tick record's fields (`radhar::sim::TICK_FIELDS`): (name, kind, length,
+    // entry names, required, lowest, highest, description), lowest and highest
+    // None where unbounded.
+    let fields = radhar::sim::TICK_FIELDS
+        .iter()
+        .map(|f| {
+            let (n, hint) = match f.kind {
+                radhar::sim::TickKind::Vector(n, hint) => (n, hint),
+                _ => (0, ""),
+            };
+            let bound = |x: f64| x.is_finite().then_some(x);
+            let (lo, hi) = f
+                .range
+                .map_or((None, None), |(lo, hi)| (bound(lo), bound(hi)));
+            (f.name, f.kind.name(), n, hint, f.required, lo, hi, f.doc)
+        })
+        .collect::<Vec<_>>();
+    m.add("TICK_FIELDS", PyTuple::new(m.py(), fields)?)?;
     Ok(())
 }
 
@@ -201,6 +225,60 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 #[pyfunction]
 fn default_table(py: Python<'_>) -> PyResult<PyCollisionTable> {
     let t = py.detach(Episode::default_table).map_err(sim_err)?;
+    Ok(PyCollisionTable::wrap(t))
+}
+
+fn preset(name: &str) -> PyResult<radhar::sim::ChairPreset> {
+    radhar::sim::ChairPreset::named(name).map_err(|e| {
+        let e = e.within("chair");
+        config_error(
+            e.to_string(),
+            Some(&e.path),
+            Some(&e.value),
+            Some(&e.allowed),
+        )
+    })
+}
+
+/// The built-in chair `name` (`radhar::sim::ChairPreset`) as JSON text: `name`,
+/// `source`, `config` (what it sets in an episode configuration: `chair`, `scanners`
+/// and the recognition's limits under `assist`) and `footprints` (upright, arm out:
+/// lists of polygons of [x, y] [m]). `ConfigError` at `chair.preset` for another name.
+#[pyfunction]
+fn chair_preset(name: &str) -> PyResult<String> {
+    let p = preset(name)?;
+    let mut config = radhar::sim::EpisodeConfig::default();
+    p.apply(&mut config);
+    let full = serde_json::to_value(&config).expect("serialisable");
+    let overlay = serde_json::json!({
+        "chair": full["chair"],
+        "scanners": full["scanners"],
+        "assist": {
+            "user_model": full["assist"]["user_model"],
+            "prior": full["assist"]["prior"],
+        },
+    });
+    let footprints: Vec<Vec<Vec<[f64; 2]>>> = p
+        .footprints
+        .iter()
+        .map(|f| f.polygons().iter().map(|g| g.vertices().to_vec()).collect())
+        .collect();
+    Ok(serde_json::json!({
+        "name": p.name,
+        "source": p.source,
+        "config": overlay,
+        "footprints": footprints,
+    })
+    .to_string())
+}
+
+/// The collision table of the built-in chair `name` (`Episode::table_for`): the
+/// paper's 1000 paths, the chair upright and with the left arm out, on the 2 cm grid.
+/// Builds a new one (about 0.3 s); share it.
+#[pyfunction]
+fn chair_table(py: Python<'_>, name: &str) -> PyResult<PyCollisionTable> {
+    let p = preset(name)?;
+    let t = py.detach(|| Episode::table_for(&p)).map_err(sim_err)?;
     Ok(PyCollisionTable::wrap(t))
 }
 
@@ -307,6 +385,12 @@ impl PyScenario {
     #[getter]
     fn time_limit(&self) -> f64 {
         self.inner.time_limit
+    }
+
+    /// The chair preset the scenario is meant for (`chair:` in the file), or None.
+    #[getter]
+    fn chair(&self) -> Option<String> {
+        self.inner.chair.clone()
     }
 
     /// The map file the world stands on, if any (resolved).
@@ -458,6 +542,8 @@ fn tick_dict<'py>(
     plans: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let o = &st.out;
+    // Only fields of the one tick record (`radhar::sim::TICK_FIELDS`, checked at the
+    // end in debug builds), and the events (which the log keeps on a topic of its own).
     let d = PyDict::new(py);
     d.set_item("t", o.t)?;
     d.set_item("pose", pose3(o.pose).to_vec())?;
@@ -523,6 +609,10 @@ fn tick_dict<'py>(
         ed.set_item("detail", &e.detail)?;
         events.append(ed)?;
     }
+    debug_assert!(d.keys().iter().all(|k| {
+        let k: String = k.extract().unwrap_or_default();
+        k == "events" || radhar::sim::tick_field(&k).is_some()
+    }));
     d.set_item("events", events)?;
     Ok(d)
 }
@@ -776,6 +866,20 @@ impl PyEpisode {
     /// The configuration as JSON text.
     fn config(&self) -> PyResult<String> {
         self.with(|st| Ok(serde_json::to_string(st.ep.config()).expect("serialisable")))
+    }
+
+    /// The posterior over the paths of the plan filter that acts on the chair (plan
+    /// assistance's, updated every tick), or None when no `plan_assist` policy runs.
+    fn acting_posterior<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        self.with(|st| {
+            Ok(st
+                .ep
+                .acting_posterior()
+                .map(|p| PyArray1::from_slice(py, p)))
+        })
     }
 
     /// The occupied cells of the scan-built local grid of the last tick (uint32).

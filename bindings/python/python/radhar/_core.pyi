@@ -19,8 +19,11 @@ _F32: TypeAlias = npt.NDArray[np.float32]
 _U32: TypeAlias = npt.NDArray[np.uint32]
 
 __all__ = [
+    "CHAIR_PRESETS",
     "DRIVER_GROUPS",
     "LOG_LOSS_FLOOR",
+    "POLICY_COMPONENTS",
+    "TICK_FIELDS",
     "AssistError",
     "Assistance",
     "BuildError",
@@ -50,7 +53,9 @@ __all__ = [
     "World",
     "__version__",
     "cache_eviction_bytes",
+    "chair_preset",
     "chair_responses",
+    "chair_table",
     "default_config",
     "default_table",
     "default_transition_prior",
@@ -60,6 +65,8 @@ __all__ = [
     "kernel",
     "kernel_from_env",
     "kernels",
+    "parse_policy",
+    "plan_commands",
     "score_recognition",
     "set_kernel",
     "time_build",
@@ -535,6 +542,9 @@ class Scenario:
     def time_limit(self) -> float:
         """[s]"""
     @property
+    def chair(self) -> str | None:
+        """The chair preset the scenario is meant for, or None."""
+    @property
     def map_path(self) -> str | None:
         """The map file the world stands on, if any."""
     def to_dict(self) -> dict[str, Any]:
@@ -606,6 +616,8 @@ class Episode:
         """Wall-clock seconds per phase of the ticks stepped since profiling was switched on."""
     def config(self) -> str:
         """The configuration as JSON text."""
+    def acting_posterior(self) -> _F64 | None:
+        """The posterior of the plan filter that acts (plan assistance's), None without one."""
     def local_cells(self) -> _U32:
         """Occupied cells of the scan-built local grid of the last tick."""
     def trajectory(self) -> _F64:
@@ -621,6 +633,20 @@ def default_config() -> str:
 def default_table() -> CollisionTable:
     """The table episodes use by default (``Episode::default_table``): the paper's 1000
     paths, the default chair upright and with the left arm out, on the 2 cm grid."""
+
+#: Names of the built-in chairs (``radhar::sim::CHAIR_PRESETS``).
+CHAIR_PRESETS: tuple[str, ...]
+
+def chair_preset(name: str) -> str:
+    """The built-in chair `name` as JSON text: name, source, config (chair, scanners,
+    the recognition's limits), footprints; ConfigError at ``chair.preset`` otherwise."""
+
+def chair_table(name: str) -> CollisionTable:
+    """The collision table of the built-in chair `name` (about 0.3 s to build)."""
+
+#: The tick record's fields (``radhar::sim::TICK_FIELDS``): name, kind, length (of a
+#: vector), entry names, required, lowest, highest (None: unbounded), description.
+TICK_FIELDS: tuple[tuple[str, str, int, str, bool, float | None, float | None, str], ...]
 
 def chair_responses(
     chair: Mapping[str, Any] | str,
@@ -683,6 +709,16 @@ def score_recognition(
 ) -> tuple[int, float, float, float, float, npt.NDArray[np.float64], npt.NDArray[np.int64]]:
     """The core's recognition scorer (ties count against the true plan): (ticks,
     true_plan_mass, top1, top5, log_loss, per-tick mass, per-tick rank)."""
+
+def plan_commands(paths: PathSet, limits: tuple[float, float, float]) -> npt.NDArray[np.float64]:
+    """Each plan's command as deflections (N, 2) for a chair of `limits` (v_max,
+    v_reverse_max, omega_max), clamped to [-1, 1]: the parametric user model's mean."""
+
+#: The shared-control policy's components, in the order a policy's name lists them.
+POLICY_COMPONENTS: tuple[str, ...]
+
+def parse_policy(text: str) -> str:
+    """The canonical name of the policy `text` names (ValueError with the reason)."""
 
 class ControlError(ValueError):
     """Bad shared-control input or parameter: the message names it."""

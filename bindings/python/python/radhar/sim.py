@@ -12,7 +12,9 @@ driver model, or with a driver written in Python -- optionally logging them as M
   driver groups (:data:`DRIVER_GROUPS`) as plain dicts;
 * :func:`default_table` -- the paper's 1000 paths × (upright, arm out) on the 2 cm grid;
 * :func:`make_episode`, :func:`run_episode` -- episodes; a Python driver is any object
-  with ``act(record) -> (forward, turn)`` (see :class:`Driver`).
+  with ``act(record) -> (forward, turn)`` (see :class:`Driver`);
+* :func:`recognise_drive` -- an episode followed by a plan filter, scored against the
+  plan the driver meant.
 
 Example::
 
@@ -35,19 +37,25 @@ from typing import Any, Callable, Protocol, Union
 import numpy as np
 
 import radhar
-from radhar import _core
+from radhar import _core, recognition
 
 __all__ = [
+    "CHAIR_PRESETS",
     "DRIVER_GROUPS",
     "SCENARIO_DIR",
     "Driver",
     "ScenarioNotFoundError",
+    "chair_of",
+    "chair_preset",
+    "chair_table",
     "default_config",
     "default_table",
     "driver_params",
     "load_scenario",
     "make_episode",
     "merge_config",
+    "recognise_drive",
+    "resolve_chair",
     "run_episode",
     "scenario_names",
 ]
@@ -121,8 +129,85 @@ def merge_config(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, 
     return out
 
 
+#: Names of the built-in chairs (``radhar::sim::CHAIR_PRESETS``): ``default`` and chairs
+#: from measured figures (``whill_model_cr``).
+CHAIR_PRESETS: tuple[str, ...] = tuple(_core.CHAIR_PRESETS)
+
+
+def chair_preset(name: str) -> dict[str, Any]:
+    """The built-in chair `name` (:data:`CHAIR_PRESETS`): ``name``, ``source`` (which
+    figures are measured, which our choice), ``config`` (what it sets in an episode
+    configuration: ``chair``, ``scanners`` and the recognition's limits under
+    ``assist``) and ``footprints`` (upright, arm out). :class:`radhar.ConfigError` at
+    ``chair.preset`` for another name."""
+    preset: dict[str, Any] = json.loads(_core.chair_preset(name))
+    return preset
+
+
+def chair_of(config: Mapping[str, Any] | None) -> str | None:
+    """The built-in chair an episode configuration names, or None: ``chair:
+    whill_model_cr``, or ``chair: {preset: whill_model_cr, ...}`` (the preset with the
+    rest of the mapping over it)."""
+    chair = (config or {}).get("chair")
+    if isinstance(chair, str):
+        return chair
+    if isinstance(chair, Mapping) and "preset" in chair:
+        name = chair["preset"]
+        if not isinstance(name, str):
+            allowed = f"is not a chair preset (one of {', '.join(CHAIR_PRESETS)})"
+            e = radhar.ConfigError(f"chair.preset: {name!r} {allowed}")
+            e.path, e.value, e.allowed = "chair.preset", repr(name), allowed
+            raise e
+        return name
+    return None
+
+
+def resolve_chair(config: Mapping[str, Any] | None, default: str | None = None) -> dict[str, Any]:
+    """`config` (overrides of :func:`default_config`) with the chair preset it names
+    (:func:`chair_of`; else `default`, e.g. the scenario's ``chair``) put in: the
+    preset's settings, then the configuration's own over them (the chair's fields
+    given beside ``preset`` over the preset's chair). Without a preset, `config` as
+    it is."""
+    config = dict(config or {})
+    name = chair_of(config) or default
+    if name is None:
+        return config
+    chair = config.pop("chair", None)
+    over = {k: v for k, v in chair.items() if k != "preset"} if isinstance(chair, Mapping) else {}
+    out = merge_config(chair_preset(name)["config"], config)
+    if over:
+        out["chair"] = merge_config(out["chair"], over)
+    return out
+
+
+def _check_table(table: radhar.CollisionTable, name: str) -> None:
+    """Refuses a collision table built for another chair than the preset `name`."""
+    want = chair_preset(name)["footprints"]
+    got = [[p.tolist() for p in f.polygons] for f in table.footprints]
+    if got != want:
+        raise radhar.ConfigError(
+            f"chair: the collision table given was not built for chair {name!r} (its footprints differ); "
+            f"give no table, or radhar.sim.chair_table({name!r})"
+        )
+
+
 _TABLE: radhar.CollisionTable | None = None
 _TABLE_LOCK = threading.Lock()
+_CHAIR_TABLES: dict[str, radhar.CollisionTable] = {}
+
+
+def chair_table(config: Mapping[str, Any] | str | None = None) -> radhar.CollisionTable:
+    """The collision table of the chair a configuration names (:func:`chair_of`; or a
+    preset's name): :func:`default_table` for the default chair, else that preset's
+    footprints on the same paths and grid; built once per process and shared."""
+    name = config if isinstance(config, str) else chair_of(config)
+    if name is None or name == "default":
+        return default_table()
+    with _TABLE_LOCK:
+        table = _CHAIR_TABLES.get(name)
+        if table is None:
+            table = _CHAIR_TABLES[name] = _core.chair_table(name)
+        return table
 
 
 def default_table() -> radhar.CollisionTable:
@@ -146,16 +231,24 @@ def make_episode(
     world: radhar.World | None = None,
 ) -> radhar.Episode:
     """A :class:`radhar.Episode`: `driver` is a group name or a parameter dict (merged
-    over the expert's), `config` overrides merged over :func:`default_config`."""
-    cfg = default_config()
-    if config:
-        cfg = merge_config(cfg, config)
+    over the expert's), `config` overrides merged over :func:`default_config`. The chair
+    preset the configuration names (``chair: whill_model_cr``), else the scenario's
+    (its ``chair``), brings its settings (:func:`resolve_chair`) and, without a
+    `table`, its table (:func:`chair_table`); a `table` built for another chair is
+    refused (:class:`radhar.ConfigError`)."""
+    scen = load_scenario(scenario)
+    name = chair_of(config) or scen.chair
+    if table is None:
+        table = chair_table(name)
+    elif name is not None:
+        _check_table(table, name)
+    cfg = merge_config(default_config(), resolve_chair(config, scen.chair))
     if isinstance(driver, str):
         cfg["driver"] = driver_params(driver)
     else:
         cfg["driver"] = merge_config(driver_params("expert"), driver)
     cfg["seed"] = int(seed)
-    return radhar.Episode(load_scenario(scenario), table or default_table(), config=cfg, world=world)
+    return radhar.Episode(scen, table, config=cfg, world=world)
 
 
 def run_episode(
@@ -204,23 +297,20 @@ def run_episode(
     events: list[dict[str, Any]] = []
     ticks = 0
     record: dict[str, Any] | None = None
-    filt, posts, truth = None, [], []
+    follower = None
     if recognise is not False:
-        from radhar import learn, recognition
-
         doc = None if recognise is True else recognise
         if doc is not None and not isinstance(doc, Mapping):
+            from radhar import learn
+
             doc = learn.load_model(doc)
-        paths = (table or default_table()).paths
-        filt = recognition.make_filter(
-            paths, None if doc is None else doc["user_model"], None if doc is None else doc["prior"]
-        )
+        follower = recognition.PlanFollower.for_model((table or default_table()).paths, doc)
     dt = 1.0 / float(json.loads(ep.config())["tick_hz"])
     try:
         status = "running"
         while status == "running":
             log_plans = writer is not None and ticks % plans_every == 0
-            want_plans = python_driver is not None or filt is not None or log_plans
+            want_plans = python_driver is not None or follower is not None or log_plans
             if python_driver is not None:
                 joystick = (0.0, 0.0) if record is None else python_driver.act(record)
                 record = ep.step(joystick=tuple(joystick), plans=True)
@@ -229,12 +319,8 @@ def run_episode(
             ticks += 1
             status = record["status"]
             events.extend(record["events"])
-            if filt is not None:
-                filt.update(tuple(record["joystick"]), np.asarray(record["plans"], dtype=np.float32), dt)
-                post = filt.posterior
-                record["posterior"] = post.tolist()
-                posts.append(post)
-                truth.append(record["intended_plan"])
+            if follower is not None:
+                record["posterior"] = follower.follow(ep, record, dt).tolist()
             if on_tick is not None:
                 on_tick(record)
             if writer is not None:
@@ -249,10 +335,35 @@ def run_episode(
         if writer is not None:
             writer.close()
     result = {"status": status, "metrics": ep.metrics(), "events": events, "ticks": ticks}
-    if filt is not None and any(k >= 0 for k in truth):
-        from radhar import recognition
-
-        score = recognition.score(np.array(posts), np.array(truth))
-        score.pop("per_tick")
+    score = None if follower is None else follower.score()
+    if score is not None:
         result["recognition"] = score
     return result
+
+
+def recognise_drive(
+    scenario: ScenarioLike,
+    *,
+    driver: str | Mapping[str, Any] = "expert",
+    seed: int = 0,
+    user_model: Mapping[str, Any] | None = None,
+    prior: Mapping[str, Any] | None = None,
+    config: Mapping[str, Any] | None = None,
+    table: radhar.CollisionTable | None = None,
+) -> dict[str, Any]:
+    """Runs a simulated episode with a driver model and follows its joystick signal
+    tick by tick with a plan filter (:class:`radhar.recognition.PlanFollower`: the
+    models given, or the defaults; under ``plan_assist`` without models of its own,
+    the filter that acts); returns :func:`radhar.recognition.score` against the plan
+    the driver meant, plus ``status``."""
+    ep = make_episode(scenario, driver=driver, seed=seed, config=config, table=table)
+    follower = recognition.PlanFollower((table or default_table()).paths, user_model, prior)
+    dt = 1.0 / float(json.loads(ep.config())["tick_hz"])
+    status = "running"
+    while status == "running":
+        rec = ep.step(plans=True)
+        status = rec["status"]
+        follower.follow(ep, rec, dt)
+    res = recognition.score(np.array(follower.posteriors), np.array(follower.truth))
+    res["status"] = status
+    return res

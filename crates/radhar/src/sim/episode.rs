@@ -209,6 +209,9 @@ pub struct Event {
 }
 
 /// What a tick produced. Reused between ticks: allocates nothing once warm.
+///
+/// As a record (the Python binding's dict, an episode log's tick) its fields are
+/// [`crate::sim::TICK_FIELDS`], where `guidance_force` is named `force`.
 #[derive(Debug, Clone, Default)]
 pub struct StepOutput {
     /// Time at the end of the tick [s].
@@ -442,12 +445,16 @@ impl Episode {
     /// on the paper's 2 cm local grid: the table episodes use by default (built in
     /// about a quarter of a second; share it between episodes).
     pub fn default_table() -> Result<CollisionTable, SimError> {
+        Self::table_for(&super::ChairPreset::default_chair())
+    }
+
+    /// The table episodes of the chair `preset` use: the paper's 1000 paths, the
+    /// chair's footprints upright and with the left arm out, on the paper's 2 cm
+    /// local grid.
+    pub fn table_for(preset: &super::ChairPreset) -> Result<CollisionTable, SimError> {
         Ok(CollisionTable::build(
             &crate::paths::PathSet::paper_1000(),
-            &[
-                Footprint::wheelchair(),
-                Footprint::wheelchair_arm_out_left(),
-            ],
+            &preset.footprints,
             &crate::grid::GridSpec::paper(),
         )?)
     }
@@ -687,6 +694,14 @@ impl Episode {
     /// The chair's true state.
     pub fn chair(&self) -> &ChairState {
         &self.chair
+    }
+
+    /// The posterior over the paths [1] of the plan filter that acts on the chair
+    /// (plan assistance's, updated in every tick's [`Episode::step`]); None when no
+    /// policy with `plan_assist` runs. What a display of the recognition shows, rather
+    /// than a second filter of its own.
+    pub fn acting_posterior(&self) -> Option<&[f64]> {
+        self.assistance.filter().map(|f| f.posterior())
     }
 
     /// The people.

@@ -28,8 +28,10 @@ pub mod driver;
 pub mod episode;
 pub mod navigation;
 pub mod people;
+pub mod presets;
 pub mod scenario;
 pub mod sensors;
+pub mod tick;
 pub mod world;
 
 pub use chair::{ChairParams, ChairState};
@@ -41,10 +43,12 @@ pub use episode::{
 };
 pub use navigation::NavigationField;
 pub use people::Person;
+pub use presets::{ChairPreset, CHAIR_PRESETS};
 pub use scenario::{Scenario, ScenarioError, SCENARIO_VERSION};
 pub use sensors::{
     Cloud, LocalGridBuilder, Odometry, OdometryParams, Scan, Scanner, ScannerParams,
 };
+pub use tick::{tick_field, TickField, TickKind, TICK_FIELDS};
 pub use world::World;
 
 /// Errors of building a simulation; each says what to fix.
