@@ -212,6 +212,7 @@ impl PySafetyLimiter {
                 LimitReason::Slowed => "slowed",
                 LimitReason::Blocked => "blocked",
                 LimitReason::Deflected => "deflected",
+                LimitReason::Escaped => "escaped",
             },
         )?;
         Ok(d)

@@ -170,3 +170,39 @@ fn bad_input_is_refused_by_name_and_brakes() {
         Err(AssistError::Param(p)) if p.path == "stale_after" && p.value == "-1"
     ));
 }
+
+#[test]
+fn a_chair_set_down_15_mm_in_front_of_a_wall_is_not_held_there_for_good() {
+    // The footprint's front edge is at x = 0.30 m: a wall at 0.315 m lies within the
+    // table's margin, so every path of the set (backward and on the spot too) is
+    // blocked at once. The plain limiter holds the chair against any push; the
+    // release from contact lets it back away, slowly.
+    let pts = wall(0.315);
+    let plain = AssistConfig {
+        escape: radhar::assist::Escape {
+            speed: 0.0,
+            rate: 0.0,
+            ..Default::default()
+        },
+        ..AssistConfig::default()
+    };
+    let mut held = Assistance::new(table(), plain).unwrap();
+    let (_, out) = cycle(&mut held, 0.0, &pts, [0.0; 2], [-0.5, 0.0]);
+    assert!(
+        out.free_time.iter().all(|&t| t == 0.0),
+        "every path blocked"
+    );
+    assert_eq!(out.command, [0.0, 0.0]);
+    assert_eq!(out.limit, Some(LimitReason::Blocked));
+
+    let mut a = Assistance::new(table(), AssistConfig::default()).unwrap();
+    let esc = a.config().escape;
+    let (_, back) = cycle(&mut a, 0.0, &pts, [0.0; 2], [-0.5, 0.0]);
+    assert_eq!(back.limit, Some(LimitReason::Escaped), "{back:?}");
+    assert!(back.command[0] < 0.0 && back.command[0] >= -esc.speed - 1e-12);
+    // Forward into the wall: held (its slowest creep, an eighth of 0.15 m/s, needs
+    // 4 mm to stop: more than the 2 mm of `slack`).
+    let (_, fwd) = cycle(&mut a, 0.01, &pts, [0.0; 2], [0.5, 0.0]);
+    assert_eq!(fwd.command, [0.0, 0.0]);
+    assert_eq!(fwd.limit, Some(LimitReason::Blocked));
+}

@@ -91,6 +91,7 @@ fn the_limited_command_never_leads_into_an_obstacle_within_its_stopping_distance
                 }
                 LimitReason::Slowed => slowed += 1,
                 LimitReason::Deflected => deflected += 1,
+                LimitReason::Escaped => panic!("the limiter and the deflection never escape"),
                 LimitReason::Free => {}
             }
             if asked[0] != 0.0 {

@@ -5,6 +5,7 @@
 mod common;
 use common::{scenario, table};
 
+use radhar::assist::Escape;
 use radhar::collision::QueryScratch;
 use radhar::control::Deflection;
 use radhar::sim::{
@@ -326,12 +327,17 @@ fn a_broken_joystick_signal_under_a_policy_brakes_the_chair_and_says_why() {
 #[test]
 fn a_driver_held_by_the_limiter_tries_other_ways_then_backs_off() {
     // The expert drives its front corner to a few cm of the doorway's post, where the
-    // plain limiter (no deflection) lets no forward curve through: it gives up curve
-    // after curve, then backs off and comes again.
+    // plain limiter (no deflection, no release from contact) lets no forward curve
+    // through: it gives up curve after curve, then backs off and comes again.
     let plain = EpisodeConfig {
         deflection: Deflection {
             reach: 0.0,
             ..Deflection::default()
+        },
+        escape: Escape {
+            speed: 0.0,
+            rate: 0.0,
+            ..Escape::default()
         },
         ..config("safety_limiter", "expert")
     };

@@ -144,6 +144,17 @@ impl ScanMemory {
         }
     }
 
+    /// Each scanner's latest scan as the memory took it in (its points, in the
+    /// odometry frame; people's discs left out), beside [`ScanMemory::cloud`]: with it,
+    /// every point the grid holds. Empty while the memory is off.
+    pub fn latest(&self) -> impl Iterator<Item = Cloud<'_>> + '_ {
+        self.slots.iter().map(|s| Cloud {
+            pose: Pose2::new(0.0, 0.0, 0.0),
+            xs: &s.xs,
+            ys: &s.ys,
+        })
+    }
+
     /// Takes in the scans at time `t` [s], the odometry pose now `odom`, and the
     /// tracked people (robot frame now): a scanner's older scan passes into memory
     /// when a newer one arrives, newer beams clear what they reach, and old points

@@ -26,10 +26,12 @@
 //! [`Assistance::decide`] or [`Assistance::perceive`]).
 
 mod config;
+pub mod escape;
 pub mod memory;
 pub mod prediction;
 
 pub use config::{PlanAssist, Policy, Prediction, Screen, DEFAULT_AUTONOMY, POLICY_COMPONENTS};
+pub use escape::Escape;
 pub use memory::{Memory, ScanMemory};
 
 use std::sync::Arc;
@@ -80,6 +82,8 @@ pub struct AssistConfig {
     pub limiter: SafetyLimiter,
     /// The deflection the limiter steers with.
     pub deflection: Deflection,
+    /// The release from contact, where the limiter blocks every way.
+    pub escape: Escape,
     /// Plan assistance: the user model, the prior and the level of autonomy.
     pub assist: PlanAssist,
     /// The level of autonomy of this driver [1] (from `assist`).
@@ -102,6 +106,7 @@ impl Default for AssistConfig {
             stale_after: 0.5,
             limiter: SafetyLimiter::default(),
             deflection: Deflection::default(),
+            escape: Escape::default(),
             assist: PlanAssist::default(),
             autonomy: DEFAULT_AUTONOMY,
             haptic: HapticGuidance::default(),
@@ -248,6 +253,12 @@ pub struct Assistance {
     stopped: bool,
     footprint: usize,
     velocity: [f64; 2],
+    /// The odometry pose of the last perception [m, m, rad].
+    odom: Pose2,
+    /// The release from contact's points, grid and free times.
+    escaping: escape::EscapeScratch,
+    escape_occ: Occupancy,
+    escape_free: Vec<f32>,
     last_t: Option<f64>,
 }
 
@@ -263,6 +274,7 @@ impl AssistConfig {
             .validate()
             .map_err(|e| in_field(e, "deflection"))?;
         self.haptic.validate().map_err(|e| in_field(e, "haptic"))?;
+        self.escape.validate().map_err(|e| e.within("escape"))?;
         self.memory.validate().map_err(|e| e.within("memory"))?;
         for (what, v) in ["v_max", "v_reverse_max", "omega_max"]
             .iter()
@@ -326,6 +338,10 @@ impl Assistance {
             stopped: false,
             footprint: 0,
             velocity: [0.0; 2],
+            odom: Pose2::new(0.0, 0.0, 0.0),
+            escaping: escape::EscapeScratch::default(),
+            escape_occ: Occupancy::empty(&spec),
+            escape_free: vec![0.0; n],
             last_t: None,
             config,
             table,
@@ -447,6 +463,7 @@ impl Assistance {
         }
         self.footprint = p.footprint.min(self.radii.len() - 1);
         self.velocity = p.velocity;
+        self.odom = p.odom;
     }
 
     /// Stage 1b: every path's collision-free time on the grid, with the footprint of
@@ -588,7 +605,10 @@ impl Assistance {
                     &mut self.deflecting,
                 ) {
                     Ok(l) => {
-                        let l = self.along_current(l);
+                        let mut l = self.along_current(l);
+                        if l.reason == LimitReason::Blocked && self.config.escape.is_on() {
+                            l = self.escape(command).unwrap_or(l);
+                        }
                         out.limit = Some(l);
                         (
                             l.command,
@@ -631,6 +651,68 @@ impl Assistance {
             Ok(cur) if cur.reason != LimitReason::Free => cur,
             _ => l,
         }
+    }
+
+    /// The release from contact ([`escape`]) for the blocked command `asked`
+    /// (v [m/s], ω [rad/s]): the points the grid holds near the footprint (the
+    /// memory's, which hold each scanner's latest scan too), the table on the grid
+    /// without their cells, and the curves tried against the points. None when the
+    /// memory is off (it holds the latest scans too), no point is near, or no curve
+    /// passes.
+    fn escape(&mut self, asked: [f64; 2]) -> Option<Limited> {
+        let fp = &self.table.footprints()[self.footprint];
+        let clouds = self
+            .memory
+            .latest()
+            .chain(std::iter::once(self.memory.cloud()));
+        self.escaping
+            .gather(&self.config.escape, fp, self.odom, clouds);
+        if self.escaping.points.is_empty() {
+            return None;
+        }
+        // The grid without the contact points' cells (the people's timed cells stay):
+        // each point's cell, and its neighbour where it lies within 0.1 mm of a side
+        // (the grid builder rounds in f32).
+        let spec = *self.table.spec();
+        let near = &mut self.escaping.cells;
+        near.clear();
+        for q in &self.escaping.points {
+            for dx in [-1e-4, 0.0, 1e-4] {
+                for dy in [-1e-4, 0.0, 1e-4] {
+                    near.extend(spec.cell_of([q[0] + dx, q[1] + dy]));
+                }
+            }
+        }
+        near.sort_unstable();
+        near.dedup();
+        let cells = self.escape_occ.cells_mut();
+        cells.clear();
+        cells.extend(
+            self.occ
+                .cells()
+                .iter()
+                .copied()
+                .filter(|c| near.binary_search(c).is_err()),
+        );
+        self.escape_occ.set_timed(self.occ.timed()).ok()?;
+        self.table
+            .query(
+                &self.escape_occ,
+                self.footprint,
+                &mut self.scratch,
+                &mut self.escape_free,
+            )
+            .ok()?;
+        escape::Attempt {
+            esc: &self.config.escape,
+            limiter: &self.config.limiter,
+            paths: self.table.paths(),
+            free_time: &self.escape_free,
+            footprint: fp,
+            limits: self.config.limits,
+            resolution: spec.resolution,
+        }
+        .run(asked, &mut self.escaping)
     }
 
     /// One whole cycle: perception, the haptic force at the joystick's deflection,

@@ -29,6 +29,9 @@ pub enum LimitReason {
     /// Steered onto a nearby curve of the set that is free for longer than the one
     /// asked for ([`super::Deflection`]).
     Deflected,
+    /// Moved out of the table's margin round an obstacle, along a curve checked
+    /// against the obstacle's points ([`crate::assist::escape`]).
+    Escaped,
 }
 
 /// The command the limiter lets through.
@@ -109,6 +112,11 @@ impl SafetyLimiter {
         Self::largest(free, self.decel, self.reaction, self.margin)
     }
 
+    /// The largest turn rate [rad/s] on the spot that stops within `free` [rad].
+    pub fn largest_rate(&self, free: f64) -> f64 {
+        Self::largest(free, self.angular_decel, self.reaction, self.angular_margin)
+    }
+
     /// The largest speed whose stopping distance (or angle) fits in `free`: the root
     /// of s²/(2a) + s·t_r + margin = free, 0 when the margin does not fit.
     fn largest(free: f64, decel: f64, reaction: f64, margin: f64) -> f64 {
@@ -148,19 +156,27 @@ impl SafetyLimiter {
         let spot = v == 0.0;
         // The path of the set on the nearest curve: same kind of motion (on the spot,
         // forward, backward; for spot turns the same turn sign), nearest direction of
-        // (v, ω).
+        // (v, ω). A curve asked sharper than the set's sharpest one may be nearest to
+        // a turn on the spot the same way round: snapping it to the sharpest curve
+        // would keep its creeping speed and lose nearly all of its turn.
         let want = w.atan2(v);
         let mut best: Option<(f64, usize)> = None;
         for (k, p) in paths.paths().iter().enumerate() {
+            let turns_alike = p.v == 0.0 && p.omega != 0.0 && p.omega.signum() == w.signum();
             let same = if spot {
-                p.v == 0.0 && p.omega != 0.0 && p.omega.signum() == w.signum()
+                turns_alike
             } else {
-                p.v != 0.0 && p.v.signum() == v.signum()
+                (p.v != 0.0 && p.v.signum() == v.signum()) || (w != 0.0 && turns_alike)
             };
             if !same {
                 continue;
             }
-            let d = (p.omega.atan2(p.v) - want).abs();
+            // The angle between the directions, the short way round (backward curves
+            // lie on either side of ±π).
+            let d = {
+                let a = (p.omega.atan2(p.v) - want).rem_euclid(std::f64::consts::TAU);
+                a.min(std::f64::consts::TAU - a)
+            };
             // Ties: the faster path (its free length is known further).
             let key = d - 1e-9 * p.v.abs().max(p.omega.abs());
             if best.is_none_or(|(b, _)| key < b) {
@@ -178,7 +194,7 @@ impl SafetyLimiter {
         };
         let p = paths.paths()[k];
         let tf = free_time[k] as f64;
-        let (rate_asked, rate_path, free, top) = if spot {
+        let (rate_asked, rate_path, free, top) = if p.v == 0.0 {
             let free = p.omega.abs() * tf;
             let top = Self::largest(free, self.angular_decel, self.reaction, self.angular_margin);
             (w.abs(), p.omega.abs(), free, top)

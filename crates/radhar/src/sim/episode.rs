@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::assist::{
-    AssistConfig, Assistance, Memory, Perception, ScanBeams, ScanView, TrackedPerson,
+    AssistConfig, Assistance, Escape, Memory, Perception, ScanBeams, ScanView, TrackedPerson,
 };
 pub use crate::assist::{
     PlanAssist, Policy, Prediction, Screen, DEFAULT_AUTONOMY, POLICY_COMPONENTS,
@@ -60,6 +60,8 @@ pub struct EpisodeConfig {
     pub limiter: SafetyLimiter,
     /// The deflection the limiter steers with when the curve asked for is blocked.
     pub deflection: Deflection,
+    /// The release from contact where the limiter blocks every way.
+    pub escape: Escape,
     /// The local map's memory of obstacle points out of the scanners' sight.
     pub memory: Memory,
     /// Plan-based assistance (policy `plan_assist`).
@@ -95,6 +97,7 @@ impl Default for EpisodeConfig {
             policy: Policy::NONE,
             limiter: SafetyLimiter::default(),
             deflection: Deflection::default(),
+            escape: Escape::default(),
             memory: Memory::default(),
             assist: PlanAssist::default(),
             joystick: JoystickParams::default(),
@@ -501,6 +504,7 @@ impl Episode {
                 stale_after: config.stale_after,
                 limiter: config.limiter,
                 deflection: config.deflection,
+                escape: config.escape,
                 assist: config.assist.clone(),
                 autonomy: config.assist.autonomy_for(&config.driver.name),
                 haptic: config.haptic,
@@ -1313,6 +1317,7 @@ impl EpisodeConfig {
             .validate()
             .map_err(|e| control_param(e, "deflection"))?;
         self.memory.validate().map_err(|e| e.within("memory"))?;
+        self.escape.validate().map_err(|e| e.within("escape"))?;
         if let Some(v) = self.assist.autonomy {
             within("assist.autonomy", v, 0.0, 1.0, "")?;
         }

@@ -1,0 +1,493 @@
+//! Release from contact: a way out for a chair that stands within the table's margin
+//! of an obstacle.
+//!
+//! The table is conservative by up to a cell and a half (a cell counts as hit when its
+//! square meets the footprint grown by a sampling step), so a chair whose motors
+//! carried it past the limited curve, or that was set down beside a wall, can stand
+//! 1–3 cm from an obstacle with every path of the set blocked at once, backward and on
+//! the spot included: the limiter would hold it there for good. The table cannot tell
+//! a path that moves away from such an obstacle from one that moves into it; the
+//! points can.
+//!
+//! When the limiter blocks a command, the escape takes the obstacle points the grid
+//! holds near the footprint (the contact points) and tries the paths of the set,
+//! nearest to the driver's command first, in the driver's direction of travel:
+//!
+//! 1. on the grid without the contact points' cells, the table's free time gives the
+//!    speed that stops in time for everything else (the limiter's rule);
+//! 2. against the contact points themselves: the footprint's distance to each,
+//!    sampled every `step` of the motion of its fastest point over the stopping
+//!    distance at that speed, stays at least the chair's clearance now (the least of
+//!    those distances) less `slack`, never below `closest` (nor below the clearance
+//!    now, where that is less), and need not exceed `keep`. The path set has no
+//!    straight curve, so a chair beside a wall can only leave it along a curve that
+//!    swings one end a millimetre toward it; `slack` lets it, and `closest` bounds
+//!    where a run of such cycles ends. Between two samples the distance may be
+//!    `step` / 2 less.
+//!
+//! The first path that passes both is driven at that speed, at most `speed` (`rate` on
+//! the spot). Each cycle decides afresh, so the chair commits to no more than the
+//! stopping distance that was checked.
+
+use crate::geometry::{point_segment_distance, Footprint, Point, Pose2};
+use crate::paths::PathSet;
+
+use crate::control::{LimitReason, Limited, SafetyLimiter};
+
+/// Parameters of the release from contact.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Escape {
+    /// Fastest escape along a curve [m/s] (0 with `rate` 0: no escape, the limiter
+    /// holds the chair).
+    pub speed: f64,
+    /// Fastest escape on the spot [rad/s].
+    pub rate: f64,
+    /// Clearance kept where the chair has at least this now [m].
+    pub keep: f64,
+    /// How much the clearance may fall in one cycle's check [m].
+    pub slack: f64,
+    /// Least clearance that `slack` may take the chair to [m].
+    pub closest: f64,
+    /// Largest motion of any footprint point between two checked poses [m].
+    pub step: f64,
+    /// Obstacle points within this of the footprint are contact points [m].
+    pub band: f64,
+    /// Most paths tried in one cycle [1].
+    pub candidates: usize,
+}
+
+impl Default for Escape {
+    /// At most 0.15 m/s (0.3 rad/s on the spot), the limiter's 2 cm kept, 2 mm of
+    /// slack down to 1 cm (the scanners' noise), poses every 2 mm of motion, points within 25 cm, the 160
+    /// nearest curves (a third of a direction of travel's) a cycle.
+    fn default() -> Self {
+        Self {
+            speed: 0.15,
+            rate: 0.3,
+            keep: 0.02,
+            slack: 0.002,
+            closest: 0.01,
+            step: 0.002,
+            band: 0.25,
+            candidates: 160,
+        }
+    }
+}
+
+impl Escape {
+    /// Checks the parameters.
+    pub fn validate(&self) -> crate::params::Checked {
+        use crate::params::{check, within};
+        within("speed", self.speed, 0.0, 2.0, "m/s")?;
+        within("rate", self.rate, 0.0, 4.0, "rad/s")?;
+        within("keep", self.keep, 0.0, 0.2, "m")?;
+        within("slack", self.slack, 0.0, 0.02, "m")?;
+        within("closest", self.closest, 0.0, 0.2, "m")?;
+        within("step", self.step, 0.0005, 0.02, "m")?;
+        within("band", self.band, 0.01, 1.0, "m")?;
+        check(
+            (1..=4096).contains(&self.candidates),
+            "candidates",
+            self.candidates,
+            "must be in [1, 4096]",
+        )
+    }
+
+    /// Whether it may move the chair at all.
+    pub fn is_on(&self) -> bool {
+        self.speed > 0.0 || self.rate > 0.0
+    }
+}
+
+/// Signed distance from `q` [m] (robot frame) to the footprint's outline [m]:
+/// negative inside it.
+pub fn footprint_distance(fp: &Footprint, q: Point) -> f64 {
+    let d = fp
+        .polygons()
+        .iter()
+        .flat_map(|p| p.edges())
+        .map(|(a, b)| point_segment_distance(q, a, b))
+        .fold(f64::INFINITY, f64::min);
+    if fp.contains(q) {
+        -d
+    } else {
+        d
+    }
+}
+
+/// The escape's working memory, kept between cycles so that nothing is allocated
+/// once warm.
+#[derive(Debug, Clone, Default)]
+pub struct EscapeScratch {
+    /// Contact points in the robot frame now [m], and their distance to the
+    /// footprint now [m].
+    pub points: Vec<Point>,
+    /// Distance of each contact point now [m].
+    pub dist: Vec<f64>,
+    /// The least of them: the chair's clearance now [m].
+    pub clearance: f64,
+    /// Cells of the contact points (for the caller's grid without them).
+    pub cells: Vec<u32>,
+    /// Candidate paths, cheapest first: (cost, path index).
+    order: Vec<(f64, usize)>,
+}
+
+impl EscapeScratch {
+    /// Takes the contact points from `clouds` (points in the frame of `odom`'s
+    /// parent: odometry), as seen from the robot at `odom` [m, m, rad]. A point may
+    /// lie inside the footprint: the scanners' noise (1 cm) puts some of the many
+    /// remembered points of a wall 2 cm away there; the clearance is then negative,
+    /// and the escape may only move away from it.
+    pub fn gather<'a>(
+        &mut self,
+        esc: &Escape,
+        fp: &Footprint,
+        odom: Pose2,
+        clouds: impl IntoIterator<Item = crate::grid::Cloud<'a>>,
+    ) {
+        self.points.clear();
+        self.dist.clear();
+        self.cells.clear();
+        self.clearance = f64::INFINITY;
+        let reach = fp.radius() + esc.band;
+        for c in clouds {
+            for (&x, &y) in c.xs.iter().zip(c.ys) {
+                let q = odom.inverse_transform(c.pose.transform([x as f64, y as f64]));
+                if q[0].abs() > reach || q[1].abs() > reach {
+                    continue;
+                }
+                let d = footprint_distance(fp, q);
+                if d < esc.band {
+                    self.clearance = self.clearance.min(d);
+                    self.points.push(q);
+                    self.dist.push(d);
+                }
+            }
+        }
+    }
+}
+
+/// What the escape needs to try the paths.
+pub struct Attempt<'a> {
+    /// The parameters.
+    pub esc: &'a Escape,
+    /// The limiter, whose stopping rule the escape keeps.
+    pub limiter: &'a SafetyLimiter,
+    /// The path set.
+    pub paths: &'a PathSet,
+    /// Every path's free time on the grid without the contact points' cells [s].
+    pub free_time: &'a [f32],
+    /// The footprint of the posture now.
+    pub footprint: &'a Footprint,
+    /// The chair's limits (v_max, v_reverse_max, ω_max) [m/s, m/s, rad/s].
+    pub limits: [f64; 3],
+    /// The grid's cell size [m].
+    pub resolution: f64,
+}
+
+impl Attempt<'_> {
+    /// The escape for the command `asked` (v [m/s], ω [rad/s]) from the contact
+    /// points of `s`, or None when no path tried passes.
+    pub fn run(&self, asked: [f64; 2], s: &mut EscapeScratch) -> Option<Limited> {
+        let [v, w] = asked;
+        if (v == 0.0 && w == 0.0) || s.points.is_empty() {
+            return None;
+        }
+        let spot = v == 0.0;
+        if (spot && self.esc.rate <= 0.0) || (!spot && self.esc.speed <= 0.0) {
+            return None;
+        }
+        let [v_max, v_rev, w_max] = self.limits;
+        let v_lim = if v > 0.0 { v_max } else { v_rev };
+        // The candidates: the driver's kind of motion, nearest in direction first (the
+        // direction of (v, ω) in shares of the chair's limits: the curve; the speed is
+        // the escape's own).
+        let dir = |v: f64, w: f64| (w / w_max).atan2(v.abs() / v_lim);
+        let want = dir(v, w);
+        s.order.clear();
+        for (k, p) in self.paths.paths().iter().enumerate() {
+            if spot {
+                if p.v == 0.0 && p.omega != 0.0 && p.omega.signum() == w.signum() {
+                    s.order.push(((w - p.omega).abs(), k));
+                }
+                continue;
+            }
+            if p.v == 0.0 || p.v.signum() != v.signum() {
+                continue;
+            }
+            s.order.push(((dir(p.v, p.omega) - want).abs(), k));
+        }
+        s.order.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let r = self.footprint.radius();
+        for &(_, k) in s.order.iter().take(self.esc.candidates) {
+            let p = self.paths.paths()[k];
+            let tf = self.free_time[k] as f64;
+            // The speed along this curve (rate on the spot) that stops in time for
+            // everything but the contact points, and the length it then needs.
+            // The fastest rate along this curve (on the spot: turn rate) that stops in
+            // time for everything but the contact points; then, nearest the driver's
+            // curve first, the fastest of it, a half, a quarter and an eighth whose
+            // stopping distance (reaction and braking: the floor is the escape's
+            // margin) keeps the contact points off.
+            let (top, path_rate, point_speed) = if spot {
+                let top = self.limiter.largest_rate(p.omega.abs() * tf);
+                (
+                    w.abs().min(self.esc.rate).min(top),
+                    p.omega.abs(),
+                    r * p.omega.abs(),
+                )
+            } else {
+                let kp = p.omega / p.v.abs();
+                let mut top = self.limiter.largest_speed(p.v.abs() * tf);
+                if kp != 0.0 {
+                    top = top.min(w_max / kp.abs());
+                }
+                (
+                    v.abs().min(self.esc.speed).min(top),
+                    p.v.abs(),
+                    p.v.abs() + p.omega.abs() * r,
+                )
+            };
+            if top <= 0.0 {
+                continue;
+            }
+            // A point of a contact cell may lie a cell diagonal beyond the band: the
+            // motion checked must not reach that far.
+            let reach = self.esc.band - self.resolution * std::f64::consts::SQRT_2;
+            for rate in [top, top / 2.0, top / 4.0, top / 8.0] {
+                let stop = if spot {
+                    self.limiter.stopping_angle(rate) - self.limiter.angular_margin
+                } else {
+                    self.limiter.stopping_distance(rate) - self.limiter.margin
+                };
+                let t_check = stop / path_rate;
+                if point_speed * t_check > reach || !self.clear_along(&p, t_check, point_speed, s) {
+                    continue;
+                }
+                let scale = rate / path_rate;
+                return Some(Limited {
+                    command: [p.v * scale, p.omega * scale],
+                    path: Some(k),
+                    free: path_rate * tf,
+                    reason: LimitReason::Escaped,
+                });
+            }
+        }
+        None
+    }
+
+    /// The least clearance [m] the chair may come to from its clearance now `c` [m]
+    /// (see the module).
+    fn floor(&self, c: f64) -> f64 {
+        let e = self.esc;
+        e.keep.min((c - e.slack).max(e.closest.min(c)))
+    }
+
+    /// Whether, along path `p` for `t_end` [s] (its own speed; any point of the
+    /// footprint moves at most `point_speed` [m/s]), no contact point comes nearer
+    /// than the floor of the clearance now.
+    fn clear_along(
+        &self,
+        p: &crate::paths::CircularPath,
+        t_end: f64,
+        point_speed: f64,
+        s: &EscapeScratch,
+    ) -> bool {
+        let floor = self.floor(s.clearance);
+        let dt = self.esc.step / point_speed.max(1e-9);
+        let n = (t_end / dt).ceil().max(1.0) as usize;
+        for i in 1..=n {
+            let t = (i as f64 * dt).min(t_end);
+            let moved = point_speed * t;
+            let pose = p.pose_at(t);
+            for (&q, &d0) in s.points.iter().zip(&s.dist) {
+                // No footprint point has moved more than `moved`: the distance cannot
+                // have fallen by more.
+                if d0 - moved >= floor {
+                    continue;
+                }
+                // (1 nm: a wall passed exactly parallel keeps its distance, up to
+                // rounding.)
+                if footprint_distance(self.footprint, pose.inverse_transform(q)) < floor - 1e-9 {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::paths::PathSet;
+
+    fn attempt<'a>(
+        esc: &'a Escape,
+        limiter: &'a SafetyLimiter,
+        paths: &'a PathSet,
+        ft: &'a [f32],
+        fp: &'a Footprint,
+    ) -> Attempt<'a> {
+        Attempt {
+            esc,
+            limiter,
+            paths,
+            free_time: ft,
+            footprint: fp,
+            limits: [1.0, 0.6, 1.0],
+            resolution: 0.02,
+        }
+    }
+
+    /// A wall of points along y = `y` [m], x in [−1, 1], every 5 mm.
+    fn wall(y: f64) -> Vec<Point> {
+        (0..=400).map(|i| [-1.0 + i as f64 * 0.005, y]).collect()
+    }
+
+    fn scratch(fp: &Footprint, pts: &[Point]) -> EscapeScratch {
+        let (xs, ys): (Vec<f32>, Vec<f32>) = pts.iter().map(|p| (p[0] as f32, p[1] as f32)).unzip();
+        let mut s = EscapeScratch::default();
+        let cloud = crate::grid::Cloud {
+            pose: Pose2::new(0.0, 0.0, 0.0),
+            xs: &xs,
+            ys: &ys,
+        };
+        s.gather(&Escape::default(), fp, Pose2::new(0.0, 0.0, 0.0), [cloud]);
+        s
+    }
+
+    #[test]
+    fn a_chair_15_mm_from_a_wall_on_its_left_leaves_along_it_and_not_into_it() {
+        let fp = Footprint::wheelchair();
+        let paths = PathSet::paper_1000();
+        let (esc, lim) = (Escape::default(), SafetyLimiter::default());
+        let ft: Vec<f32> = paths.paths().iter().map(|p| p.horizon as f32).collect();
+        let mut s = scratch(&fp, &wall(0.345));
+        let a = attempt(&esc, &lim, &paths, &ft, &fp);
+        // Asked forward and a little left. The drive axle is near the front: a left
+        // curve takes the front-left corner toward the wall, a right one swings the
+        // rear out into it; only the gentlest curves come less than `slack` nearer.
+        let out = a.run([0.5, 0.1], &mut s).expect("a way out");
+        assert_eq!(out.reason, LimitReason::Escaped);
+        let [cv, cw] = out.command;
+        assert!(cv > 0.0 && cv <= esc.speed + 1e-12, "forward, slowly: {cv}");
+        assert!(cw.abs() / cv < 0.2, "a gentle curve along the wall: {cw}");
+        // Backward and straight keeps its distance (the wall is parallel).
+        let back = a
+            .run([-0.3, 0.0], &mut s)
+            .expect("straight back along the wall");
+        assert!(back.command[0] < 0.0);
+        // On the spot to the right, the rear-left corner swings 0.7 m × the angle
+        // into the wall: only a creep whose stopping angle moves it less than `slack`.
+        if let Some(l) = a.run([0.0, -0.5], &mut s) {
+            assert!(l.command[1].abs() < 0.05, "{l:?}");
+        }
+        // At `closest` (1 cm) nothing may come nearer: only what keeps the distance.
+        let mut at = scratch(&fp, &wall(0.34));
+        if let Some(l) = a.run([0.5, 0.1], &mut at) {
+            assert!(l.command[1].abs() / l.command[0] < 0.05, "{l:?}");
+        }
+        // A wall 5 cm off: a left curve may take the corner to `keep` (2 cm), no nearer.
+        let mut far = scratch(&fp, &wall(0.38));
+        let left = a
+            .run([0.15, 0.3], &mut far)
+            .expect("a left curve toward the wall");
+        assert!(left.command[1] > 0.0);
+    }
+
+    #[test]
+    fn a_point_inside_lets_the_chair_only_move_away_and_no_point_no_escape() {
+        let fp = Footprint::wheelchair();
+        let paths = PathSet::paper_1000();
+        let (esc, lim) = (Escape::default(), SafetyLimiter::default());
+        let ft: Vec<f32> = paths.paths().iter().map(|p| p.horizon as f32).collect();
+        // A noisy return 5 mm inside the front edge: forward only brings it deeper,
+        // backward takes the chair off it.
+        let mut s = scratch(&fp, &[[0.295, 0.0]]);
+        assert!((s.clearance + 0.005).abs() < 1e-6, "{}", s.clearance);
+        let a = attempt(&esc, &lim, &paths, &ft, &fp);
+        assert!(a.run([0.3, 0.0], &mut s).is_none());
+        assert!(a
+            .run([-0.3, 0.0], &mut s)
+            .is_some_and(|l| l.command[0] < 0.0));
+        let mut empty = EscapeScratch::default();
+        assert!(a.run([0.5, 0.0], &mut empty).is_none());
+        let off = Escape {
+            speed: 0.0,
+            rate: 0.0,
+            ..Escape::default()
+        };
+        assert!(!off.is_on());
+        assert!(Escape {
+            step: 0.0,
+            ..Escape::default()
+        }
+        .validate()
+        .is_err());
+    }
+
+    #[test]
+    fn every_escape_keeps_its_clearance_over_its_stopping_distance() {
+        // A post 8 mm off the front-left corner: whatever the driver asks, the
+        // chosen curve, sampled finely, brings the post at most `slack` nearer.
+        let fp = Footprint::wheelchair();
+        let paths = PathSet::paper_1000();
+        let (esc, lim) = (Escape::default(), SafetyLimiter::default());
+        let ft: Vec<f32> = paths.paths().iter().map(|p| p.horizon as f32).collect();
+        let post: Vec<Point> = (0..20)
+            .map(|i| {
+                [
+                    0.188 + 0.002 * (i % 5) as f64,
+                    0.338 + 0.002 * (i / 5) as f64,
+                ]
+            })
+            .collect();
+        let mut s = scratch(&fp, &post);
+        let d_now = s.dist.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(d_now > 0.0 && d_now < 0.02, "{d_now}");
+        let a = attempt(&esc, &lim, &paths, &ft, &fp);
+        let mut tried = 0;
+        for asked in [
+            [0.5, 0.5],
+            [0.5, -0.5],
+            [-0.4, 0.3],
+            [-0.4, -0.3],
+            [0.0, 0.8],
+            [0.0, -0.8],
+        ] {
+            let Some(out) = a.run(asked, &mut s) else {
+                continue;
+            };
+            tried += 1;
+            let [cv, cw] = out.command;
+            if asked[0] == 0.0 {
+                assert_eq!(cv, 0.0, "on the spot stays on the spot");
+            } else {
+                assert_eq!(
+                    cv.signum(),
+                    asked[0].signum(),
+                    "the direction of travel kept"
+                );
+            }
+            let len = if cv == 0.0 {
+                lim.stopping_angle(cw) / cw.abs()
+            } else {
+                lim.stopping_distance(cv) / cv.abs()
+            };
+            for i in 0..=400 {
+                let pose = Pose2::after_arc(cv, cw, len * i as f64 / 400.0);
+                for q in &post {
+                    let d = footprint_distance(&fp, pose.inverse_transform(*q));
+                    let least = esc
+                        .keep
+                        .min((d_now - esc.slack).max(esc.closest.min(d_now)))
+                        - esc.step / 2.0;
+                    assert!(d >= least, "{asked:?} -> {:?}: {d} < {least}", out.command);
+                }
+            }
+        }
+        assert!(tried >= 2, "some ways out exist");
+    }
+}
