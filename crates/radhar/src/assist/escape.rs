@@ -18,8 +18,9 @@
 //! 2. against the contact points themselves: the footprint's distance to each,
 //!    sampled every `step` of the motion of its fastest point over the stopping
 //!    distance at that speed, stays at least the chair's clearance now (the least of
-//!    those distances) less `slack`, never below `closest` (nor below the clearance
-//!    now, where that is less), and need not exceed `keep`. The path set has no
+//!    those distances) less `slack`, and need not exceed `keep`; no point comes below
+//!    `closest`, and one that is nearer than that now (the scanners' noise puts
+//!    some inside the footprint) comes no nearer. The path set has no
 //!    straight curve, so a chair beside a wall can only leave it along a curve that
 //!    swings one end a millimetre toward it; `slack` lets it, and `closest` bounds
 //!    where a run of such cycles ends. Between two samples the distance may be
@@ -83,7 +84,7 @@ impl Escape {
         within("rate", self.rate, 0.0, 4.0, "rad/s")?;
         within("keep", self.keep, 0.0, 0.2, "m")?;
         within("slack", self.slack, 0.0, 0.02, "m")?;
-        within("closest", self.closest, 0.0, 0.2, "m")?;
+        within("closest", self.closest, 0.0, self.keep, "m (at most keep)")?;
         within("step", self.step, 0.0005, 0.02, "m")?;
         within("band", self.band, 0.01, 1.0, "m")?;
         check(
@@ -294,7 +295,9 @@ impl Attempt<'_> {
         point_speed: f64,
         s: &EscapeScratch,
     ) -> bool {
-        let floor = self.floor(s.clearance);
+        // The chair's floor, and each point's: none may come below `closest` (or below
+        // its distance now where that is less), whatever the nearest point allows.
+        let floor = self.floor(s.clearance).max(self.esc.closest);
         let dt = self.esc.step / point_speed.max(1e-9);
         let n = (t_end / dt).ceil().max(1.0) as usize;
         for i in 1..=n {
@@ -302,6 +305,7 @@ impl Attempt<'_> {
             let moved = point_speed * t;
             let pose = p.pose_at(t);
             for (&q, &d0) in s.points.iter().zip(&s.dist) {
+                let floor = floor.min(d0);
                 // No footprint point has moved more than `moved`: the distance cannot
                 // have fallen by more.
                 if d0 - moved >= floor {
@@ -426,6 +430,23 @@ mod tests {
         }
         .validate()
         .is_err());
+    }
+
+    #[test]
+    fn a_noisy_point_inside_does_not_let_the_chair_drive_into_a_post() {
+        // A noisy return 5 mm inside the rear edge sets the chair's clearance at
+        // −5 mm; a post 12 mm ahead of the front edge must still keep 1 cm, so that
+        // no forward curve passes (even the slowest creep needs 4 mm to stop).
+        let fp = Footprint::wheelchair();
+        let paths = PathSet::paper_1000();
+        let (esc, lim) = (Escape::default(), SafetyLimiter::default());
+        let ft: Vec<f32> = paths.paths().iter().map(|p| p.horizon as f32).collect();
+        let post = [0.312, 0.0];
+        let mut s = scratch(&fp, &[[-0.745, 0.0], post]);
+        assert!((s.clearance + 0.005).abs() < 1e-6, "{}", s.clearance);
+        let a = attempt(&esc, &lim, &paths, &ft, &fp);
+        let out = a.run([0.3, 0.0], &mut s);
+        assert!(out.is_none(), "{out:?}");
     }
 
     #[test]

@@ -9,7 +9,9 @@
 //! passes through it (the place is seen again: the current scan has it, or it is
 //! free), when the chair has driven `distance` since it was seen (odometry drifts
 //! with the driving, not with the time), when it is older than `seconds` (things do
-//! move: a door, a chair), or when the memory is full (oldest first). A chair held
+//! move: a door, a chair), or when the memory is full (oldest first); but a point
+//! within `guard` of the chair outlives `seconds` and `distance` (a chair that
+//! shuffles at a door for minutes keeps the post on its blind side). A chair held
 //! still keeps its blind sides covered however long it waits. Points within a tracked person's disc are never remembered: walking people
 //! are the prediction's timed cells, and would otherwise leave trails. The collision
 //! engine's guarantee holds for what the grid holds: the current scans and these
@@ -37,11 +39,18 @@ pub struct Memory {
     pub tolerance: f64,
     /// Room round a tracked person within which nothing is remembered [m].
     pub people_margin: f64,
+    /// Points within this of the chair (its odometry origin) are not forgotten by
+    /// `seconds` or `distance`, only by a beam or a full memory [m]: they are where
+    /// the footprint can reach within a moment, often on its blind sides, and a
+    /// chair that shuffles at a door for minutes must not forget the post beside it
+    /// (0: no such guard).
+    pub guard: f64,
 }
 
 impl Default for Memory {
     /// 30 s, 3 m of driving (a few per cent of odometry drift: centimetres), at most
-    /// 20,000 points, 5 cm, 0.2 m round people.
+    /// 20,000 points, 5 cm, 0.2 m round people, and a guard of 1.1 m (the default
+    /// footprint's reach of 0.81 m and 0.3 m).
     fn default() -> Self {
         Self {
             seconds: 30.0,
@@ -49,6 +58,7 @@ impl Default for Memory {
             max_points: 20_000,
             tolerance: 0.05,
             people_margin: 0.2,
+            guard: 1.1,
         }
     }
 }
@@ -67,7 +77,8 @@ impl Memory {
             "must be at most 4194304",
         )?;
         within("tolerance", self.tolerance, 0.0, 1.0, "m")?;
-        within("people_margin", self.people_margin, 0.0, 2.0, "m")
+        within("people_margin", self.people_margin, 0.0, 2.0, "m")?;
+        within("guard", self.guard, 0.0, 10.0, "m")
     }
 }
 
@@ -231,7 +242,7 @@ impl ScanMemory {
             }
         }
         self.discs = discs;
-        self.expire(t);
+        self.expire(t, odom);
     }
 
     /// Forgets the remembered points that the beams of a scan taken from `sensor`
@@ -273,17 +284,32 @@ impl ScanMemory {
         self.ds.truncate(keep);
     }
 
-    /// Drops the points older than `seconds` or seen `distance` of driving ago, then
-    /// the oldest beyond `max_points`.
-    fn expire(&mut self, t: f64) {
+    /// Drops the points older than `seconds` or seen `distance` of driving ago (but
+    /// those within `guard` of the chair at odometry pose `odom`), then the oldest
+    /// beyond `max_points`.
+    fn expire(&mut self, t: f64, odom: Pose2) {
         // Points come in time order, and so in path-length order: the expired ones
         // are a prefix.
-        let p = &self.params;
+        let p = self.params;
         let by_time = self.ts.partition_point(|&ts| t - ts > p.seconds);
         let by_way = self
             .ds
             .partition_point(|&ds| self.travelled - ds > p.distance);
         let old = by_time.max(by_way);
+        // Those within the guard are kept, stamped now (so the order holds): only the
+        // expiring prefix is looked at, a few points a cycle.
+        let g2 = p.guard * p.guard;
+        if g2 > 0.0 {
+            for i in 0..old {
+                let (dx, dy) = (self.xs[i] as f64 - odom.x, self.ys[i] as f64 - odom.y);
+                if dx * dx + dy * dy < g2 {
+                    self.xs.push(self.xs[i]);
+                    self.ys.push(self.ys[i]);
+                    self.ts.push(t);
+                    self.ds.push(self.travelled);
+                }
+            }
+        }
         let over = self.xs.len().saturating_sub(old + self.params.max_points);
         let drop = old + over;
         if drop > 0 {
@@ -415,6 +441,46 @@ mod tests {
         assert_eq!(m.cloud().xs[0], 2.0);
         m.update(1.5, origin, &[view(1.5, origin, &[], &[], None)], &[]);
         assert!(m.is_empty(), "older than a second");
+    }
+
+    #[test]
+    fn a_chair_that_shuffles_beside_a_post_keeps_it_past_seconds_and_distance() {
+        let mut m = ScanMemory::new(Memory {
+            seconds: 5.0,
+            distance: 1.0,
+            ..Memory::default()
+        });
+        let origin = Pose2::new(0.0, 0.0, 0.0);
+        // A post 0.8 m behind the chair and a wall point 3 m ahead, both seen once.
+        m.update(
+            0.0,
+            origin,
+            &[view(0.0, origin, &[-0.8, 3.0], &[0.0, 0.0], None)],
+            &[],
+        );
+        // A minute of shuffling 0.2 m back and forth, unseen: 60 s and 24 m of driving.
+        for k in 1..=600 {
+            let t = 0.1 * k as f64;
+            let at = Pose2::new(if k % 2 == 0 { 0.0 } else { 0.2 }, 0.0, 0.0);
+            m.update(t, at, &[view(t, at, &[], &[], None)], &[]);
+        }
+        assert_eq!(m.len(), 1, "the post within the guard, not the far wall");
+        assert_eq!(m.cloud().xs[0], -0.8);
+        let unguarded = Memory {
+            seconds: 5.0,
+            distance: 1.0,
+            guard: 0.0,
+            ..Memory::default()
+        };
+        let mut m = ScanMemory::new(unguarded);
+        m.update(
+            0.0,
+            origin,
+            &[view(0.0, origin, &[-0.8], &[0.0], None)],
+            &[],
+        );
+        m.update(6.0, origin, &[view(6.0, origin, &[], &[], None)], &[]);
+        assert!(m.is_empty());
     }
 
     #[test]

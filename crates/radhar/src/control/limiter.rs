@@ -264,6 +264,29 @@ mod tests {
     }
 
     #[test]
+    fn a_trembling_spot_turn_keeps_its_turn_and_straight_back_takes_no_side() {
+        let paths = PathSet::paper_1000();
+        let l = SafetyLimiter::default();
+        let ft = free(&paths, 4.0);
+        // A spot turn with a tremble forward: nearest to the spot turn, not to the
+        // sharpest forward curve at its creeping speed (which kept 1/25 of the turn).
+        let out = l.limit([0.003, -0.94], &paths, &ft).unwrap();
+        assert_eq!(out.command[0], 0.0, "{out:?}");
+        assert!(out.command[1] < -0.9, "the turn kept: {out:?}");
+        // Straight back (and backward curves either side) snap to the nearest curve:
+        // the mirror images of a command go to the mirror images of a curve.
+        for w in [0.0, 0.05, 0.2] {
+            let a = l.limit([-0.4, w], &paths, &ft).unwrap().command;
+            let b = l.limit([-0.4, -w], &paths, &ft).unwrap().command;
+            assert!(
+                (a[0] - b[0]).abs() < 1e-12 && (a[1] + b[1]).abs() < 0.06,
+                "{w}: {a:?} {b:?}"
+            );
+            assert!((a[1] - w).abs() < 0.06, "{w}: {a:?}");
+        }
+    }
+
+    #[test]
     fn spot_turns_are_limited_in_angle_and_bad_input_is_refused() {
         let paths = PathSet::paper_1000();
         let l = SafetyLimiter::default();
