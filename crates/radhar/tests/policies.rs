@@ -373,13 +373,22 @@ fn the_deflection_takes_the_expert_through_the_door_the_plain_limiter_holds_it_a
     // The same drives with the limiter's default deflection: it steers the command
     // onto a free curve past the post instead of stopping it, so the expert gets
     // through without colliding, held for a fraction of the time that the plain
-    // limiter holds it.
+    // limiter (no deflection, no release from contact) holds it.
     let drive = |seed: u64, reach: f64| {
         let c = EpisodeConfig {
             seed,
             deflection: Deflection {
                 reach,
                 ..Deflection::default()
+            },
+            escape: if reach > 0.0 {
+                Escape::default()
+            } else {
+                Escape {
+                    speed: 0.0,
+                    rate: 0.0,
+                    ..Escape::default()
+                }
             },
             ..config("safety_limiter", "expert")
         };

@@ -1,8 +1,8 @@
 //! Release from contact: a way out for a chair that stands within the table's margin
 //! of an obstacle.
 //!
-//! The table is conservative by up to a cell and a half (a cell counts as hit when its
-//! square meets the footprint grown by a sampling step), so a chair whose motors
+//! The table is conservative by up to a cell's diagonal and half a cell (a cell counts
+//! as hit when its square meets the footprint grown by a sampling step), so a chair whose motors
 //! carried it past the limited curve, or that was set down beside a wall, can stand
 //! 1–3 cm from an obstacle with every path of the set blocked at once, backward and on
 //! the spot included: the limiter would hold it there for good. The table cannot tell
@@ -121,11 +121,12 @@ pub fn footprint_distance(fp: &Footprint, q: Point) -> f64 {
 /// once warm.
 #[derive(Debug, Clone, Default)]
 pub struct EscapeScratch {
-    /// Contact points in the robot frame now [m], and their distance to the
-    /// footprint now [m].
+    /// Contact points in the robot frame now [m], nearest first.
     pub points: Vec<Point>,
-    /// Distance of each contact point now [m].
+    /// Distance of each contact point to the footprint now [m], ascending.
     pub dist: Vec<f64>,
+    /// Scratch of the sort: (distance, point).
+    pairs: Vec<(f64, Point)>,
     /// The least of them: the chair's clearance now [m].
     pub clearance: f64,
     /// Cells of the contact points (for the caller's grid without them).
@@ -149,6 +150,7 @@ impl EscapeScratch {
     ) {
         self.points.clear();
         self.dist.clear();
+        self.pairs.clear();
         self.cells.clear();
         self.clearance = f64::INFINITY;
         let reach = fp.radius() + esc.band;
@@ -160,12 +162,16 @@ impl EscapeScratch {
                 }
                 let d = footprint_distance(fp, q);
                 if d < esc.band {
-                    self.clearance = self.clearance.min(d);
-                    self.points.push(q);
-                    self.dist.push(d);
+                    self.pairs.push((d, q));
                 }
             }
         }
+        // Nearest first: a curve that fails, fails on these, and the check of a pose
+        // stops at the first point that cannot have come near enough.
+        self.pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        self.dist.extend(self.pairs.iter().map(|p| p.0));
+        self.points.extend(self.pairs.iter().map(|p| p.1));
+        self.clearance = self.dist.first().copied().unwrap_or(f64::INFINITY);
     }
 }
 
@@ -305,12 +311,12 @@ impl Attempt<'_> {
             let moved = point_speed * t;
             let pose = p.pose_at(t);
             for (&q, &d0) in s.points.iter().zip(&s.dist) {
-                let floor = floor.min(d0);
                 // No footprint point has moved more than `moved`: the distance cannot
-                // have fallen by more.
+                // have fallen by more, here or at any further point (they are sorted).
                 if d0 - moved >= floor {
-                    continue;
+                    break;
                 }
+                let floor = floor.min(d0);
                 // (1 nm: a wall passed exactly parallel keeps its distance, up to
                 // rounding.)
                 if footprint_distance(self.footprint, pose.inverse_transform(q)) < floor - 1e-9 {
