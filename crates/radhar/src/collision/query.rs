@@ -262,45 +262,62 @@ fn clustered(cells: &[u32]) -> bool {
 /// Every how many occupied cells [`clustered`] looks at one.
 const CLUSTER_STRIDE: usize = 8;
 
-/// The occupied cells (sorted) that have a free or off-grid edge neighbour, sorted,
-/// into `out`.
+/// The occupied cells (sorted, unique) that have a free or off-grid edge neighbour,
+/// sorted, into `out`.
 ///
 /// A cell whose four edge neighbours are occupied is never met first: its boundary
 /// lies in theirs, and a footprint larger than a cell that reaches the cell reaches
 /// that boundary at the same pose. Dropping such cells changes no result and makes
 /// thick walls and solid obstacles cheap. Works on 64-cell words of a bitmap.
+///
+/// It has to cost well under what the dropped cells would: on the small house (44 %
+/// of 10,905 cells interior) the earlier pass cost as much as it saved. So the bitmap
+/// is written, never read back while it is set: the cells come sorted, so a word's
+/// bits gather in a register and each cell stores the word so far, in four
+/// interleaved streams over parts of the cells that share no word (a read-modify-write
+/// per cell waited on the previous cell's store to the same word, and walls put
+/// thousands of cells in runs). The bitmap has zero words either side of the grid's,
+/// so the four neighbour windows are plain shifts of fixed words without bounds
+/// tests; only the words between the first and the last cell's are visited and
+/// cleared.
 fn boundary_cells(spec: &GridSpec, cells: &[u32], bits: &mut Vec<u64>, out: &mut Vec<u32>) {
-    let n = spec.cells();
-    let words = n.div_ceil(64);
-    bits.clear();
-    bits.resize(words, 0);
-    for &c in cells {
-        bits[(c >> 6) as usize] |= 1 << (c & 63);
+    out.clear();
+    let (Some(&first), Some(&last)) = (cells.first(), cells.last()) else {
+        return;
+    };
+    let words = spec.cells().div_ceil(64);
+    let nx = spec.nx as usize;
+    // Grid word k is `bits[k + pad]`; the words off the grid stay zero.
+    let pad = nx / 64 + 2;
+    if bits.len() != words + 2 * pad {
+        bits.clear();
+        bits.resize(words + 2 * pad, 0);
     }
-    // 64 occupancy bits starting at cell `start` (zeros off the grid); shifts, not
-    // divisions: this runs for every word.
-    let window = |start: isize| -> u64 {
-        let (k, sh) = (start >> 6, (start & 63) as u32);
-        let word = |k: isize| {
-            if k >= 0 && (k as usize) < words {
-                bits[k as usize]
-            } else {
-                0
-            }
-        };
+    set_sorted(cells, &mut bits[pad..pad + words]);
+    let (k0, k1) = ((first >> 6) as usize + pad, (last >> 6) as usize + pad);
+    let (q, sh) = (nx >> 6, (nx & 63) as u32);
+    let b = &bits[..];
+    // The 64 cells nx after / before those of word k.
+    let up = |k: usize| {
         if sh == 0 {
-            word(k)
+            b[k + q]
         } else {
-            (word(k) >> sh) | (word(k + 1) << (64 - sh))
+            (b[k + q] >> sh) | (b[k + q + 1] << (64 - sh))
         }
     };
-    let nx = spec.nx as usize;
+    let down = |k: usize| {
+        if sh == 0 {
+            b[k - q]
+        } else {
+            (b[k - q - 1] >> (64 - sh)) | (b[k - q] << sh)
+        }
+    };
     // Bits of the cells on the first or last column, for the word starting at a cell
     // of column `col` (such cells have a neighbour off the grid).
     let edges = |col: usize| -> u64 {
         let mut m = 0u64;
         // Offsets within the word of cells of column 0, and those just before them.
-        let mut b = (nx - col) % nx;
+        let mut b = if col == 0 { 0 } else { nx - col };
         while b < 64 + 1 {
             if b < 64 {
                 m |= 1 << b;
@@ -312,26 +329,68 @@ fn boundary_cells(spec: &GridSpec, cells: &[u32], bits: &mut Vec<u64>, out: &mut
         }
         m
     };
-    out.clear();
-    let mut col = 0usize;
-    for (k, &w) in bits.iter().enumerate() {
+    out.resize(cells.len(), 0);
+    let mut len = 0usize;
+    let mut col = ((k0 - pad) * 64) % nx;
+    for k in k0..=k1 {
+        let w = b[k];
         if w != 0 {
-            let base = (k * 64) as isize;
             let interior = w
-                & window(base + 1)
-                & window(base - 1)
-                & window(base + nx as isize)
-                & window(base - nx as isize)
+                & ((w >> 1) | (b[k + 1] << 63))
+                & ((w << 1) | (b[k - 1] >> 63))
+                & up(k)
+                & down(k)
                 & !edges(col);
+            let base = ((k - pad) * 64) as u32;
             let mut boundary = w & !interior;
             while boundary != 0 {
-                out.push((k * 64) as u32 + boundary.trailing_zeros());
+                out[len] = base + boundary.trailing_zeros();
+                len += 1;
                 boundary &= boundary - 1;
             }
         }
         col += 64;
         while col >= nx {
             col -= nx;
+        }
+    }
+    out.truncate(len);
+    // Clear for the next query: only these words were set.
+    bits[k0..=k1].fill(0);
+}
+
+/// Sets the bits of `cells` (sorted, unique, inside `bits`) in the zeroed `bits`,
+/// storing each word whole (see [`boundary_cells`]): four streams over four parts of
+/// the cells split where a word begins, so that no two streams write one word.
+#[inline(always)]
+fn set_sorted(cells: &[u32], bits: &mut [u64]) {
+    let n = cells.len();
+    let split = |j: usize| {
+        let w = cells[n * j / 4] >> 6;
+        cells.partition_point(|&c| (c >> 6) < w)
+    };
+    let (s1, s2, s3) = (split(1), split(2), split(3));
+    let (p0, p1, p2, p3) = (&cells[..s1], &cells[s1..s2], &cells[s2..s3], &cells[s3..]);
+    // Each stream's word so far and its index (none yet: past every word).
+    let mut st = [(0u64, usize::MAX); 4];
+    #[inline(always)]
+    fn one(st: &mut (u64, usize), c: u32, bits: &mut [u64]) {
+        let k = (c >> 6) as usize;
+        let acc = if k == st.1 { st.0 } else { 0 } | 1 << (c & 63);
+        bits[k] = acc;
+        *st = (acc, k);
+    }
+    let m = p0.len().min(p1.len()).min(p2.len()).min(p3.len());
+    let [s0, s1, s2, s3] = &mut st;
+    for (((&a, &b), &c), &d) in p0[..m].iter().zip(&p1[..m]).zip(&p2[..m]).zip(&p3[..m]) {
+        one(s0, a, bits);
+        one(s1, b, bits);
+        one(s2, c, bits);
+        one(s3, d, bits);
+    }
+    for (s, p) in [(s0, p0), (s1, p1), (s2, p2), (s3, p3)] {
+        for &c in &p[m..] {
+            one(s, c, bits);
         }
     }
 }
@@ -721,6 +780,47 @@ mod tests {
     }
     use crate::geometry::Footprint;
     use crate::paths::PathSet;
+
+    /// The boundary cells are those with an edge neighbour free or off the grid, on
+    /// grids narrower and wider than a bitmap word, with a width a multiple of 64 or
+    /// not, and the bitmap is left clear for the next call.
+    #[test]
+    fn boundary_cells_match_their_definition() {
+        let mut x: u64 = 11;
+        let (mut bits, mut out) = (Vec::new(), Vec::new());
+        for (w, h) in [(7.0, 5.1), (0.9, 0.5), (1.28, 1.0), (2.56, 0.7), (9.8, 7.0)] {
+            let spec = GridSpec::centred(0.02, w, h).unwrap();
+            let (nx, ny) = (spec.nx as i64, spec.ny as i64);
+            for density in [2u64, 8, 60] {
+                let mut cells = Vec::new();
+                for c in 0..spec.cells() as u32 {
+                    x = x
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    if (x >> 57) < density {
+                        cells.push(c);
+                    }
+                }
+                let set: std::collections::HashSet<u32> = cells.iter().copied().collect();
+                let has = |i: i64, j: i64| {
+                    i >= 0 && j >= 0 && i < nx && j < ny && set.contains(&((j * nx + i) as u32))
+                };
+                let want: Vec<u32> = cells
+                    .iter()
+                    .copied()
+                    .filter(|&c| {
+                        let (i, j) = (c as i64 % nx, c as i64 / nx);
+                        !(has(i - 1, j) && has(i + 1, j) && has(i, j - 1) && has(i, j + 1))
+                    })
+                    .collect();
+                boundary_cells(&spec, &cells, &mut bits, &mut out);
+                assert_eq!(out, want, "{w} x {h}, density {density}");
+                assert!(bits.iter().all(|&b| b == 0), "the bitmap is left clear");
+            }
+            boundary_cells(&spec, &[], &mut bits, &mut out);
+            assert!(out.is_empty());
+        }
+    }
 
     /// Dropping interior cells changes no result: solid blobs, the grid's edges and
     /// word boundaries of the bitmap (nx not a multiple of 64).
