@@ -534,7 +534,7 @@ unsafe fn avx2_kernel<const PREFETCH: bool>(layer: &Layer, cells: &[u32], blocks
 /// One occupied cell's record as the intrinsic kernels read it, unchecked:
 /// `[base: u16][windows: u16][wide: u16]`, the windows' first paths (u16 each), the
 /// wide entries ((path: u16, step: i16) each), then the windows (`WINDOW` bytes each).
-#[cfg(target_arch = "x86_64")]
+/// Every kernel path reads records so (the portable one without prefetches).
 #[derive(Clone, Copy)]
 struct Record {
     /// The step the window bytes count from.
@@ -547,11 +547,10 @@ struct Record {
     bytes: *const u8,
 }
 
-#[cfg(target_arch = "x86_64")]
 impl Record {
     /// The record of cell `cells[i]`, None when the cell has none; with `PREFETCH`,
     /// first fetches the offsets and the records of cells some way ahead (sparse
-    /// cells, whose misses then overlap).
+    /// cells, whose misses then overlap; x86-64 only, the intrinsic kernels).
     ///
     /// # Safety
     /// `data` and `offsets` are a sound layer's (built, or loaded and validated), and
@@ -565,19 +564,22 @@ impl Record {
         cells: &[u32],
         i: usize,
     ) -> Option<Self> {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let n = cells.len();
         // SAFETY: as this function's; prefetches never fault.
         unsafe {
-            if PREFETCH && i + PREFETCH_OFFSETS < n {
-                let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
-                _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
-            }
-            if PREFETCH && i + PREFETCH_RECORDS < n {
-                let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
-                let rec = data.add(*offsets.add(c) as usize) as *const i8;
-                _mm_prefetch::<_MM_HINT_T0>(rec);
-                _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
+            #[cfg(target_arch = "x86_64")]
+            {
+                use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+                let n = cells.len();
+                if PREFETCH && i + PREFETCH_OFFSETS < n {
+                    let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
+                    _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
+                }
+                if PREFETCH && i + PREFETCH_RECORDS < n {
+                    let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
+                    let rec = data.add(*offsets.add(c) as usize) as *const i8;
+                    _mm_prefetch::<_MM_HINT_T0>(rec);
+                    _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
+                }
             }
             let c = *cells.get_unchecked(i) as usize;
             let (a, b) = (*offsets.add(c) as usize, *offsets.add(c + 1) as usize);
@@ -642,20 +644,29 @@ impl Record {
 
 /// Folds one window into its block: lane m takes the step `base + bytes[m]` where
 /// the byte is not [`ABSENT`]. Straight-line lane code that compilers vectorise on
-/// any target: an absent byte widens to `0x7fff` (its compare mask as the high
-/// byte), which the saturating add of the base keeps at `i16::MAX`, so no lane
+/// any target: an absent byte widens to `0x7fff` (its compare mask, `0x7f`, as the
+/// high byte), which the saturating add of the base keeps at `i16::MAX`, so no lane
 /// needs a select (SSE2 has no blend). Steps are below `i16::MAX` (validated), so
-/// the add saturates only absent lanes.
+/// the add saturates only absent lanes. The masks are made on the bytes, sixteen to
+/// a 128-bit register, and joined to them by the unpacking that widens them (made
+/// on the widened lanes, they took twice the compares).
 #[inline(always)]
 fn fold_window(t: &mut [i16; WINDOW], base: i16, bytes: &[u8; WINDOW]) {
-    for (t, &b) in t.iter_mut().zip(bytes) {
-        let hi = ((b == ABSENT) as u16) * 0x7f00;
-        let v = ((hi | b as u16) as i16).saturating_add(base);
+    let mut hi = [0u8; WINDOW];
+    for (h, &b) in hi.iter_mut().zip(bytes) {
+        *h = (b == ABSENT) as u8 * 0x7f;
+    }
+    for ((t, &b), &h) in t.iter_mut().zip(bytes).zip(&hi) {
+        let v = i16::from_le_bytes([b, h]).saturating_add(base);
         *t = (*t).min(v);
     }
 }
 
 /// The kernels' loop over the occupied cells; `prefetch(i)` runs before cell `i`.
+/// Records are read as the intrinsic kernels read them ([`Record`]), without bounds
+/// checks: slicing each record (its headers, wide entries and windows) cost the
+/// portable path a third more time per cell than the AVX2 one on a room's cells,
+/// most of which have one window or none.
 #[inline(always)]
 fn static_kernel_generic(
     layer: &Layer,
@@ -663,36 +674,25 @@ fn static_kernel_generic(
     blocks: &mut [Block],
     mut prefetch: impl FnMut(usize),
 ) {
-    let (data, offsets) = (&layer.data[..], &layer.offsets[..]);
-    for (i, &c) in cells.iter().enumerate() {
-        prefetch(i);
-        let (a, b) = (
-            offsets[c as usize] as usize,
-            offsets[c as usize + 1] as usize,
-        );
-        if a == b {
-            continue;
-        }
-        // [base: u16][windows: u16][wide: u16] in one load (the data is padded).
-        let head = u64::from_le_bytes(data[a..a + 8].try_into().expect("8 bytes"));
-        let base = head as u16 as i16;
-        let nwin = (head >> 16) as u16 as usize;
-        let nwide = (head >> 32) as u16 as usize;
-        let (hdr, rest) = data[a + 6..b].split_at(2 * nwin);
-        let (wide, wins) = rest.split_at(4 * nwide);
-        for (h, w) in hdr.chunks_exact(2).zip(wins.chunks_exact(WINDOW)) {
-            let first = u16::from_le_bytes([h[0], h[1]]) as usize;
-            fold_window(
-                &mut blocks[first / WINDOW].0,
-                base,
-                w.try_into().expect("a whole window"),
-            );
-        }
-        let steps = as_steps(blocks);
-        for e in wide.chunks_exact(4) {
-            let k = u16::from_le_bytes([e[0], e[1]]) as usize;
-            let s = i16::from_le_bytes([e[2], e[3]]);
-            steps[k] = steps[k].min(s);
+    let t = blocks.as_mut_ptr() as *mut i16;
+    let (data, offsets) = (layer.data.as_ptr(), layer.offsets.as_ptr());
+    // SAFETY (whole loop): the layer is sound (built, or loaded and validated) and
+    // the cells are on its grid (an `Occupancy`'s), as `Record::at` needs; every
+    // window's block of 32 paths lies inside `blocks`, and its bytes inside its record.
+    unsafe {
+        for i in 0..cells.len() {
+            prefetch(i);
+            let Some(r) = Record::at::<false>(data, offsets, cells, i) else {
+                continue;
+            };
+            for w in 0..r.windows {
+                fold_window(
+                    &mut *(t.add(r.first(w)) as *mut [i16; WINDOW]),
+                    r.base,
+                    &*(r.window(w) as *const [u8; WINDOW]),
+                );
+            }
+            r.fold_wide(t);
         }
     }
 }
