@@ -262,45 +262,62 @@ fn clustered(cells: &[u32]) -> bool {
 /// Every how many occupied cells [`clustered`] looks at one.
 const CLUSTER_STRIDE: usize = 8;
 
-/// The occupied cells (sorted) that have a free or off-grid edge neighbour, sorted,
-/// into `out`.
+/// The occupied cells (sorted, unique) that have a free or off-grid edge neighbour,
+/// sorted, into `out`.
 ///
 /// A cell whose four edge neighbours are occupied is never met first: its boundary
 /// lies in theirs, and a footprint larger than a cell that reaches the cell reaches
 /// that boundary at the same pose. Dropping such cells changes no result and makes
 /// thick walls and solid obstacles cheap. Works on 64-cell words of a bitmap.
+///
+/// It has to cost well under what the dropped cells would: on the small house (44 %
+/// of 10,905 cells interior) the earlier pass cost as much as it saved. So the bitmap
+/// is written, never read back while it is set: the cells come sorted, so a word's
+/// bits gather in a register and each cell stores the word so far, in four
+/// interleaved streams over parts of the cells that share no word (a read-modify-write
+/// per cell waited on the previous cell's store to the same word, and walls put
+/// thousands of cells in runs). The bitmap has zero words either side of the grid's,
+/// so the four neighbour windows are plain shifts of fixed words without bounds
+/// tests; only the words between the first and the last cell's are visited and
+/// cleared.
 fn boundary_cells(spec: &GridSpec, cells: &[u32], bits: &mut Vec<u64>, out: &mut Vec<u32>) {
-    let n = spec.cells();
-    let words = n.div_ceil(64);
-    bits.clear();
-    bits.resize(words, 0);
-    for &c in cells {
-        bits[(c >> 6) as usize] |= 1 << (c & 63);
+    out.clear();
+    let (Some(&first), Some(&last)) = (cells.first(), cells.last()) else {
+        return;
+    };
+    let words = spec.cells().div_ceil(64);
+    let nx = spec.nx as usize;
+    // Grid word k is `bits[k + pad]`; the words off the grid stay zero.
+    let pad = nx / 64 + 2;
+    if bits.len() != words + 2 * pad {
+        bits.clear();
+        bits.resize(words + 2 * pad, 0);
     }
-    // 64 occupancy bits starting at cell `start` (zeros off the grid); shifts, not
-    // divisions: this runs for every word.
-    let window = |start: isize| -> u64 {
-        let (k, sh) = (start >> 6, (start & 63) as u32);
-        let word = |k: isize| {
-            if k >= 0 && (k as usize) < words {
-                bits[k as usize]
-            } else {
-                0
-            }
-        };
+    set_sorted(cells, &mut bits[pad..pad + words]);
+    let (k0, k1) = ((first >> 6) as usize + pad, (last >> 6) as usize + pad);
+    let (q, sh) = (nx >> 6, (nx & 63) as u32);
+    let b = &bits[..];
+    // The 64 cells nx after / before those of word k.
+    let up = |k: usize| {
         if sh == 0 {
-            word(k)
+            b[k + q]
         } else {
-            (word(k) >> sh) | (word(k + 1) << (64 - sh))
+            (b[k + q] >> sh) | (b[k + q + 1] << (64 - sh))
         }
     };
-    let nx = spec.nx as usize;
+    let down = |k: usize| {
+        if sh == 0 {
+            b[k - q]
+        } else {
+            (b[k - q - 1] >> (64 - sh)) | (b[k - q] << sh)
+        }
+    };
     // Bits of the cells on the first or last column, for the word starting at a cell
     // of column `col` (such cells have a neighbour off the grid).
     let edges = |col: usize| -> u64 {
         let mut m = 0u64;
         // Offsets within the word of cells of column 0, and those just before them.
-        let mut b = (nx - col) % nx;
+        let mut b = if col == 0 { 0 } else { nx - col };
         while b < 64 + 1 {
             if b < 64 {
                 m |= 1 << b;
@@ -312,26 +329,68 @@ fn boundary_cells(spec: &GridSpec, cells: &[u32], bits: &mut Vec<u64>, out: &mut
         }
         m
     };
-    out.clear();
-    let mut col = 0usize;
-    for (k, &w) in bits.iter().enumerate() {
+    out.resize(cells.len(), 0);
+    let mut len = 0usize;
+    let mut col = ((k0 - pad) * 64) % nx;
+    for k in k0..=k1 {
+        let w = b[k];
         if w != 0 {
-            let base = (k * 64) as isize;
             let interior = w
-                & window(base + 1)
-                & window(base - 1)
-                & window(base + nx as isize)
-                & window(base - nx as isize)
+                & ((w >> 1) | (b[k + 1] << 63))
+                & ((w << 1) | (b[k - 1] >> 63))
+                & up(k)
+                & down(k)
                 & !edges(col);
+            let base = ((k - pad) * 64) as u32;
             let mut boundary = w & !interior;
             while boundary != 0 {
-                out.push((k * 64) as u32 + boundary.trailing_zeros());
+                out[len] = base + boundary.trailing_zeros();
+                len += 1;
                 boundary &= boundary - 1;
             }
         }
         col += 64;
         while col >= nx {
             col -= nx;
+        }
+    }
+    out.truncate(len);
+    // Clear for the next query: only these words were set.
+    bits[k0..=k1].fill(0);
+}
+
+/// Sets the bits of `cells` (sorted, unique, inside `bits`) in the zeroed `bits`,
+/// storing each word whole (see [`boundary_cells`]): four streams over four parts of
+/// the cells split where a word begins, so that no two streams write one word.
+#[inline(always)]
+fn set_sorted(cells: &[u32], bits: &mut [u64]) {
+    let n = cells.len();
+    let split = |j: usize| {
+        let w = cells[n * j / 4] >> 6;
+        cells.partition_point(|&c| (c >> 6) < w)
+    };
+    let (s1, s2, s3) = (split(1), split(2), split(3));
+    let (p0, p1, p2, p3) = (&cells[..s1], &cells[s1..s2], &cells[s2..s3], &cells[s3..]);
+    // Each stream's word so far and its index (none yet: past every word).
+    let mut st = [(0u64, usize::MAX); 4];
+    #[inline(always)]
+    fn one(st: &mut (u64, usize), c: u32, bits: &mut [u64]) {
+        let k = (c >> 6) as usize;
+        let acc = if k == st.1 { st.0 } else { 0 } | 1 << (c & 63);
+        bits[k] = acc;
+        *st = (acc, k);
+    }
+    let m = p0.len().min(p1.len()).min(p2.len()).min(p3.len());
+    let [s0, s1, s2, s3] = &mut st;
+    for (((&a, &b), &c), &d) in p0[..m].iter().zip(&p1[..m]).zip(&p2[..m]).zip(&p3[..m]) {
+        one(s0, a, bits);
+        one(s1, b, bits);
+        one(s2, c, bits);
+        one(s3, d, bits);
+    }
+    for (s, p) in [(s0, p0), (s1, p1), (s2, p2), (s3, p3)] {
+        for &c in &p[m..] {
+            one(s, c, bits);
         }
     }
 }
@@ -475,7 +534,7 @@ unsafe fn avx2_kernel<const PREFETCH: bool>(layer: &Layer, cells: &[u32], blocks
 /// One occupied cell's record as the intrinsic kernels read it, unchecked:
 /// `[base: u16][windows: u16][wide: u16]`, the windows' first paths (u16 each), the
 /// wide entries ((path: u16, step: i16) each), then the windows (`WINDOW` bytes each).
-#[cfg(target_arch = "x86_64")]
+/// Every kernel path reads records so (the portable one without prefetches).
 #[derive(Clone, Copy)]
 struct Record {
     /// The step the window bytes count from.
@@ -488,11 +547,10 @@ struct Record {
     bytes: *const u8,
 }
 
-#[cfg(target_arch = "x86_64")]
 impl Record {
     /// The record of cell `cells[i]`, None when the cell has none; with `PREFETCH`,
     /// first fetches the offsets and the records of cells some way ahead (sparse
-    /// cells, whose misses then overlap).
+    /// cells, whose misses then overlap; x86-64 only, the intrinsic kernels).
     ///
     /// # Safety
     /// `data` and `offsets` are a sound layer's (built, or loaded and validated), and
@@ -506,19 +564,22 @@ impl Record {
         cells: &[u32],
         i: usize,
     ) -> Option<Self> {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let n = cells.len();
         // SAFETY: as this function's; prefetches never fault.
         unsafe {
-            if PREFETCH && i + PREFETCH_OFFSETS < n {
-                let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
-                _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
-            }
-            if PREFETCH && i + PREFETCH_RECORDS < n {
-                let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
-                let rec = data.add(*offsets.add(c) as usize) as *const i8;
-                _mm_prefetch::<_MM_HINT_T0>(rec);
-                _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
+            #[cfg(target_arch = "x86_64")]
+            {
+                use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+                let n = cells.len();
+                if PREFETCH && i + PREFETCH_OFFSETS < n {
+                    let c = *cells.get_unchecked(i + PREFETCH_OFFSETS) as usize;
+                    _mm_prefetch::<_MM_HINT_T0>(offsets.add(c) as *const i8);
+                }
+                if PREFETCH && i + PREFETCH_RECORDS < n {
+                    let c = *cells.get_unchecked(i + PREFETCH_RECORDS) as usize;
+                    let rec = data.add(*offsets.add(c) as usize) as *const i8;
+                    _mm_prefetch::<_MM_HINT_T0>(rec);
+                    _mm_prefetch::<_MM_HINT_T0>(rec.wrapping_add(64));
+                }
             }
             let c = *cells.get_unchecked(i) as usize;
             let (a, b) = (*offsets.add(c) as usize, *offsets.add(c + 1) as usize);
@@ -583,20 +644,29 @@ impl Record {
 
 /// Folds one window into its block: lane m takes the step `base + bytes[m]` where
 /// the byte is not [`ABSENT`]. Straight-line lane code that compilers vectorise on
-/// any target: an absent byte widens to `0x7fff` (its compare mask as the high
-/// byte), which the saturating add of the base keeps at `i16::MAX`, so no lane
+/// any target: an absent byte widens to `0x7fff` (its compare mask, `0x7f`, as the
+/// high byte), which the saturating add of the base keeps at `i16::MAX`, so no lane
 /// needs a select (SSE2 has no blend). Steps are below `i16::MAX` (validated), so
-/// the add saturates only absent lanes.
+/// the add saturates only absent lanes. The masks are made on the bytes, sixteen to
+/// a 128-bit register, and joined to them by the unpacking that widens them (made
+/// on the widened lanes, they took twice the compares).
 #[inline(always)]
 fn fold_window(t: &mut [i16; WINDOW], base: i16, bytes: &[u8; WINDOW]) {
-    for (t, &b) in t.iter_mut().zip(bytes) {
-        let hi = ((b == ABSENT) as u16) * 0x7f00;
-        let v = ((hi | b as u16) as i16).saturating_add(base);
+    let mut hi = [0u8; WINDOW];
+    for (h, &b) in hi.iter_mut().zip(bytes) {
+        *h = (b == ABSENT) as u8 * 0x7f;
+    }
+    for ((t, &b), &h) in t.iter_mut().zip(bytes).zip(&hi) {
+        let v = i16::from_le_bytes([b, h]).saturating_add(base);
         *t = (*t).min(v);
     }
 }
 
 /// The kernels' loop over the occupied cells; `prefetch(i)` runs before cell `i`.
+/// Records are read as the intrinsic kernels read them ([`Record`]), without bounds
+/// checks: slicing each record (its headers, wide entries and windows) cost the
+/// portable path a third more time per cell than the AVX2 one on a room's cells,
+/// most of which have one window or none.
 #[inline(always)]
 fn static_kernel_generic(
     layer: &Layer,
@@ -604,36 +674,25 @@ fn static_kernel_generic(
     blocks: &mut [Block],
     mut prefetch: impl FnMut(usize),
 ) {
-    let (data, offsets) = (&layer.data[..], &layer.offsets[..]);
-    for (i, &c) in cells.iter().enumerate() {
-        prefetch(i);
-        let (a, b) = (
-            offsets[c as usize] as usize,
-            offsets[c as usize + 1] as usize,
-        );
-        if a == b {
-            continue;
-        }
-        // [base: u16][windows: u16][wide: u16] in one load (the data is padded).
-        let head = u64::from_le_bytes(data[a..a + 8].try_into().expect("8 bytes"));
-        let base = head as u16 as i16;
-        let nwin = (head >> 16) as u16 as usize;
-        let nwide = (head >> 32) as u16 as usize;
-        let (hdr, rest) = data[a + 6..b].split_at(2 * nwin);
-        let (wide, wins) = rest.split_at(4 * nwide);
-        for (h, w) in hdr.chunks_exact(2).zip(wins.chunks_exact(WINDOW)) {
-            let first = u16::from_le_bytes([h[0], h[1]]) as usize;
-            fold_window(
-                &mut blocks[first / WINDOW].0,
-                base,
-                w.try_into().expect("a whole window"),
-            );
-        }
-        let steps = as_steps(blocks);
-        for e in wide.chunks_exact(4) {
-            let k = u16::from_le_bytes([e[0], e[1]]) as usize;
-            let s = i16::from_le_bytes([e[2], e[3]]);
-            steps[k] = steps[k].min(s);
+    let t = blocks.as_mut_ptr() as *mut i16;
+    let (data, offsets) = (layer.data.as_ptr(), layer.offsets.as_ptr());
+    // SAFETY (whole loop): the layer is sound (built, or loaded and validated) and
+    // the cells are on its grid (an `Occupancy`'s), as `Record::at` needs; every
+    // window's block of 32 paths lies inside `blocks`, and its bytes inside its record.
+    unsafe {
+        for i in 0..cells.len() {
+            prefetch(i);
+            let Some(r) = Record::at::<false>(data, offsets, cells, i) else {
+                continue;
+            };
+            for w in 0..r.windows {
+                fold_window(
+                    &mut *(t.add(r.first(w)) as *mut [i16; WINDOW]),
+                    r.base,
+                    &*(r.window(w) as *const [u8; WINDOW]),
+                );
+            }
+            r.fold_wide(t);
         }
     }
 }
@@ -721,6 +780,47 @@ mod tests {
     }
     use crate::geometry::Footprint;
     use crate::paths::PathSet;
+
+    /// The boundary cells are those with an edge neighbour free or off the grid, on
+    /// grids narrower and wider than a bitmap word, with a width a multiple of 64 or
+    /// not, and the bitmap is left clear for the next call.
+    #[test]
+    fn boundary_cells_match_their_definition() {
+        let mut x: u64 = 11;
+        let (mut bits, mut out) = (Vec::new(), Vec::new());
+        for (w, h) in [(7.0, 5.1), (0.9, 0.5), (1.28, 1.0), (2.56, 0.7), (9.8, 7.0)] {
+            let spec = GridSpec::centred(0.02, w, h).unwrap();
+            let (nx, ny) = (spec.nx as i64, spec.ny as i64);
+            for density in [2u64, 8, 60] {
+                let mut cells = Vec::new();
+                for c in 0..spec.cells() as u32 {
+                    x = x
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    if (x >> 57) < density {
+                        cells.push(c);
+                    }
+                }
+                let set: std::collections::HashSet<u32> = cells.iter().copied().collect();
+                let has = |i: i64, j: i64| {
+                    i >= 0 && j >= 0 && i < nx && j < ny && set.contains(&((j * nx + i) as u32))
+                };
+                let want: Vec<u32> = cells
+                    .iter()
+                    .copied()
+                    .filter(|&c| {
+                        let (i, j) = (c as i64 % nx, c as i64 / nx);
+                        !(has(i - 1, j) && has(i + 1, j) && has(i, j - 1) && has(i, j + 1))
+                    })
+                    .collect();
+                boundary_cells(&spec, &cells, &mut bits, &mut out);
+                assert_eq!(out, want, "{w} x {h}, density {density}");
+                assert!(bits.iter().all(|&b| b == 0), "the bitmap is left clear");
+            }
+            boundary_cells(&spec, &[], &mut bits, &mut out);
+            assert!(out.is_empty());
+        }
+    }
 
     /// Dropping interior cells changes no result: solid blobs, the grid's edges and
     /// word boundaries of the bitmap (nx not a multiple of 64).
