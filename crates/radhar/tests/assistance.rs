@@ -200,6 +200,10 @@ fn a_chair_set_down_15_mm_in_front_of_a_wall_is_not_held_there_for_good() {
     let (_, back) = cycle(&mut a, 0.0, &pts, [0.0; 2], [-0.5, 0.0]);
     assert_eq!(back.limit, Some(LimitReason::Escaped), "{back:?}");
     assert!(back.command[0] < 0.0 && back.command[0] >= -esc.speed - 1e-12);
+    // A chair still moving (braking toward the wall) is not released: it stops first.
+    let mut moving = Assistance::new(table(), AssistConfig::default()).unwrap();
+    let (_, braking) = cycle(&mut moving, 0.0, &pts, [0.2, 0.0], [-0.5, 0.0]);
+    assert_ne!(braking.limit, Some(LimitReason::Escaped), "{braking:?}");
     // Forward into the wall: held (its slowest creep, an eighth of 0.15 m/s, needs
     // 4 mm to stop: more than the 2 mm of `slack`).
     let (_, fwd) = cycle(&mut a, 0.01, &pts, [0.0; 2], [0.5, 0.0]);

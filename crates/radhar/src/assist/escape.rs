@@ -9,7 +9,9 @@
 //! a path that moves away from such an obstacle from one that moves into it; the
 //! points can.
 //!
-//! When the limiter blocks a command, the escape takes the obstacle points the grid
+//! When the limiter blocks a command of a chair at rest (under 2 cm/s and 0.05 rad/s
+//! measured: a chair still braking stops first, since its motors would carry it past
+//! the length checked), the escape takes the obstacle points the grid
 //! holds near the footprint (the contact points) and tries the paths of the set,
 //! nearest to the driver's command first, in the driver's direction of travel:
 //!

@@ -606,7 +606,13 @@ impl Assistance {
                 ) {
                     Ok(l) => {
                         let mut l = self.along_current(l);
-                        if l.reason == LimitReason::Blocked && self.config.escape.is_on() {
+                        // The escape checks a start from rest: a chair still
+                        // braking first stops (its motors would carry it past the
+                        // length checked).
+                        let [mv, mw] = self.velocity;
+                        let at_rest = mv.abs() < 0.02 && mw.abs() < 0.05;
+                        if l.reason == LimitReason::Blocked && at_rest && self.config.escape.is_on()
+                        {
                             l = self.escape(command).unwrap_or(l);
                         }
                         out.limit = Some(l);
