@@ -232,8 +232,6 @@ impl Attempt<'_> {
         for &(_, k) in s.order.iter().take(self.esc.candidates) {
             let p = self.paths.paths()[k];
             let tf = self.free_time[k] as f64;
-            // The speed along this curve (rate on the spot) that stops in time for
-            // everything but the contact points, and the length it then needs.
             // The fastest rate along this curve (on the spot: turn rate) that stops in
             // time for everything but the contact points; then, nearest the driver's
             // curve first, the fastest of it, a half, a quarter and an eighth whose
