@@ -351,6 +351,15 @@ mod tests {
         }
     }
 
+    /// The default chair, the paper's 1000 paths each free for its horizon, and the
+    /// default escape and limiter.
+    fn fixture() -> (Footprint, PathSet, Escape, SafetyLimiter, Vec<f32>) {
+        let paths = PathSet::paper_1000();
+        let ft = paths.paths().iter().map(|p| p.horizon as f32).collect();
+        let (esc, lim) = (Escape::default(), SafetyLimiter::default());
+        (Footprint::wheelchair(), paths, esc, lim, ft)
+    }
+
     /// A wall of points along y = `y` [m], x in [−1, 1], every 5 mm.
     fn wall(y: f64) -> Vec<Point> {
         (0..=400).map(|i| [-1.0 + i as f64 * 0.005, y]).collect()
@@ -370,10 +379,7 @@ mod tests {
 
     #[test]
     fn a_chair_15_mm_from_a_wall_on_its_left_leaves_along_it_and_not_into_it() {
-        let fp = Footprint::wheelchair();
-        let paths = PathSet::paper_1000();
-        let (esc, lim) = (Escape::default(), SafetyLimiter::default());
-        let ft: Vec<f32> = paths.paths().iter().map(|p| p.horizon as f32).collect();
+        let (fp, paths, esc, lim, ft) = fixture();
         let mut s = scratch(&fp, &wall(0.345));
         let a = attempt(&esc, &lim, &paths, &ft, &fp);
         // Asked forward and a little left. The drive axle is near the front: a left
@@ -409,10 +415,7 @@ mod tests {
 
     #[test]
     fn a_point_inside_lets_the_chair_only_move_away_and_no_point_no_escape() {
-        let fp = Footprint::wheelchair();
-        let paths = PathSet::paper_1000();
-        let (esc, lim) = (Escape::default(), SafetyLimiter::default());
-        let ft: Vec<f32> = paths.paths().iter().map(|p| p.horizon as f32).collect();
+        let (fp, paths, esc, lim, ft) = fixture();
         // A noisy return 5 mm inside the front edge: forward only brings it deeper,
         // backward takes the chair off it.
         let mut s = scratch(&fp, &[[0.295, 0.0]]);
@@ -443,10 +446,7 @@ mod tests {
         // A noisy return 5 mm inside the rear edge sets the chair's clearance at
         // −5 mm; a post 12 mm ahead of the front edge must still keep 1 cm, so that
         // no forward curve passes (even the slowest creep needs 4 mm to stop).
-        let fp = Footprint::wheelchair();
-        let paths = PathSet::paper_1000();
-        let (esc, lim) = (Escape::default(), SafetyLimiter::default());
-        let ft: Vec<f32> = paths.paths().iter().map(|p| p.horizon as f32).collect();
+        let (fp, paths, esc, lim, ft) = fixture();
         let post = [0.312, 0.0];
         let mut s = scratch(&fp, &[[-0.745, 0.0], post]);
         assert!((s.clearance + 0.005).abs() < 1e-6, "{}", s.clearance);
@@ -459,10 +459,7 @@ mod tests {
     fn every_escape_keeps_its_clearance_over_its_stopping_distance() {
         // A post 8 mm off the front-left corner: whatever the driver asks, the
         // chosen curve, sampled finely, brings the post at most `slack` nearer.
-        let fp = Footprint::wheelchair();
-        let paths = PathSet::paper_1000();
-        let (esc, lim) = (Escape::default(), SafetyLimiter::default());
-        let ft: Vec<f32> = paths.paths().iter().map(|p| p.horizon as f32).collect();
+        let (fp, paths, esc, lim, ft) = fixture();
         let post: Vec<Point> = (0..20)
             .map(|i| {
                 [
