@@ -32,7 +32,7 @@
 //! the spot). Each cycle decides afresh, so the chair commits to no more than the
 //! stopping distance that was checked.
 
-use crate::geometry::{point_segment_distance, Footprint, Point, Pose2};
+use crate::geometry::{Footprint, Point, Pose2};
 use crate::paths::PathSet;
 
 use crate::control::{LimitReason, Limited, SafetyLimiter};
@@ -103,22 +103,6 @@ impl Escape {
     }
 }
 
-/// Signed distance from `q` [m] (robot frame) to the footprint's outline [m]:
-/// negative inside it.
-pub fn footprint_distance(fp: &Footprint, q: Point) -> f64 {
-    let d = fp
-        .polygons()
-        .iter()
-        .flat_map(|p| p.edges())
-        .map(|(a, b)| point_segment_distance(q, a, b))
-        .fold(f64::INFINITY, f64::min);
-    if fp.contains(q) {
-        -d
-    } else {
-        d
-    }
-}
-
 /// The escape's working memory, kept between cycles so that nothing is allocated
 /// once warm.
 #[derive(Debug, Clone, Default)]
@@ -162,7 +146,7 @@ impl EscapeScratch {
                 if q[0].abs() > reach || q[1].abs() > reach {
                     continue;
                 }
-                let d = footprint_distance(fp, q);
+                let d = fp.signed_distance(q);
                 if d < esc.band {
                     self.pairs.push((d, q));
                 }
@@ -319,7 +303,7 @@ impl Attempt<'_> {
                 let floor = floor.min(d0);
                 // (1 nm: a wall passed exactly parallel keeps its distance, up to
                 // rounding.)
-                if footprint_distance(self.footprint, pose.inverse_transform(q)) < floor - 1e-9 {
+                if self.footprint.signed_distance(pose.inverse_transform(q)) < floor - 1e-9 {
                     return false;
                 }
             }
@@ -503,7 +487,7 @@ mod tests {
             for i in 0..=400 {
                 let pose = Pose2::after_arc(cv, cw, len * i as f64 / 400.0);
                 for q in &post {
-                    let d = footprint_distance(&fp, pose.inverse_transform(*q));
+                    let d = fp.signed_distance(pose.inverse_transform(*q));
                     let least = esc
                         .keep
                         .min((d_now - esc.slack).max(esc.closest.min(d_now)))

@@ -267,13 +267,11 @@ impl AssistConfig {
     /// `assist.levels.expert`); the plan filter's models against `paths`.
     pub fn validate(&self, paths: &crate::paths::PathSet) -> crate::params::Checked {
         use crate::params::{positive, within};
-        self.limiter
-            .validate()
-            .map_err(|e| in_field(e, "limiter"))?;
+        self.limiter.validate().map_err(|e| e.within("limiter"))?;
         self.deflection
             .validate()
-            .map_err(|e| in_field(e, "deflection"))?;
-        self.haptic.validate().map_err(|e| in_field(e, "haptic"))?;
+            .map_err(|e| e.within("deflection"))?;
+        self.haptic.validate().map_err(|e| e.within("haptic"))?;
         self.escape.validate().map_err(|e| e.within("escape"))?;
         self.memory.validate().map_err(|e| e.within("memory"))?;
         for (what, v) in ["v_max", "v_reverse_max", "omega_max"]
@@ -291,14 +289,6 @@ impl AssistConfig {
         self.prediction
             .validate()
             .map_err(|e| e.within("prediction"))
-    }
-}
-
-/// A control component's refusal of a parameter, under the field it sits in.
-fn in_field(e: crate::control::ControlError, field: &str) -> crate::params::ParamError {
-    match e {
-        crate::control::ControlError::BadParameter(p) => p.within(field),
-        other => crate::params::ParamError::new(field, "", other.to_string()),
     }
 }
 

@@ -58,6 +58,17 @@ pub enum ControlError {
     },
 }
 
+impl ControlError {
+    /// This error as a parameter error under `field` (a component's refusal of one
+    /// of its parameters keeps its path; anything else is reported at `field`).
+    pub fn within(self, field: &str) -> crate::params::ParamError {
+        match self {
+            Self::BadParameter(p) => p.within(field),
+            other => crate::params::ParamError::new(field, "", other.to_string()),
+        }
+    }
+}
+
 /// Checks the table's collision-free times against the path set: one per path,
 /// finite and ≥ 0 [s] (an invalid time is refused, never read as free or blocked).
 pub(crate) fn check_free_time(

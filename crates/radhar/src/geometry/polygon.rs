@@ -1,6 +1,6 @@
 //! Simple polygons and footprints made of their union.
 
-use super::{cross, segments_intersect, GeometryError, Point};
+use super::{cross, point_segment_distance, segments_intersect, GeometryError, Point};
 
 /// A simple polygon (possibly non-convex), vertices counter-clockwise [m].
 ///
@@ -337,6 +337,34 @@ impl Footprint {
     /// Whether point `p` [m] lies inside or on the footprint.
     pub fn contains(&self, p: Point) -> bool {
         self.polygons.iter().any(|q| q.contains(p))
+    }
+
+    /// Distance [m] from `p` [m] to the nearest edge of any polygon.
+    fn edge_distance(&self, p: Point) -> f64 {
+        self.polygons
+            .iter()
+            .flat_map(|q| q.edges())
+            .map(|(a, b)| point_segment_distance(p, a, b))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Distance [m] from `p` [m] to the footprint: 0 inside or on it.
+    pub fn distance(&self, p: Point) -> f64 {
+        if self.contains(p) {
+            0.0
+        } else {
+            self.edge_distance(p)
+        }
+    }
+
+    /// Signed distance [m] from `p` [m] to the footprint's outline: negative inside.
+    pub fn signed_distance(&self, p: Point) -> f64 {
+        let d = self.edge_distance(p);
+        if self.contains(p) {
+            -d
+        } else {
+            d
+        }
     }
 }
 

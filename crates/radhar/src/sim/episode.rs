@@ -15,7 +15,7 @@ pub use crate::assist::{
 };
 use crate::collision::{CollisionTable, QueryScratch};
 use crate::control::{visual, Deflection, HapticGuidance, Joystick, JoystickParams, SafetyLimiter};
-use crate::geometry::{point_segment_distance, Footprint, Point, Pose2};
+use crate::geometry::{Footprint, Point, Pose2};
 use crate::grid::{Occupancy, TimedCell};
 use crate::params::{check, up_to, within, Checked, ParamError};
 use crate::recognition::{FilterStatus, PlanFilter};
@@ -989,7 +989,7 @@ impl Episode {
         for p in &mut self.people {
             let r = p.radius + 0.02;
             p.step(t, self.dt, [now.x, now.y], |q| {
-                footprint_distance(body, now.inverse_transform(q)) < r
+                body.distance(now.inverse_transform(q)) < r
             });
         }
         self.tick += 1;
@@ -1269,7 +1269,7 @@ impl Episode {
             with: "world".into(),
         });
         for p in &self.people {
-            let gap = footprint_distance(f, pose.inverse_transform(p.pos)) - p.radius;
+            let gap = f.distance(pose.inverse_transform(p.pos)) - p.radius;
             clearance = clearance.min(gap.max(0.0));
             if gap < 0.0 && contact.is_none() {
                 contact = Some(Contact {
@@ -1326,12 +1326,10 @@ impl EpisodeConfig {
                 self.tick_hz
             ),
         )?;
-        self.limiter
-            .validate()
-            .map_err(|e| control_param(e, "limiter"))?;
+        self.limiter.validate().map_err(|e| e.within("limiter"))?;
         self.deflection
             .validate()
-            .map_err(|e| control_param(e, "deflection"))?;
+            .map_err(|e| e.within("deflection"))?;
         self.memory.validate().map_err(|e| e.within("memory"))?;
         self.escape.validate().map_err(|e| e.within("escape"))?;
         if let Some(v) = self.assist.autonomy {
@@ -1340,12 +1338,8 @@ impl EpisodeConfig {
         for (name, &v) in &self.assist.levels {
             within(&format!("assist.levels.{name}"), v, 0.0, 1.0, "")?;
         }
-        self.joystick
-            .validate()
-            .map_err(|e| control_param(e, "joystick"))?;
-        self.haptic
-            .validate()
-            .map_err(|e| control_param(e, "haptic"))?;
+        self.joystick.validate().map_err(|e| e.within("joystick"))?;
+        self.haptic.validate().map_err(|e| e.within("haptic"))?;
         self.screen.validate().map_err(|e| e.within("screen"))?;
         self.prediction
             .validate()
@@ -1384,26 +1378,6 @@ impl EpisodeConfig {
             p => p,
         })
     }
-}
-
-/// A control component's refusal of a parameter, under the field it sits in.
-fn control_param(e: crate::control::ControlError, field: &str) -> ParamError {
-    match e {
-        crate::control::ControlError::BadParameter(p) => p.within(field),
-        other => ParamError::new(field, "", other.to_string()),
-    }
-}
-
-/// Distance [m] from `q` (robot frame) to the footprint; 0 inside.
-fn footprint_distance(f: &Footprint, q: Point) -> f64 {
-    if f.contains(q) {
-        return 0.0;
-    }
-    f.polygons()
-        .iter()
-        .flat_map(|p| p.edges())
-        .map(|(a, b)| point_segment_distance(q, a, b))
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// An assistance setting refused, as the episode's configuration error.
