@@ -31,6 +31,13 @@
 //! The first path that passes both is driven at that speed, at most `speed` (`rate` on
 //! the spot). Each cycle decides afresh, so the chair commits to no more than the
 //! stopping distance that was checked.
+//!
+//! A chair that left along an escape's curve is no longer at rest, but it is on that
+//! curve: its motors lag its speed and its turn rate alike, so a command of the same
+//! curvature keeps it there. The next cycle may go on along the same curve ([`Moving`]),
+//! checked over the stopping distance from the faster of the speed it has and the
+//! speed it is given; any other curve waits for rest. Without this the chair would
+//! crawl, released at rest and braked again as soon as it moves.
 
 use crate::geometry::{Footprint, Point, Pose2};
 use crate::paths::PathSet;
@@ -161,6 +168,36 @@ impl EscapeScratch {
     }
 }
 
+/// A chair moving along the curve of the last cycle's escape.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moving {
+    /// The path it escaped along.
+    pub path: usize,
+    /// Its speed now [m/s] (turn rate [rad/s] on the spot).
+    pub speed: f64,
+}
+
+impl Moving {
+    /// The chair's speed along `p` [m/s] (turn rate on the spot [rad/s]) at the
+    /// measured `velocity` (v [m/s], ω [rad/s]), or None where the chair is not on that
+    /// curve: another direction of travel or turn, faster than an escape goes (with 5 cm/s
+    /// or 0.1 rad/s for the odometry's noise), or off its curvature by more than the
+    /// noise allows.
+    pub fn on(p: &crate::paths::CircularPath, velocity: [f64; 2], esc: &Escape) -> Option<f64> {
+        let [v, w] = velocity;
+        if p.v == 0.0 {
+            let same = w * p.omega > 0.0 && v.abs() < 0.02 && w.abs() <= esc.rate + 0.1;
+            return same.then_some(w.abs());
+        }
+        if v * p.v <= 0.0 || v.abs() > esc.speed + 0.05 {
+            return None;
+        }
+        // The turn rate the curve has at this speed, within 0.05 rad/s.
+        let on_curve = (w - v.abs() * p.omega / p.v.abs()).abs() <= 0.05;
+        on_curve.then_some(v.abs())
+    }
+}
+
 /// What the escape needs to try the paths.
 pub struct Attempt<'a> {
     /// The parameters.
@@ -177,6 +214,9 @@ pub struct Attempt<'a> {
     pub limits: [f64; 3],
     /// The grid's cell size [m].
     pub resolution: f64,
+    /// Where the chair is already leaving along an escape's curve: only that curve is
+    /// tried, from the speed it has.
+    pub along: Option<Moving>,
 }
 
 impl Attempt<'_> {
@@ -198,18 +238,36 @@ impl Attempt<'_> {
         // the escape's own).
         let dir = |v: f64, w: f64| (w / w_max).atan2(v.abs() / v_lim);
         let want = dir(v, w);
-        s.order.clear();
-        for (k, p) in self.paths.paths().iter().enumerate() {
+        // The driver's kind of motion: forward, backward, or on the spot to its side.
+        let kind = |p: &crate::paths::CircularPath| {
             if spot {
-                if p.v == 0.0 && p.omega != 0.0 && p.omega.signum() == w.signum() {
-                    s.order.push(((w - p.omega).abs(), k));
+                p.v == 0.0 && p.omega != 0.0 && p.omega.signum() == w.signum()
+            } else {
+                p.v != 0.0 && p.v.signum() == v.signum()
+            }
+        };
+        s.order.clear();
+        match self.along {
+            // Under way: that curve or none, and only while the driver asks for that
+            // kind of motion.
+            Some(m) => {
+                if kind(&self.paths.paths()[m.path]) {
+                    s.order.push((0.0, m.path));
                 }
-                continue;
             }
-            if p.v == 0.0 || p.v.signum() != v.signum() {
-                continue;
+            None => {
+                for (k, p) in self.paths.paths().iter().enumerate() {
+                    if !kind(p) {
+                        continue;
+                    }
+                    let cost = if spot {
+                        (w - p.omega).abs()
+                    } else {
+                        (dir(p.v, p.omega) - want).abs()
+                    };
+                    s.order.push((cost, k));
+                }
             }
-            s.order.push(((dir(p.v, p.omega) - want).abs(), k));
         }
         s.order.sort_by(|x, y| x.0.total_cmp(&y.0));
         let r = self.footprint.radius();
@@ -246,11 +304,13 @@ impl Attempt<'_> {
             // A point of a contact cell may lie a cell diagonal beyond the band: the
             // motion checked must not reach that far.
             let reach = self.esc.band - self.resolution * std::f64::consts::SQRT_2;
+            // A chair under way stops from the faster of its speed and the new one.
+            let now = self.along.map_or(0.0, |m| m.speed);
             for rate in [top, top / 2.0, top / 4.0, top / 8.0] {
                 let stop = if spot {
-                    self.limiter.stopping_angle(rate) - self.limiter.angular_margin
+                    self.limiter.stopping_angle(rate.max(now)) - self.limiter.angular_margin
                 } else {
-                    self.limiter.stopping_distance(rate) - self.limiter.margin
+                    self.limiter.stopping_distance(rate.max(now)) - self.limiter.margin
                 };
                 let t_check = stop / path_rate;
                 if point_speed * t_check > reach || !self.clear_along(&p, t_check, point_speed, s) {
@@ -332,6 +392,7 @@ mod tests {
             footprint: fp,
             limits: [1.0, 0.6, 1.0],
             resolution: 0.02,
+            along: None,
         }
     }
 
@@ -497,5 +558,53 @@ mod tests {
             }
         }
         assert!(tried >= 2, "some ways out exist");
+    }
+
+    #[test]
+    fn a_chair_under_way_goes_on_along_its_escape_and_stops_in_time_from_its_speed() {
+        // 15 mm beside a wall on the left: the escape from rest picks a gentle curve.
+        let (fp, paths, esc, lim, ft) = fixture();
+        let mut s = scratch(&fp, &wall(0.345));
+        let rest = attempt(&esc, &lim, &paths, &ft, &fp);
+        let first = rest.run([0.5, 0.0], &mut s).expect("a way out");
+        let k = first.path.expect("a path of the set");
+        let p = paths.paths()[k];
+        // The chair on that curve at 0.1 m/s goes on along it, nothing else.
+        let speed = Moving::on(&p, [0.1, 0.1 * p.omega / p.v], &esc).expect("on the curve");
+        assert!((speed - 0.1).abs() < 1e-12);
+        let mut a = attempt(&esc, &lim, &paths, &ft, &fp);
+        a.along = Some(Moving { path: k, speed });
+        let next = a.run([0.5, 0.0], &mut s).expect("goes on");
+        assert_eq!(next.path, Some(k));
+        assert!(next.command[0] > 0.0 && next.command[0] <= esc.speed + 1e-12);
+        // Not on it: backing, turning off its curvature, or faster than an escape.
+        assert!(Moving::on(&p, [-0.1, 0.0], &esc).is_none());
+        assert!(Moving::on(&p, [0.1, 0.4], &esc).is_none());
+        assert!(Moving::on(&p, [0.5, 0.5 * p.omega / p.v], &esc).is_none());
+        // A driver who now asks to back up waits for rest: no forward curve under way.
+        assert!(a.run([-0.3, 0.0], &mut s).is_none());
+        // A post ahead that a chair starting from rest would stop short of, but that
+        // one already at 0.15 m/s would not: under way, it is refused.
+        let ahead = |gap: f64| -> Vec<Point> {
+            let mut pts = wall(0.345);
+            pts.extend((0..40).map(|i| [0.30 + gap, -0.2 + 0.01 * i as f64]));
+            pts
+        };
+        let gap = lim.stopping_distance(0.15) - lim.margin - 0.02;
+        let slow = lim.stopping_distance(0.15 / 8.0) - lim.margin;
+        assert!(gap > slow + 0.01, "the post lies between the two stops");
+        let mut s2 = scratch(&fp, &ahead(gap));
+        assert!(
+            rest.run([0.5, 0.0], &mut s2).is_some(),
+            "from rest a creep passes"
+        );
+        a.along = Some(Moving {
+            path: k,
+            speed: 0.15,
+        });
+        assert!(
+            a.run([0.5, 0.0], &mut s2).is_none(),
+            "under way at 0.15 m/s it would not stop"
+        );
     }
 }

@@ -259,6 +259,8 @@ pub struct Assistance {
     escaping: escape::EscapeScratch,
     escape_occ: Occupancy,
     escape_free: Vec<f32>,
+    /// The path of the last cycle's release from contact, while the chair is on it.
+    escaped: Option<usize>,
     last_t: Option<f64>,
 }
 
@@ -332,6 +334,7 @@ impl Assistance {
             escaping: escape::EscapeScratch::default(),
             escape_occ: Occupancy::empty(&spec),
             escape_free: vec![0.0; n],
+            escaped: None,
             last_t: None,
             config,
             table,
@@ -364,6 +367,7 @@ impl Assistance {
         self.guiding = DeflectionState::default();
         self.stale = false;
         self.stopped = false;
+        self.escaped = None;
         self.last_t = None;
     }
 
@@ -574,6 +578,8 @@ impl Assistance {
             // Never on old or invalid data: a broken joystick signal or stale
             // perception brakes (the chair's own braking limits take it to a stop);
             // otherwise only what can stop in time.
+            // Only the cycle right after an escape may go on along it.
+            let escaped = self.escaped.take();
             let (limited, why) = if bad_joystick {
                 ([0.0, 0.0], "invalid joystick signal")
             } else if self.stale {
@@ -601,10 +607,24 @@ impl Assistance {
                         // length checked).
                         let [mv, mw] = self.velocity;
                         let at_rest = mv.abs() < 0.02 && mw.abs() < 0.05;
-                        if l.reason == LimitReason::Blocked && at_rest && self.config.escape.is_on()
+                        // A chair already leaving along the escape's curve may go on
+                        // along it: the check then covers its stopping distance from
+                        // the speed it has.
+                        let along = escaped.filter(|_| !at_rest).and_then(|k| {
+                            let p = self.table.paths().paths()[k];
+                            escape::Moving::on(&p, self.velocity, &self.config.escape)
+                                .map(|speed| escape::Moving { path: k, speed })
+                        });
+                        if l.reason == LimitReason::Blocked
+                            && (at_rest || along.is_some())
+                            && self.config.escape.is_on()
                         {
-                            l = self.escape(command).unwrap_or(l);
+                            l = self.escape(command, along).unwrap_or(l);
                         }
+                        self.escaped = match l.reason {
+                            LimitReason::Escaped => l.path,
+                            _ => None,
+                        };
                         out.limit = Some(l);
                         (
                             l.command,
@@ -655,7 +675,7 @@ impl Assistance {
     /// without their cells, and the curves tried against the points. None when the
     /// memory is off (it holds the latest scans too), no point is near, or no curve
     /// passes.
-    fn escape(&mut self, asked: [f64; 2]) -> Option<Limited> {
+    fn escape(&mut self, asked: [f64; 2], along: Option<escape::Moving>) -> Option<Limited> {
         let fp = &self.table.footprints()[self.footprint];
         let clouds = self
             .memory
@@ -707,6 +727,7 @@ impl Assistance {
             footprint: fp,
             limits: self.config.limits,
             resolution: spec.resolution,
+            along,
         }
         .run(asked, &mut self.escaping)
     }
