@@ -23,6 +23,7 @@ use radhar::sim::{
 
 use crate::collision::PyCollisionTable;
 use crate::errors::{self, err};
+use crate::geometry::PyFootprint;
 
 pyo3::create_exception!(
     radhar,
@@ -899,6 +900,22 @@ impl PyEpisode {
     /// Each path's collision-free time as the driver model last saw the scene [s].
     fn driver_free_time<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
         self.with(|st| Ok(PyArray1::from_slice(py, st.ep.driver_free_time())))
+    }
+
+    /// The footprints the episode checks plans with (its table's: upright, then, if
+    /// any, with the driver's arm out) [m], robot frame: the origin at the drive-axle
+    /// midpoint, the point the pose follows.
+    #[getter]
+    fn footprints(&self) -> PyResult<Vec<PyFootprint>> {
+        self.with(|st| {
+            Ok(st
+                .ep
+                .table()
+                .footprints()
+                .iter()
+                .map(|f| PyFootprint { inner: f.clone() })
+                .collect())
+        })
     }
 
     /// The rasterised world.

@@ -625,6 +625,11 @@ class Episode:
     def driver_free_time(self) -> _F32:
         """Each path's collision-free time as the driver model last saw the scene [s]."""
     @property
+    def footprints(self) -> list[Footprint]:
+        """The footprints the episode checks plans with (its table's: upright, then, if
+        any, with the driver's arm out) [m], robot frame: the origin at the drive-axle
+        midpoint, the point the pose follows."""
+    @property
     def world(self) -> World: ...
 
 def default_config() -> str:
