@@ -12,7 +12,7 @@ export RADHAR_DATA ?= $(abspath ../shared/data)
 CASES ?= 20000
 SEED  ?= 2012
 BENCH_OUT ?= bench-results
-# The browser test of radhar sim runs Debian's chromium (a test tool's own download fails).
+# The browser test of radhar drive runs Debian's chromium (a test tool's own download fails).
 CHROMIUM ?= /usr/bin/chromium
 APT_GET  ?= apt-get
 SCENARIO ?=
@@ -20,7 +20,7 @@ SCENARIO ?=
 RUST_SOURCES := $(shell find crates bindings/python/src -name '*.rs') Cargo.toml Cargo.lock \
                 crates/radhar/Cargo.toml bindings/python/Cargo.toml bindings/python/pyproject.toml
 
-.PHONY: help setup develop test lint test-rust test-python test-random test-fuzz test-aarch64 bench bench-rust peers browser sim clean
+.PHONY: help setup develop test lint test-rust test-python test-random test-fuzz test-aarch64 bench bench-rust peers browser drive sim clean
 
 help: ## Show this help
 	@echo "radhar: semi-autonomous wheelchair navigation"
@@ -57,7 +57,7 @@ test-rust: ## cargo test of the core (unit, randomized, doc tests)
 test-python: develop browser ## pytest of the Python package (the browser test in headless chromium)
 	RADHAR_CHROMIUM=$(CHROMIUM) $(BIN)/pytest -q bindings/python/tests
 
-browser: ## Install Debian's chromium for the browser test of radhar sim (RADHAR_NO_BROWSER=1 skips it)
+browser: ## Install Debian's chromium for the browser test of radhar drive (RADHAR_NO_BROWSER=1 skips it)
 	@if [ "$${RADHAR_NO_BROWSER:-}" = 1 ] || [ -x "$(CHROMIUM)" ]; then exit 0; fi; \
 	if [ "$$(id -u)" = 0 ]; then apt="$(APT_GET)"; elif command -v sudo >/dev/null; then apt="sudo -n $(APT_GET)"; else apt=""; fi; \
 	if [ -n "$$apt" ] && command -v $(APT_GET) >/dev/null; then \
@@ -68,8 +68,12 @@ browser: ## Install Debian's chromium for the browser test of radhar sim (RADHAR
 	  echo "radhar: $(CHROMIUM) is missing and apt-get is not available (not root, no sudo): install chromium, or set RADHAR_NO_BROWSER=1 to skip the browser test" >&2; exit 1; \
 	fi
 
-sim: develop ## Drive the simulated chair yourself in the browser (radhar sim; SCENARIO=doorway)
-	$(BIN)/radhar sim $(SCENARIO)
+drive: develop ## Drive the simulated chair yourself in the browser (radhar drive; SCENARIO=doorway)
+	$(BIN)/radhar drive $(SCENARIO)
+
+sim: ## Deprecated alias of make drive (removed in the next release)
+	@echo "radhar: warning: 'make sim' is deprecated and will be removed in the next release; use 'make drive'" >&2
+	@$(MAKE) --no-print-directory drive
 
 test-random: ## The randomized tests (table vs reference, safety limiter, haptic overrule) with CASES and SEED
 	RADHAR_TEST_CASES=$(CASES) RADHAR_TEST_SEED=$(SEED) cargo test -p radhar --release --test collision_reference --test limiter_safety --test haptic_overrule -- --nocapture

@@ -382,7 +382,7 @@ def test_version_and_help(capsys: pytest.CaptureFixture[str]) -> None:
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
-        ([], "give a command: collide, map, scenario, run, log, learn, bench, sim"),
+        ([], "give a command: collide, map, scenario, run, log, learn, bench, drive, ros"),
         (["map"], "give a command: check"),
         (["bench", "--suite", "nope"], "nope"),
         (["fly"], "invalid choice"),

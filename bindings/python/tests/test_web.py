@@ -1,4 +1,4 @@
-"""radhar sim: the browser simulator's server, its message checks, recording and replay,
+"""radhar drive: the browser simulator's server, its message checks, recording and replay,
 and the page in a real browser (Debian's chromium driven by Playwright).
 
 The browser test fails with a clear message when Playwright or chromium is missing
@@ -24,24 +24,30 @@ from urllib.parse import urlsplit
 
 import pytest
 
-aiohttp = pytest.importorskip("aiohttp", reason="radhar sim needs aiohttp (requirements-dev.txt)")
+aiohttp = pytest.importorskip("aiohttp", reason="radhar drive needs aiohttp (requirements-dev.txt)")
 
+from radhar import web
 from radhar.web import add_cli, protocol
 
 START_TIMEOUT = 60.0  # [s]: interpreter, the collision table (about 2 s), the port
 
 
-class Server:
-    """``python -m radhar.web`` in a subprocess on a free port; its log goes to a file."""
+#: The ``radhar`` console script beside this interpreter.
+SCRIPT = Path(sys.executable).with_name("radhar")
 
-    def __init__(self, folder: Path, *extra: str, logs: Path | None = None) -> None:
+
+class Server:
+    """``python -m radhar.web`` (or `command`, e.g. ``radhar drive``) in a subprocess on a
+    free port; its log goes to a file."""
+
+    def __init__(
+        self, folder: Path, *extra: str, logs: Path | None = None, command: list[str] | None = None
+    ) -> None:
         self.logs = logs or folder / "logs"
         self.stderr_path = folder / "server.log"
         self._stderr = open(self.stderr_path, "w")  # noqa: SIM115 - open while the server runs
         args = [
-            sys.executable,
-            "-m",
-            "radhar.web",
+            *(command or [sys.executable, "-m", "radhar.web"]),
             "--no-browser",
             "--port",
             "0",
@@ -56,13 +62,14 @@ class Server:
         reader.join(START_TIMEOUT)
         if not line or "serving http://" not in line[0]:
             self.stop()
-            raise AssertionError(f"radhar sim did not start: {line!r}\n{self.log()}")
+            raise AssertionError(f"radhar drive did not start: {line!r}\n{self.log()}")
         self.url = line[0].split("serving ", 1)[1].split()[0]
         parts = urlsplit(self.url)
         self.host, self.port = parts.hostname or "127.0.0.1", parts.port or 80
 
     def log(self) -> str:
-        self._stderr.flush()
+        if not self._stderr.closed:
+            self._stderr.flush()
         return self.stderr_path.read_text()
 
     def alive(self) -> bool:
@@ -197,11 +204,12 @@ def test_good_messages_come_back_checked() -> None:
         protocol.parse_message(b'{"type": "reset"}')
 
 
-def test_the_sim_command_parses_its_options() -> None:
+@pytest.mark.parametrize("command", ["drive", "sim"])
+def test_the_drive_command_and_its_old_name_parse_its_options(command: str) -> None:
     parser = argparse.ArgumentParser(prog="radhar")
     add_cli(parser.add_subparsers())
     args = parser.parse_args(
-        ["sim", "doorway", "--no-browser", "--port", "0", "--policy", "visual+safety_limiter"]
+        [command, "doorway", "--no-browser", "--port", "0", "--policy", "visual+safety_limiter"]
     )
     assert (args.scenario, args.port, args.no_browser, args.policy) == (
         "doorway",
@@ -209,10 +217,55 @@ def test_the_sim_command_parses_its_options() -> None:
         True,
         "visual+safety_limiter",
     )
-    assert args.host == "127.0.0.1" and callable(args.handler)
-    for bad in (["sim", "--policy", "autopilot"], ["sim", "--port", "70000"]):
+    assert args.host == "127.0.0.1" and callable(args.handler) and args.prog == f"radhar {command}"
+    # Only the old name says it is deprecated.
+    assert (args.handler is web.run_drive) == (command == "drive")
+    for bad in ([command, "--policy", "autopilot"], [command, "--port", "70000"]):
         with pytest.raises(SystemExit):
             parser.parse_args(bad)
+
+
+def test_radhar_help_lists_drive_and_marks_sim_a_deprecated_alias(capsys: pytest.CaptureFixture[str]) -> None:
+    # Issue 18: "sim" is the simulator (radhar.sim, radhar bench sim); a person drives in
+    # the browser with `radhar drive`, and `radhar sim` is its old name for one release.
+    from radhar import cli
+
+    assert cli.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    # The command list: "    NAME   HELP", continuation lines indented further.
+    lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("    ") and line[4] != " "}
+    assert "drive the simulated wheelchair yourself in the browser" in lines["drive"]
+    assert "deprecated alias of 'drive'" in lines["sim"], out
+    assert "deprecated" not in lines["drive"]
+    assert cli.main(["drive", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: radhar drive") and "--policy" in out and "deprecated" not in out.lower()
+    assert cli.main(["sim", "--help"]) == 0
+    assert capsys.readouterr().out.startswith("usage: radhar sim")
+    # Without a command, the choices offered name the new one.
+    assert cli.main([]) == 2
+    err = capsys.readouterr().err
+    assert "drive" in err and " sim" not in err.replace("bench sim", "")
+
+
+@pytest.mark.parametrize("command", ["drive", "sim"])
+def test_radhar_sim_still_serves_and_says_on_stderr_that_it_is_deprecated(
+    command: str, tmp_path: Path
+) -> None:
+    s = Server(tmp_path, command=[str(SCRIPT), command])
+    try:
+        status, _, body = get(s, "/")
+        assert status == 200 and b"<title>radhar drive</title>" in body
+        assert s.alive()
+    finally:
+        s.stop()
+    log = s.log()
+    warned = [line for line in log.splitlines() if line == web.DEPRECATED["sim"]]
+    if command == "sim":
+        assert len(warned) == 1, log
+        assert "'radhar drive'" in warned[0] and "deprecated" in warned[0]
+    else:
+        assert not warned and "deprecated" not in log, log
 
 
 # ------------------------------------------------------------------------------ server
@@ -311,7 +364,7 @@ def test_hostile_messages_are_dropped_logged_and_the_page_stays_connected(server
     time.sleep(0.2)
     log = server.log()
     ours = [
-        line for line in log.splitlines() if line.startswith(f"radhar sim: WARNING page {sid[0]}: dropped")
+        line for line in log.splitlines() if line.startswith(f"radhar drive: WARNING page {sid[0]}: dropped")
     ]
     assert len(ours) == 20, log  # the first 20 (LOG_BURST) of the 615 dropped: each reason, then counted
     assert any("in [-1, 1], got 2" in line for line in ours)
@@ -492,7 +545,7 @@ def test_a_person_drives_in_the_browser(server: Server, tmp_path: Path) -> None:
             page.wait_for_function(f"window.radhar.connected && window.radhar.statesReceived > {seen + 5}")
             page.select_option("#shade", "free")
             page.wait_for_function(f"window.radhar.statesReceived > {seen + 8}")
-            shot = Path(os.environ.get("RADHAR_SCREENSHOT", tmp_path / "radhar-sim.png"))
+            shot = Path(os.environ.get("RADHAR_SCREENSHOT", tmp_path / "radhar-drive.png"))
             page.screenshot(path=str(shot))
             data = shot.read_bytes()
             assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000

@@ -10,7 +10,11 @@
     radhar learn CALIBRATION.mcap --out MODEL.json | radhar learn --evaluate MODEL.json DRIVE.mcap
     radhar bench [--suite NAME|SUITE.yaml] [--out DIR] [--engine local|ray] [options]
     radhar bench collision|sim|recognition|tick|suite [options]
-    radhar sim [SCENARIO] [--policy NAME] [--port N] [--no-browser] [--replay FILE.mcap]
+    radhar drive [SCENARIO] [--policy NAME] [--port N] [--no-browser] [--replay FILE.mcap]
+
+``radhar drive`` (a person drives the simulated chair in the browser) was ``radhar sim``
+before; that name works for one more release and says so on stderr. "sim" is the
+simulator: :mod:`radhar.sim`, ``radhar bench sim``.
 
 Every error the user can cause prints one line ``radhar: error: <message>`` on stderr
 and exits non-zero, never with a traceback:
@@ -469,7 +473,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(title="commands", metavar="COMMAND")
     parser.set_defaults(
         handler=_missing_command(
-            parser, ["collide", "map", "scenario", "run", "log", "learn", "bench", "sim", "ros"]
+            parser, ["collide", "map", "scenario", "run", "log", "learn", "bench", "drive", "ros"]
         )
     )
 
@@ -581,7 +585,8 @@ def build_parser() -> argparse.ArgumentParser:
         q = benches.add_parser(name, help=help_text, add_help=False)
         q.set_defaults(handler=_bench(name), takes_rest=True)
 
-    # radhar sim: drive the chair yourself in the browser (the server is imported when it runs).
+    # radhar drive (and its old name, radhar sim): drive the chair yourself in the browser
+    # (the server is imported when it runs).
     from radhar import web
 
     web.add_cli(commands)

@@ -1,4 +1,4 @@
-"""``radhar sim``: drive the simulated wheelchair yourself, in the browser.
+"""``radhar drive``: drive the simulated wheelchair yourself, in the browser.
 
 A local web server (:mod:`radhar.web.server`) serves one page (``static/``) on which a
 person drives the simulated chair in real time with the keyboard or a gamepad, under any
@@ -9,9 +9,13 @@ episode logs (MCAP) that ``radhar learn`` fits; and replays recorded or benchmar
 episodes. Each page drives its own episode (:mod:`radhar.web.session`); every message
 from a page is checked (:mod:`radhar.web.protocol`) before anything acts on it.
 
-From the command line: ``radhar sim [SCENARIO] [--policy P] [--port N] [--no-browser]
+From the command line: ``radhar drive [SCENARIO] [--policy P] [--port N] [--no-browser]
 [--replay FILE.mcap] [--logs DIR] [--bench DIR]``; from Python: :func:`main`, or
-:func:`add_cli` to add the ``sim`` command to an ``argparse`` sub-parser set.
+:func:`add_cli` to add the ``drive`` command to an ``argparse`` sub-parser set.
+
+``radhar sim`` is the old name of ``radhar drive``, kept for one release: it runs the same
+and says on stderr that it is deprecated (:data:`DEPRECATED`). "sim" names the simulator
+(:mod:`radhar.sim`, ``radhar bench sim``), not this page.
 
 Needs ``aiohttp`` (``pip install aiohttp``).
 """
@@ -22,6 +26,7 @@ import argparse
 import logging
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -29,10 +34,11 @@ __all__ = [
     "DEFAULT_POLICY",
     "DEFAULT_PORT",
     "DEFAULT_SCENARIO",
+    "DEPRECATED",
     "add_arguments",
     "add_cli",
     "main",
-    "run_sim",
+    "run_drive",
 ]
 
 #: The port served by default (``--port 0`` takes any free one).
@@ -43,6 +49,13 @@ DEFAULT_SCENARIO = "corridor"
 DEFAULT_POLICY = "haptic+safety_limiter"
 #: The folder drives are recorded into (and offered for replay from).
 DEFAULT_LOGS = "radhar-drives"
+#: The command's name.
+COMMAND = "drive"
+#: Old names of the command, each kept for one release, and the line each prints on stderr.
+DEPRECATED = {
+    "sim": "radhar: warning: 'radhar sim' is deprecated and will be removed in the next release; "
+    "use 'radhar drive' (same options)",
+}
 
 DESCRIPTION = (
     "Start a local web server and open a page on which you drive the simulated wheelchair "
@@ -82,7 +95,7 @@ def _pages(text: str) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """Adds the options of ``radhar sim`` to `p`."""
+    """Adds the options of ``radhar drive`` to `p`."""
     p.add_argument(
         "scenario",
         nargs="?",
@@ -130,19 +143,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-v", "--verbose", action="store_true", help="log every page's connection and actions")
 
 
-def run_sim(args: argparse.Namespace) -> int:
-    """Runs ``radhar sim`` with parsed arguments; returns the exit status (0 after Ctrl-C)."""
+def run_drive(args: argparse.Namespace) -> int:
+    """Runs ``radhar drive`` with parsed arguments; returns the exit status (0 after Ctrl-C)."""
     try:
         import aiohttp  # noqa: F401
     except ImportError:
-        raise OSError("radhar sim needs the 'aiohttp' package: pip install aiohttp") from None
+        raise OSError("radhar drive needs the 'aiohttp' package: pip install aiohttp") from None
     from .server import run
     from .session import Catalogue
 
     logger = logging.getLogger("radhar.web")
     if not logger.handlers:
         handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(logging.Formatter("radhar sim: %(levelname)s %(message)s"))
+        handler.setFormatter(logging.Formatter("radhar drive: %(levelname)s %(message)s"))
         logger.addHandler(handler)
         logger.propagate = False
     logger.setLevel(logging.INFO if args.verbose else logging.WARNING)
@@ -174,34 +187,60 @@ def run_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _deprecated(name: str) -> Any:
+    """The handler of the old name `name`: its line on stderr, then ``radhar drive``."""
+
+    def run(args: argparse.Namespace) -> int:
+        print(DEPRECATED[name], file=sys.stderr, flush=True)
+        return run_drive(args)
+
+    return run
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    """The old name of :func:`run_drive`, kept for one release."""
+    warnings.warn("radhar.web.run_sim is deprecated: use run_drive", DeprecationWarning, stacklevel=2)
+    return run_drive(args)
+
+
 def add_cli(subparsers: Any) -> argparse.ArgumentParser:
-    """Adds the ``sim`` command to `subparsers` (from ``parser.add_subparsers()``); its
-    handler is stored as ``handler`` in the parsed namespace, as ``radhar.cli`` expects."""
+    """Adds the ``drive`` command, and its deprecated alias ``sim``, to `subparsers` (from
+    ``parser.add_subparsers()``); returns the ``drive`` parser. The handler is stored as
+    ``handler`` in the parsed namespace, as ``radhar.cli`` expects."""
     p: argparse.ArgumentParser = subparsers.add_parser(
-        "sim", help="drive the simulated wheelchair yourself in the browser", description=DESCRIPTION
+        COMMAND, help="drive the simulated wheelchair yourself in the browser", description=DESCRIPTION
     )
     add_arguments(p)
-    p.set_defaults(handler=run_sim, prog=p.prog)
+    p.set_defaults(handler=run_drive, prog=p.prog)
+    for old in DEPRECATED:
+        q: argparse.ArgumentParser = subparsers.add_parser(
+            old,
+            help=f"deprecated alias of '{COMMAND}' (removed in the next release)",
+            description=f"Deprecated: the old name of 'radhar {COMMAND}', removed in the next release. "
+            + DESCRIPTION,
+        )
+        add_arguments(q)
+        q.set_defaults(handler=_deprecated(old), prog=q.prog)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``radhar sim`` on its own: parses `argv` (default ``sys.argv[1:]``), serves, returns the exit status.
+    """``radhar drive`` on its own: parses `argv` (default ``sys.argv[1:]``), serves, returns the exit status.
 
-    An error prints ``radhar sim: error: <message>`` and returns 2 (bad input) or 1 (anything
+    An error prints ``radhar drive: error: <message>`` and returns 2 (bad input) or 1 (anything
     the system refuses: a port in use, an unreadable file); Ctrl-C returns 130.
     """
-    parser = argparse.ArgumentParser(prog="radhar sim", description=DESCRIPTION)
+    parser = argparse.ArgumentParser(prog="radhar drive", description=DESCRIPTION)
     add_arguments(parser)
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
     try:
-        return run_sim(args)
+        return run_drive(args)
     except KeyboardInterrupt:
         return 130
     except OSError as e:
         text = f"{os.fspath(e.filename)}: {e.strerror}" if e.filename is not None and e.strerror else str(e)
-        print(f"radhar sim: error: {text}", file=sys.stderr)
+        print(f"radhar drive: error: {text}", file=sys.stderr)
         return 1
     except ValueError as e:
-        print(f"radhar sim: error: {e}", file=sys.stderr)
+        print(f"radhar drive: error: {e}", file=sys.stderr)
         return 2

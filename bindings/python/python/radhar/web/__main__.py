@@ -1,4 +1,4 @@
-"""``python -m radhar.web [options]``: the same as ``radhar sim [options]``."""
+"""``python -m radhar.web [options]``: the same as ``radhar drive [options]``."""
 
 import sys
 

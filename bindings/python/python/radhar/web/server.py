@@ -1,4 +1,4 @@
-"""The web server of ``radhar sim``: HTTP for the page's own files, a WebSocket per page.
+"""The web server of ``radhar drive``: HTTP for the page's own files, a WebSocket per page.
 
 * ``GET /`` gives the page, ``GET /static/<name>`` its script and style sheet -- only
   the files of :data:`STATIC_FILES`, read once at start; every other path is 404, so
@@ -43,7 +43,7 @@ from . import frames
 from .protocol import MAX_MESSAGE_BYTES, POLICY_COMPONENTS, MessageError, parse_message
 from .session import JOYSTICK_TIMEOUT, Catalogue, DriveSession, ReplaySession, footprints
 
-__all__ = ["PUSH_HZ", "STATIC_FILES", "SimServer"]
+__all__ = ["PUSH_HZ", "STATIC_FILES", "DriveServer"]
 
 log = logging.getLogger("radhar.web")
 
@@ -160,7 +160,7 @@ async def _send(page: _Page, msg: dict[str, Any]) -> None:
     await page.ws.send_str(text)
 
 
-class SimServer:
+class DriveServer:
     """The server: the catalogue, the shared collision table, the pages.
 
     :param catalogue: scenarios, logs and benchmark episodes offered.
@@ -479,7 +479,7 @@ class SimServer:
             bound = runner.addresses[0]
             shown = f"[{bound[0]}]" if ":" in str(bound[0]) else bound[0]
             url = f"http://{shown}:{bound[1]}/"
-            print(f"radhar sim: serving {url} (Ctrl-C to stop)", flush=True)
+            print(f"radhar drive: serving {url} (Ctrl-C to stop)", flush=True)
             if host not in ("127.0.0.1", "localhost", "::1"):
                 log.warning("listening on %s: anyone who can reach it can drive and record", host)
             if ready is not None:
@@ -498,6 +498,10 @@ class SimServer:
             await runner.cleanup()
 
 
+#: The old name of :class:`DriveServer`, kept for one release.
+SimServer = DriveServer
+
+
 def run(
     catalogue: Catalogue,
     scenario: str,
@@ -511,5 +515,5 @@ def run(
     max_pages: int = 8,
 ) -> None:
     """Builds the collision table (about 2 s) and serves until Ctrl-C or SIGTERM."""
-    server = SimServer(catalogue, scenario, policy, seed=seed, replay=replay, max_pages=max_pages)
+    server = DriveServer(catalogue, scenario, policy, seed=seed, replay=replay, max_pages=max_pages)
     asyncio.run(server.serve(host, port, open_browser=open_browser))

@@ -470,7 +470,7 @@ class DriveSession:
             "seed": self.seed,
             "tick_hz": float(self.config["tick_hz"]),
             "radhar_version": radhar.__version__,
-            "driver": {"kind": "person", "source": "radhar sim"},
+            "driver": {"kind": "person", "source": "radhar drive"},
             "policy": self.policy,
             "paths": self.paths.array.tolist(),
             "chair": self.config["chair"],

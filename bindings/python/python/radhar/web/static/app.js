@@ -1,4 +1,4 @@
-// radhar sim: the page. Talks to the server over one WebSocket (see radhar/web/protocol.py),
+// radhar drive: the page. Talks to the server over one WebSocket (see radhar/web/protocol.py),
 // draws what the server sends, sends the joystick deflection from the keyboard or a gamepad.
 // Units: m, s, rad; world frame x right, y up on screen; robot frame x forward, y left.
 "use strict";
