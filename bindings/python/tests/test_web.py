@@ -1112,3 +1112,110 @@ def test_the_policy_grammar_is_the_cores_and_the_page_builds_its_checkboxes_from
     page = (static / "index.html").read_text()
     assert 'type="checkbox"' not in page and 'id="policy"' in page
     assert "policy_components" in (static / "app.js").read_text()
+
+
+# ------------------------------------------------------------------------- the chair
+
+
+def _whill_scenario(folder: Path, time_limit: float = 60) -> Path:
+    """The built-in corridor, for the WHILL Model CR (``chair: whill_model_cr``)."""
+    from radhar import sim
+
+    text = (sim.SCENARIO_DIR / "corridor.yaml").read_text().replace("name: corridor", "name: whill_corridor")
+    assert "time_limit: 60\n" in text
+    text = text.replace("time_limit: 60\n", f"time_limit: {time_limit}\n")
+    path = folder / "whill_corridor.yaml"
+    path.write_text(text + "chair: whill_model_cr\n")
+    return path
+
+
+def _outlines(name: str) -> tuple[list[Any], list[Any]]:
+    """The preset's footprints (upright, arm out) as polygons of [x, y] lists."""
+    from radhar import sim
+
+    upright, arm = sim.chair_preset(name)["footprints"]
+    return upright, arm
+
+
+def test_the_map_message_carries_the_chair_the_episode_checks_its_paths_with(tmp_path: Path) -> None:
+    # Issue 18: the page drew the default chair's outline whatever chair drove.
+    from radhar import sim
+    from radhar.io.episode_log import EpisodeLog
+    from radhar.web.session import Catalogue, DriveSession, ReplaySession
+
+    whill, default = _outlines("whill_model_cr"), _outlines("default")
+    assert whill[0] != default[0]
+    cat = Catalogue([_whill_scenario(tmp_path)], logs_dir=tmp_path / "drives")
+    s = DriveSession(cat, "whill_corridor", "none", sim.default_table())
+    chair = s.map_message()["chair"]
+    assert chair["preset"] == "whill_model_cr" and chair["axle"] == [0.0, 0.0]
+    assert chair["footprints"] == {"upright": whill[0], "arm_out_left": whill[1]}
+    # They are the episode's own: those its collision table holds.
+    assert [[p.tolist() for p in f.polygons] for f in s.ep.footprints] == list(whill)
+    # The WHILL's drive axle is at the back: its box reaches 0.79 m ahead of it, 0.19 m behind.
+    xs = [x for x, _ in chair["footprints"]["upright"][0]]
+    assert (min(xs), max(xs)) == pytest.approx((-0.1925, 0.7925))
+    s.set_scenario("corridor")
+    chair = s.map_message()["chair"]
+    assert chair["preset"] == "default" and chair["footprints"]["upright"] == default[0]
+    # A drive recorded with the WHILL replays with the WHILL.
+    s.set_scenario("whill_corridor")
+    path = s.start_recording()
+    for k in range(5):
+        s.tick(0.01 * k)
+    assert s.close_recording()
+    meta = EpisodeLog.open(path).meta
+    assert meta["chair_preset"] == "whill_model_cr" and meta["footprints"] == list(whill)
+    r = ReplaySession.open(cat, path.name)
+    assert r.map_message()["chair"]["footprints"]["upright"] == whill[0]
+    # A log without footprints replays with its scenario's chair, else the default one.
+    assert ReplaySession(cat, "x", [_tick(0.0, 0.0)], [], None, "whill_corridor").chair["preset"] == (
+        "whill_model_cr"
+    )
+    bare = ReplaySession(cat, "x", [_tick(0.0, 0.0)], [], None, None)
+    assert bare.map_message()["chair"]["footprints"]["upright"] == default[0]
+
+
+def test_a_logged_episode_names_its_chair_for_a_replay(tmp_path: Path) -> None:
+    from radhar import sim
+    from radhar.io.episode_log import EpisodeLog
+
+    log = tmp_path / "whill.mcap"
+    sim.run_episode(_whill_scenario(tmp_path, time_limit=0.5), driver="expert", seed=0, log=log)
+    meta = EpisodeLog.open(log).meta
+    assert meta["chair_preset"] == "whill_model_cr"
+    assert meta["footprints"] == list(_outlines("whill_model_cr"))
+
+
+def test_the_page_draws_the_episodes_own_chair(tmp_path: Path) -> None:
+    whill, default = _outlines("whill_model_cr"), _outlines("default")
+    sync_api, exe = _chromium()
+    s = Server(tmp_path, str(_whill_scenario(tmp_path)))
+    try:
+        with sync_api.sync_playwright() as pw:
+            browser = _launch(pw, exe)
+            try:
+                errors: list[str] = []
+                page = browser.new_context(
+                    viewport={"width": 1024, "height": 700}, bypass_csp=True
+                ).new_page()
+                page.on("pageerror", lambda e: errors.append(str(e)))
+                page.goto(s.url)
+                page.wait_for_function("window.radhar && window.radhar.drawnChair", timeout=20000)
+                drawn = page.evaluate("window.radhar.drawnChair")
+                assert drawn["preset"] == "whill_model_cr" and drawn["polygons"] == whill[0], drawn
+                assert (
+                    drawn["axle"] == [0, 0] and page.get_attribute("body", "data-chair") == "whill_model_cr"
+                )
+                # Another scenario, another chair: the default one's outline.
+                page.select_option("#scenario", "corridor")
+                page.wait_for_function(
+                    "window.radhar.drawnChair.preset === 'default' && window.radhar.map.scenario === 'corridor'"
+                )
+                drawn = page.evaluate("window.radhar.drawnChair")
+                assert drawn["polygons"] == default[0], drawn
+                assert not errors, errors
+            finally:
+                browser.close()
+    finally:
+        s.stop()

@@ -292,6 +292,10 @@ def run_episode(
             "policy": json.loads(ep.config())["policy"],
             "paths": (table or default_table()).paths.array.tolist(),
             "chair": json.loads(ep.config())["chair"],
+            # The chair's outline, for a replay to draw (radhar drive): its preset's
+            # name (None for a table of no preset) and the footprints the episode used.
+            "chair_preset": chair_of(config) or scen.chair or (None if table is not None else "default"),
+            "footprints": [[p.tolist() for p in f.polygons] for f in ep.footprints],
         }
         writer = EpisodeLogWriter(log, meta)
     events: list[dict[str, Any]] = []

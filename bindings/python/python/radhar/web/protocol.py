@@ -19,8 +19,10 @@ Every message is one JSON object in a WebSocket text frame. The page sends
 ==================  =======================================================================
 
 The server sends ``hello`` (scenarios, policies, logs and ``logs_refused``: the logs
-folder's files not offered, each with its reason; path set, footprints), ``map`` (once
-per episode or replay; a replay's says what a cut log ``recovered``), ``state`` (about
+folder's files not offered, each with its reason; path set), ``map`` (once per episode
+or replay, with the ``chair`` that drives in it -- its preset, its footprints by posture
+and its drive axle, see :func:`radhar.web.session.chair_message`; a replay's says what a
+cut log ``recovered``), ``state`` (about
 25 times a second), ``logs`` (the lists again, after a recording), ``recording`` (``on``,
 ``file``, ``ticks`` and the ``reason`` a recording ended when the person did not end
 it), ``pong`` and ``notice`` (``level``, ``text``) messages (see :mod:`radhar.web.session`).

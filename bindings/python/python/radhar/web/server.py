@@ -41,7 +41,7 @@ from radhar import sim
 
 from . import frames
 from .protocol import MAX_MESSAGE_BYTES, POLICY_COMPONENTS, MessageError, parse_message
-from .session import JOYSTICK_TIMEOUT, Catalogue, DriveSession, ReplaySession, footprints
+from .session import JOYSTICK_TIMEOUT, Catalogue, DriveSession, ReplaySession
 
 __all__ = ["PUSH_HZ", "STATIC_FILES", "DriveServer"]
 
@@ -247,7 +247,6 @@ class DriveServer:
             "logs_refused": refused,
             "can_record": self.catalogue.logs_dir is not None,
             "paths": [[round(float(x), 5) for x in row] for row in table.paths.array],
-            "footprints": footprints(),
             "max_force": float(sim.default_config()["haptic"]["max_force"]),
             "joystick_timeout": JOYSTICK_TIMEOUT,
             "max_message_bytes": MAX_MESSAGE_BYTES,

@@ -48,7 +48,7 @@ import radhar
 from radhar import recognition, sim
 from radhar.io.limits import loads_json
 
-__all__ = ["Catalogue", "DriveSession", "ReplaySession", "footprints", "map_message"]
+__all__ = ["Catalogue", "DriveSession", "ReplaySession", "chair_message", "map_message"]
 
 log = logging.getLogger("radhar.web")
 
@@ -110,11 +110,45 @@ def scan_message(scan: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def footprints() -> dict[str, list[list[list[float]]]]:
-    """The chair's outlines by posture: polygons of ``[x, y]`` vertices [m], robot frame."""
-    upright = [p.tolist() for p in radhar.Footprint.wheelchair().polygons]
-    arm = [p.tolist() for p in radhar.Footprint.wheelchair_arm_out_left().polygons]
-    return {"upright": upright, "arm_out_left": arm}
+#: Where the drive-axle midpoint lies in the robot frame [m]: its origin, the point
+#: the pose follows (``radhar::geometry``'s frame; a footprint is placed around it).
+AXLE = (0.0, 0.0)
+
+
+def chair_message(footprints: Sequence[radhar.Footprint], preset: str | None) -> dict[str, Any]:
+    """The ``chair`` of a ``map`` message: the chair that drives, as the episode checks
+    its paths. ``preset`` is its name (None: a footprint of no preset), ``footprints``
+    its outlines by posture (``upright``, ``arm_out_left``: polygons of ``[x, y]``
+    vertices [m], robot frame; a chair of one footprint shows it in both) and ``axle``
+    the drive-axle midpoint in that frame [m] (:data:`AXLE`)."""
+    polys = [[p.tolist() for p in f.polygons] for f in footprints]
+    if not polys:
+        raise ValueError("a chair needs at least one footprint")
+    return {
+        "preset": preset,
+        "footprints": {"upright": polys[0], "arm_out_left": polys[1] if len(polys) > 1 else polys[0]},
+        "axle": list(AXLE),
+    }
+
+
+def preset_chair(name: str | None) -> dict[str, Any]:
+    """:func:`chair_message` of the built-in chair `name` (None: the default chair)."""
+    preset = sim.chair_preset(name or "default")
+    return chair_message([radhar.Footprint(f) for f in preset["footprints"]], preset["name"])
+
+
+def _logged_chair(meta: Mapping[str, Any], scenario: radhar.Scenario | None) -> dict[str, Any]:
+    """The chair of a recorded episode: the footprints its log's meta holds
+    (``footprints``, as :class:`DriveSession` and :func:`radhar.sim.run_episode` write
+    them, with ``chair_preset``), else its scenario's preset, else the default chair."""
+    fps = meta.get("footprints")
+    if isinstance(fps, list) and fps:
+        try:
+            name = meta.get("chair_preset")
+            return chair_message([radhar.Footprint(f) for f in fps], name if isinstance(name, str) else None)
+        except (TypeError, ValueError) as e:  # GeometryError is a ValueError
+            log.warning("the log's footprints are not valid (%s): drawing its scenario's chair", e)
+    return preset_chair(scenario.chair if scenario is not None else None)
 
 
 def map_message(world: radhar.World | None, scenario: radhar.Scenario | None, label: str) -> dict[str, Any]:
@@ -383,6 +417,8 @@ class DriveSession:
         )
         cfg = json.loads(self.ep.config())
         self.config = cfg
+        # The chair the page draws: the footprints this episode checks its paths with.
+        self.chair = chair_message(self.ep.footprints, scen.chair or "default")
         self.dt = 1.0 / float(cfg["tick_hz"])
         self.sectors = int(cfg.get("screen", {}).get("sectors", 72))
         # Under plan_assist the page shows the filter that acts, else the default one.
@@ -474,6 +510,8 @@ class DriveSession:
             "policy": self.policy,
             "paths": self.paths.array.tolist(),
             "chair": self.config["chair"],
+            "chair_preset": self.chair["preset"],
+            "footprints": [[p.tolist() for p in f.polygons] for f in self.ep.footprints],
         }
         self.writer = _Recorder(EpisodeLogWriter(path, meta), path)
         self.record_path = path
@@ -528,7 +566,7 @@ class DriveSession:
 
     def map_message(self) -> dict[str, Any]:
         doc = map_message(self.world, self.scen, self.scenario_name)
-        doc.update(mode="drive", policy=self.policy, sectors=self.sectors)
+        doc.update(mode="drive", policy=self.policy, sectors=self.sectors, chair=self.chair)
         return doc
 
     def state(self) -> dict[str, Any] | None:
@@ -609,6 +647,7 @@ class ReplaySession:
         *,
         sectors: int = 72,
         speed: float = 1.0,
+        chair: dict[str, Any] | None = None,
     ) -> None:
         if not ticks:
             raise ValueError(f"{name}: no ticks to replay")
@@ -622,6 +661,8 @@ class ReplaySession:
         )
         self.horizons = None if paths is None else np.asarray(paths, dtype=np.float64)[:, 2]
         self.scenario_name = scenario
+        #: The chair the page draws (:func:`chair_message`); by default the scenario's.
+        self.chair = chair or preset_chair(catalogue.scenario(scenario)[0].chair if scenario else None)
         self.sectors = sectors
         self.speed = float(speed)
         self.playing = True
@@ -665,7 +706,8 @@ class ReplaySession:
         label = scen if isinstance(scen, str) and scen in catalogue.scenario_files else None
         paths = ep_log.meta.get("paths")
         arr = None if paths is None else np.asarray(paths, dtype=np.float64).reshape(-1, 3)
-        replay = cls(catalogue, name, ep_log.ticks, ep_log.events, arr, label, speed=speed)
+        chair = _logged_chair(ep_log.meta, catalogue.scenario(label)[0] if label is not None else None)
+        replay = cls(catalogue, name, ep_log.ticks, ep_log.events, arr, label, speed=speed, chair=chair)
         r = ep_log.recovered
         if r is not None:
             replay.recovered = r
@@ -715,6 +757,7 @@ class ReplaySession:
             doc = map_message(None, None, "")
         doc.update(
             mode="replay",
+            chair=self.chair,
             log=self.name,
             ticks=len(self.ticks),
             duration=self.times[-1] - self.times[0],

@@ -7,14 +7,15 @@
   // Exposed for tests and for curious people: the latest messages and drawing counters.
   const R = (window.radhar = {
     connected: false, hello: null, map: null, state: null, frames: 0, drawnPaths: 0,
-    joystick: [0, 0], statesReceived: 0, notices: [],
+    joystick: [0, 0], statesReceived: 0, notices: [], drawnChair: null,
   });
   const $ = (id) => document.getElementById(id);
   const world = $("world"), wctx = world.getContext("2d");
   const polar = $("polar"), pctx = polar.getContext("2d");
   const stick = $("stick"), sctx = stick.getContext("2d");
 
-  let ws = null, paths = null, footprints = {}, maxForce = 2.5;
+  // The chair that drives: the map message's (the episode's own footprints), none before it.
+  let ws = null, paths = null, chair = null, maxForce = 2.5;
   let mapImage = null, scans = {}, trail = [], events = [], lastMetrics = {};
   let viewWidth = 10, fitMap = false, dirty = true;
 
@@ -56,7 +57,7 @@
   const handlers = {
     hello(m) {
       R.hello = m;
-      paths = m.paths; footprints = m.footprints; maxForce = m.max_force || 2.5;
+      paths = m.paths; maxForce = m.max_force || 2.5;
       fillSelect($("scenario"), m.scenarios, m.scenario);
       fillLogs(m.logs, m.logs_refused, null);
       policyBoxes(m.policy_components || []);
@@ -66,6 +67,8 @@
     logs(m) { fillLogs(m.logs, m.logs_refused, $("logs").value); },
     map(m) {
       R.map = m; trail = []; scans = {}; events = []; lastMetrics = {}; renderEvents();
+      chair = m.chair || null;
+      document.body.dataset.chair = chair ? String(chair.preset) : "";
       mapImage = m.occupancy ? mapCanvas(m) : null;
       if (m.mode === "drive") { $("scenario").value = m.scenario; setPolicyBoxes(m.policy); }
       dirty = true;
@@ -280,17 +283,27 @@
     }
   }
 
+  // The chair as the episode checks it: its footprint for the posture (robot frame, origin
+  // at the drive axle, the point the pose follows), the axle, and the heading past its front.
   function drawChair(st, px) {
-    const polys = footprints[st.posture] || footprints.upright || [];
+    if (!chair) return;
+    const fps = chair.footprints, polys = fps[st.posture] || fps.upright || [];
     wctx.fillStyle = st.status === "collided" ? "rgba(192,57,43,0.6)" : "rgba(44,62,80,0.35)";
     wctx.strokeStyle = "#2c3e50"; wctx.lineWidth = 1.5 * px;
+    let front = 0;
     for (const poly of polys) {
       wctx.beginPath();
-      poly.forEach(([lx, ly], i) => { const [x, y] = toWorld(st.pose, lx, ly); i ? wctx.lineTo(x, y) : wctx.moveTo(x, y); });
+      poly.forEach(([lx, ly], i) => {
+        front = Math.max(front, lx);
+        const [x, y] = toWorld(st.pose, lx, ly); i ? wctx.lineTo(x, y) : wctx.moveTo(x, y);
+      });
       wctx.closePath(); wctx.fill(); wctx.stroke();
     }
-    const [hx, hy] = toWorld(st.pose, 0.45, 0);
-    wctx.beginPath(); wctx.moveTo(st.pose[0], st.pose[1]); wctx.lineTo(hx, hy); wctx.lineWidth = 3 * px; wctx.stroke();
+    const [ax, ay] = chair.axle || [0, 0], [wx, wy] = toWorld(st.pose, ax, ay);
+    wctx.beginPath(); wctx.arc(wx, wy, 4 * px, 0, 2 * Math.PI); wctx.fillStyle = "#2c3e50"; wctx.fill();
+    const [hx, hy] = toWorld(st.pose, front + 0.15, ay);
+    wctx.beginPath(); wctx.moveTo(wx, wy); wctx.lineTo(hx, hy); wctx.lineWidth = 3 * px; wctx.stroke();
+    R.drawnChair = { preset: chair.preset, posture: st.posture, polygons: polys, axle: [ax, ay] };
   }
 
   function drawPolar() {
