@@ -1,8 +1,9 @@
 //! `radhar.Joystick`, `radhar.JoystickMap`, `radhar.SafetyLimiter`,
 //! `radhar.HapticGuidance`: shared control.
 //!
-//! Parameters cross as JSON text (the Python layer dumps dicts), read by serde with
-//! the field path in every error.
+//! Parameters cross as a mapping or as JSON text, read by serde as an episode's
+//! configuration is (`crate::sim::read_config`); a misspelt or out-of-range one raises
+//! `ControlConfigError`, both a `ControlError` and a `ConfigError` with its `path`.
 
 use std::sync::Mutex;
 
@@ -11,7 +12,8 @@ use numpy::{
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyType};
 
 use radhar::control::{
     ControlError as CoreControlError, HapticGuidance, Joystick, JoystickMap, JoystickParams,
@@ -20,6 +22,7 @@ use radhar::control::{
 
 use crate::errors::{self, err};
 use crate::paths::PyPathSet;
+use crate::sim::{config_subclass, param_err, read_config, retype};
 
 pyo3::create_exception!(
     radhar,
@@ -32,14 +35,47 @@ fn ctl_err(e: CoreControlError) -> PyErr {
     err::<ControlError>(e.to_string())
 }
 
-fn from_json<T: serde::de::DeserializeOwned + Default>(
-    what: &str,
-    text: Option<&str>,
-) -> PyResult<T> {
-    text.map_or_else(
-        || Ok(T::default()),
-        |t| errors::from_json::<ControlError, T>(what, t),
+static PARAM_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+/// `radhar.ControlConfigError`: the error of a shared-control component's parameters.
+fn param_error_type(py: Python<'_>) -> PyResult<Bound<'_, PyType>> {
+    config_subclass(
+        py,
+        &PARAM_ERROR,
+        "ControlConfigError",
+        py.get_type::<ControlError>(),
+        "A shared-control parameter misspelt or out of range: a ControlError and a \
+         ConfigError, whose `path` names the field within the parameters.",
     )
+}
+
+/// The error of a component that refuses its parameters `what`: a parameter out of
+/// range is a `ControlConfigError` with its path, anything else a `ControlError`.
+fn refused(py: Python<'_>, what: &str, e: CoreControlError) -> PyErr {
+    match (e, param_error_type(py)) {
+        (CoreControlError::BadParameter(p), Ok(ty)) => retype(param_err(what, &p), &ty),
+        (_, Err(e)) => e,
+        (other, _) => ctl_err(other),
+    }
+}
+
+/// A component's parameters `what` from `params` (a mapping or JSON text; None:
+/// the defaults), checked by `check`.
+fn read_params<T: serde::de::DeserializeOwned + Default>(
+    py: Python<'_>,
+    what: &str,
+    params: Option<&Bound<'_, PyAny>>,
+    check: impl FnOnce(&T) -> Result<(), CoreControlError>,
+) -> PyResult<T> {
+    let p: T = match params {
+        None => T::default(),
+        Some(o) => {
+            let ty = param_error_type(py)?;
+            read_config(what, o).map_err(|e| retype(e, &ty))?
+        }
+    };
+    check(&p).map_err(|e| refused(py, what, e))?;
+    Ok(p)
 }
 
 fn to_json<T: serde::Serialize>(v: &T) -> String {
@@ -49,6 +85,7 @@ fn to_json<T: serde::Serialize>(v: &T) -> String {
 /// Adds the control classes.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ControlError", m.py().get_type::<ControlError>())?;
+    m.add("ControlConfigError", param_error_type(m.py())?)?;
     m.add_class::<PyJoystick>()?;
     m.add_class::<PyJoystickMap>()?;
     m.add_class::<PySafetyLimiter>()?;
@@ -81,13 +118,14 @@ pub struct PyJoystick {
 
 #[pymethods]
 impl PyJoystick {
-    /// A joystick at rest; `params` as JSON text (default: the compact 1 kHz stick).
+    /// A joystick at rest; `params` a mapping or JSON text (default: the compact
+    /// 1 kHz stick).
     #[new]
     #[pyo3(signature = (params = None))]
-    fn new(params: Option<&str>) -> PyResult<Self> {
-        let p: JoystickParams = from_json("joystick", params)?;
+    fn new(py: Python<'_>, params: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let p: JoystickParams = read_params(py, "joystick", params, JoystickParams::validate)?;
         Ok(Self {
-            inner: Mutex::new(Joystick::new(p).map_err(ctl_err)?),
+            inner: Mutex::new(Joystick::new(p).map_err(|e| refused(py, "joystick", e))?),
         })
     }
 
@@ -145,13 +183,13 @@ pub struct PyJoystickMap {
 
 #[pymethods]
 impl PyJoystickMap {
-    /// `params` as JSON text (default: 5 % dead zone, linear, 1 m/s, 0.6 m/s, 1 rad/s).
+    /// `params` a mapping or JSON text (default: 5 % dead zone, linear, 1 m/s,
+    /// 0.6 m/s, 1 rad/s).
     #[new]
     #[pyo3(signature = (params = None))]
-    fn new(params: Option<&str>) -> PyResult<Self> {
-        let m: JoystickMap = from_json("joystick map", params)?;
-        m.validate().map_err(ctl_err)?;
-        Ok(Self { inner: m })
+    fn new(py: Python<'_>, params: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let inner = read_params(py, "joystick map", params, JoystickMap::validate)?;
+        Ok(Self { inner })
     }
 
     /// The command (v, ω) of a deflection.
@@ -177,13 +215,13 @@ pub struct PySafetyLimiter {
 
 #[pymethods]
 impl PySafetyLimiter {
-    /// `params` as JSON text (default: the default chair's braking, 0.1 s, 5 cm).
+    /// `params` a mapping or JSON text (default: the default chair's braking, 0.2 s,
+    /// 2 cm).
     #[new]
     #[pyo3(signature = (params = None))]
-    fn new(params: Option<&str>) -> PyResult<Self> {
-        let l: SafetyLimiter = from_json("safety limiter", params)?;
-        l.validate().map_err(ctl_err)?;
-        Ok(Self { inner: l })
+    fn new(py: Python<'_>, params: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let inner = read_params(py, "safety limiter", params, SafetyLimiter::validate)?;
+        Ok(Self { inner })
     }
 
     /// Limits the command `asked` (v, ω) given every path's collision-free time [s]
@@ -237,19 +275,20 @@ pub struct PyHapticGuidance {
 
 #[pymethods]
 impl PyHapticGuidance {
-    /// `params` as JSON text (default: 2 m free, spread 0.1, 2 N resist, 2.5 N at most).
+    /// `params` a mapping or JSON text (default: 2 m free, spread 0.1, 2 N resist,
+    /// 2.5 N at most).
     #[new]
     #[pyo3(signature = (params = None))]
-    fn new(params: Option<&str>) -> PyResult<Self> {
-        let g: HapticGuidance = from_json("haptic guidance", params)?;
-        g.validate().map_err(ctl_err)?;
-        Ok(Self { inner: g })
+    fn new(py: Python<'_>, params: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let inner = read_params(py, "haptic guidance", params, HapticGuidance::validate)?;
+        Ok(Self { inner })
     }
 
     /// The guidance over the joystick's workspace: at each of `deflections` (M, 2)
     /// the motor force [N] (M, 2) and the freedom [1] (M,), for the paths' free
-    /// times [s] (float32, path order); `map` (JSON text) places the paths on the
-    /// stick, `reach` [m] turns spot turns' angle into length.
+    /// times [s] (float32, path order); `map` (a joystick map's parameters, a mapping
+    /// or JSON text) places the paths on the stick, `reach` [m] turns spot turns'
+    /// angle into length.
     #[pyo3(signature = (paths, free_time, deflections, map = None, reach = 0.6))]
     #[allow(clippy::type_complexity)]
     fn field<'py>(
@@ -258,11 +297,10 @@ impl PyHapticGuidance {
         paths: PyRef<'_, PyPathSet>,
         free_time: PyReadonlyArray1<'_, f32>,
         deflections: PyReadonlyArray2<'_, f64>,
-        map: Option<&str>,
+        map: Option<&Bound<'py, PyAny>>,
         reach: f64,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
-        let m: JoystickMap = from_json("joystick map", map)?;
-        m.validate().map_err(ctl_err)?;
+        let m: JoystickMap = read_params(py, "joystick map", map, JoystickMap::validate)?;
         let shape = deflections.shape().to_vec();
         if shape.len() != 2 || shape[1] != 2 {
             return Err(err::<ControlError>(format!(

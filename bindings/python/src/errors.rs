@@ -69,17 +69,6 @@ pub fn err<T: PyTypeInfo>(msg: impl Into<String>) -> PyErr {
     PyErr::new::<T, _>(msg.into())
 }
 
-/// Reads `text` as JSON into `V` with serde, naming `what` and the field path of
-/// any error in the exception `T` (parameters and models cross as JSON text).
-pub fn from_json<T: PyTypeInfo, V: serde::de::DeserializeOwned>(
-    what: &str,
-    text: &str,
-) -> PyResult<V> {
-    let de = &mut serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de)
-        .map_err(|e| err::<T>(format!("{what}, field {}: {}", e.path(), e.inner())))
-}
-
 /// An OSError-derived exception `T` whose `errno` is set when the cause has one
 /// (`strerror` stays unset, so `str(e)` is the message alone).
 fn os_err<T: PyTypeInfo>(msg: String, errno: Option<i32>) -> PyErr {

@@ -1,7 +1,9 @@
 //! `radhar.PlanFilter`: Bayesian plan recognition over a path set.
 //!
-//! Models cross as JSON text (the Python layer dumps dicts), read by serde with the
-//! field path in every error.
+//! Models cross as a mapping or as JSON text, read by serde as an episode's
+//! configuration is (`crate::sim::read_config`); a misspelt field raises
+//! `RecognitionConfigError`, both a `RecognitionError` and a `ConfigError` with its
+//! `path`.
 
 use std::sync::Mutex;
 use std::time::Instant;
@@ -11,6 +13,8 @@ use numpy::{
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::PyType;
 
 use radhar::recognition::{
     PlanFilter, RecognitionError as CoreRecognitionError, TransitionPrior, UserModel,
@@ -30,13 +34,30 @@ fn rec_err(e: CoreRecognitionError) -> PyErr {
     err::<RecognitionError>(e.to_string())
 }
 
-fn from_json<T: serde::de::DeserializeOwned>(what: &str, text: &str) -> PyResult<T> {
-    errors::from_json::<RecognitionError, T>(what, text)
+static MODEL_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+/// `radhar.RecognitionConfigError`: the error of a misspelt model.
+fn model_error_type(py: Python<'_>) -> PyResult<Bound<'_, PyType>> {
+    crate::sim::config_subclass(
+        py,
+        &MODEL_ERROR,
+        "RecognitionConfigError",
+        py.get_type::<RecognitionError>(),
+        "A user model or transition prior misspelt: a RecognitionError and a ConfigError, \
+         whose `path` names the field within the model.",
+    )
+}
+
+/// The model `what` from `obj`, a mapping or JSON text.
+fn read_model<T: serde::de::DeserializeOwned>(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<T> {
+    let ty = model_error_type(obj.py())?;
+    crate::sim::read_config(what, obj).map_err(|e| crate::sim::retype(e, &ty))
 }
 
 /// Adds the recognition classes.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RecognitionError", m.py().get_type::<RecognitionError>())?;
+    m.add("RecognitionConfigError", model_error_type(m.py())?)?;
     m.add_class::<PyPlanFilter>()?;
     m.add_function(wrap_pyfunction!(default_user_model, m)?)?;
     m.add_function(wrap_pyfunction!(default_transition_prior, m)?)?;
@@ -131,21 +152,21 @@ impl PyPlanFilter {
 
 #[pymethods]
 impl PyPlanFilter {
-    /// A filter over the plans of `paths`; `user_model` and `prior` as JSON text
-    /// (default: the parametric model and the default prior).
+    /// A filter over the plans of `paths`; `user_model` and `prior` each a mapping or
+    /// JSON text (default: the parametric model and the default prior).
     #[new]
     #[pyo3(signature = (paths, user_model = None, prior = None))]
     fn new(
         paths: PyRef<'_, PyPathSet>,
-        user_model: Option<&str>,
-        prior: Option<&str>,
+        user_model: Option<&Bound<'_, PyAny>>,
+        prior: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let model = match user_model {
-            Some(t) => from_json("user model", t)?,
+            Some(t) => read_model("user model", t)?,
             None => UserModel::default(),
         };
         let prior = match prior {
-            Some(t) => from_json("transition prior", t)?,
+            Some(t) => read_model("transition prior", t)?,
             None => TransitionPrior::default(),
         };
         let f = PlanFilter::new(&paths.inner, model, prior).map_err(rec_err)?;

@@ -1,7 +1,7 @@
 //! `radhar.Scenario`, `radhar.World` and `radhar.Episode`: the simulator.
 //!
-//! Settings cross as JSON text (the Python layer dumps dicts), read by serde with the
-//! field path in every error. An episode keeps its state behind a mutex taken with
+//! Settings cross as Python mappings (or JSON text), read by serde with the field
+//! path in every error (`read_config`, which every class's parameters go through). An episode keeps its state behind a mutex taken with
 //! `try_lock`: a second thread that calls into a busy episode gets an error, never a
 //! deadlock with the GIL.
 
@@ -12,7 +12,8 @@ use std::time::Instant;
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyList, PyTuple, PyType};
 
 use radhar::geometry::Pose2;
 use radhar::params::ParamError;
@@ -56,6 +57,54 @@ pub fn config_error(
         let _ = v.setattr("allowed", allowed);
     });
     e
+}
+
+/// `e`, a `ConfigError`, raised as the same error of the class `ty` (a subclass of
+/// `ConfigError` and of a component's own error, see [`config_subclass`]): message,
+/// `path`, `value` and `allowed` kept. Any other error is returned as it is.
+pub fn retype(e: PyErr, ty: &Bound<'_, PyType>) -> PyErr {
+    let py = ty.py();
+    if !e.is_instance_of::<ConfigError>(py) {
+        return e;
+    }
+    let old = e.value(py);
+    let new = PyErr::from_type(
+        ty.clone(),
+        old.str().map(|s| s.to_string()).unwrap_or_default(),
+    );
+    for attr in ["path", "value", "allowed"] {
+        // As in `config_error`: a fresh exception takes its attributes.
+        let v = old
+            .getattr(attr)
+            .unwrap_or_else(|_| py.None().into_bound(py));
+        let _ = new.value(py).setattr(attr, v);
+    }
+    new
+}
+
+/// A class `radhar.<name>` that subclasses both `base` (a component's error, which
+/// its callers catch) and `ConfigError` (with the parameter's `path`): the error of
+/// that component's parameters, made once per process.
+pub fn config_subclass<'py>(
+    py: Python<'py>,
+    cell: &'static PyOnceLock<Py<PyType>>,
+    name: &str,
+    base: Bound<'py, PyType>,
+    doc: &str,
+) -> PyResult<Bound<'py, PyType>> {
+    cell.get_or_try_init(py, || {
+        let body = PyDict::new(py);
+        body.set_item("__module__", "radhar")?;
+        body.set_item("__doc__", doc)?;
+        let bases = PyTuple::new(py, [base, py.get_type::<ConfigError>()])?;
+        let ty = py
+            .import("builtins")?
+            .getattr("type")?
+            .call1((name, bases, body))?
+            .cast_into::<PyType>()?;
+        Ok::<_, PyErr>(ty.unbind())
+    })
+    .map(|t| t.bind(py).clone())
 }
 
 /// `ConfigError` of a parameter out of range, its message prefixed by `what`.
@@ -743,15 +792,16 @@ impl PyEpisode {
     /// after each simulator tick, on the driver model's joystick; the simulator's own
     /// work is not timed. It runs with the episode's own settings, every component
     /// on (policy `plan_assist+haptic+visual+safety_limiter`) unless `policy` names
-    /// others; `user_model` and `prior` (JSON text) replace the recognition's models.
+    /// others; `user_model` and `prior` (each a mapping or JSON text) replace the
+    /// recognition's models.
     /// Restarts the scenario from a copy whenever it ends. Returns each cycle [µs].
     #[pyo3(signature = (ticks, user_model = None, prior = None, policy = None))]
     fn time_decision_ticks<'py>(
         &self,
         py: Python<'py>,
         ticks: usize,
-        user_model: Option<&str>,
-        prior: Option<&str>,
+        user_model: Option<&Bound<'py, PyAny>>,
+        prior: Option<&Bound<'py, PyAny>>,
         policy: Option<&str>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         use radhar::assist::{AssistInput, AssistOutput, Assistance, Perception, Policy};
@@ -761,10 +811,10 @@ impl PyEpisode {
             let mut config = st.ep.assist_config().clone();
             config.policy = policy;
             if let Some(t) = user_model {
-                config.assist.user_model = errors::from_json::<ConfigError, _>("user model", t)?;
+                config.assist.user_model = read_config("user model", t)?;
             }
             if let Some(t) = prior {
-                config.assist.prior = errors::from_json::<ConfigError, _>("prior", t)?;
+                config.assist.prior = read_config("prior", t)?;
             }
             let mut assist = Assistance::new(st.ep.table().clone(), config)
                 .map_err(|e| err::<ConfigError>(e.to_string()))?;

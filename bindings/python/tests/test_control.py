@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -314,3 +316,72 @@ def test_the_policy_can_be_switched_while_driving(table: radhar.CollisionTable) 
     assert ep.metrics()["recognition_top1"] is not None
     with pytest.raises(radhar.ConfigError, match="policy"):
         ep.set_policy("autopilot")
+
+
+@pytest.mark.parametrize(
+    ("cls", "params"),
+    [
+        (radhar.Joystick, {"mass": 0.08, "max_step": 0.0005}),
+        (radhar.JoystickMap, {"dead_zone": 0.1, "exponent": 2.0}),
+        (radhar.SafetyLimiter, {"decel": 1.0, "margin": 0.05}),
+        (radhar.HapticGuidance, {"max_force": 1.5, "spread": 0.2}),
+    ],
+)
+def test_parameters_cross_as_a_dict_equal_to_their_json(cls: type, params: dict[str, float]) -> None:
+    from_dict, from_text = cls(params), cls(json.dumps(params))
+    assert from_dict.params() == from_text.params()
+    got = json.loads(from_dict.params())
+    assert {k: got[k] for k in params} == params
+    # The rest keeps its defaults; an empty mapping is the defaults.
+    default = json.loads(cls().params())
+    assert {k: v for k, v in got.items() if k not in params} == {
+        k: v for k, v in default.items() if k not in params
+    }
+    assert cls({}).params() == cls().params()
+
+
+@pytest.mark.parametrize(
+    ("cls", "params", "path"),
+    [
+        (radhar.SafetyLimiter, {"decel": -1.0}, "decel"),
+        (radhar.SafetyLimiter, {"margin": float("nan")}, "margin"),
+        (radhar.SafetyLimiter, {"decl": 1.0}, "decl"),
+        (radhar.SafetyLimiter, {"decel": "fast"}, "decel"),
+        (radhar.JoystickMap, {"dead_zone": 2.0}, "dead_zone"),
+        (radhar.JoystickMap, {"v_max": float("inf")}, "v_max"),
+        (radhar.HapticGuidance, {"max_force": -1.0}, "max_force"),
+        (radhar.HapticGuidance, {"spred": 0.1}, "spred"),
+        (radhar.Joystick, {"max_step": 0.5}, "max_step"),
+        (radhar.Joystick, {"mass": [1.0]}, "mass"),
+    ],
+)
+def test_a_bad_parameter_raises_config_error_naming_it(
+    cls: type, params: dict[str, object], path: str
+) -> None:
+    # JSON text holds no NaN or infinity: those cross as a dict only.
+    finite = all(not isinstance(v, float) or math.isfinite(v) for v in params.values())
+    for given in (params, json.dumps(params)) if finite else (params,):
+        with pytest.raises(radhar.ConfigError) as info:
+            cls(given)
+        assert info.value.path == path, (given, str(info.value))
+        assert path in str(info.value)
+        # Still the component's own error, as before, and named for pickling.
+        assert isinstance(info.value, radhar.ControlError)
+        assert isinstance(info.value, radhar.ControlConfigError)
+        again = pickle.loads(pickle.dumps(info.value))
+        assert type(again) is radhar.ControlConfigError and str(again) == str(info.value)
+    with pytest.raises(radhar.ConfigError, match="invalid type: sequence"):
+        cls(["not", "a", "mapping"])
+
+
+def test_the_guidance_field_takes_its_map_as_a_dict(table: radhar.CollisionTable) -> None:
+    _, free = corridor_free(table)
+    g = radhar.HapticGuidance()
+    d = np.array([[0.5, 0.0], [0.0, 0.5]])
+    m = {"dead_zone": 0.1}
+    by_dict, by_text = g.field(table.paths, free, d, map=m), g.field(table.paths, free, d, map=json.dumps(m))
+    np.testing.assert_array_equal(by_dict[0], by_text[0])
+    np.testing.assert_array_equal(by_dict[1], by_text[1])
+    with pytest.raises(radhar.ConfigError) as info:
+        g.field(table.paths, free, d, map={"dead_zone": -0.5})
+    assert info.value.path == "dead_zone"

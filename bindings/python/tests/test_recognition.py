@@ -213,3 +213,45 @@ def test_recognition_imports_no_simulator() -> None:
     assert out.strip() == "['radhar.learn', 'radhar.recognition']"
     with pytest.warns(DeprecationWarning, match="radhar.sim.recognise_drive"):
         assert recognition.recognise_drive is sim.recognise_drive
+
+
+def test_models_cross_as_dicts_equal_to_their_json_and_misspelt_fields_are_named() -> None:
+    model = recognition.default_user_model()
+    model["kind"]["parametric"]["sigma"] = [0.1, 0.3]
+    prior = recognition.default_prior()
+    prior["switch_rate"] = 1.5
+    by_dict = radhar.PlanFilter(PATHS, model, prior)
+    by_text = radhar.PlanFilter(PATHS, json.dumps(model), json.dumps(prior))
+    assert by_dict.user_model() == by_text.user_model()
+    assert json.loads(by_dict.user_model()) == model
+    free = np.full(len(PATHS), 4.0, dtype=np.float32)
+    for f in (by_dict, by_text):
+        f.update((0.5, 0.1), free, 0.01)
+    np.testing.assert_array_equal(by_dict.posterior, by_text.posterior)
+    for bad, path in [
+        ({"kind": {"parametric": {"sigmaa": [0.1, 0.1]}}}, "kind.parametric.sigmaa"),
+        ({"kind": {"parametric": {"sigma": "wide"}}}, "kind.parametric.sigma"),
+        (
+            {"outlier": 0.1, "kind": {"table": {"bins": [1.0], "mean": [], "std": [], "dely": 0}}},
+            "kind.table.dely",
+        ),
+    ]:
+        for given in (bad, json.dumps(bad)):
+            with pytest.raises(radhar.ConfigError) as info:
+                radhar.PlanFilter(PATHS, given)
+            assert info.value.path == path, str(info.value)
+            assert isinstance(info.value, radhar.RecognitionError)
+            assert isinstance(info.value, radhar.RecognitionConfigError)
+    with pytest.raises(radhar.ConfigError) as info:
+        radhar.PlanFilter(PATHS, None, {"switch_rat": 1.0})
+    assert info.value.path == "switch_rat"
+
+
+def test_decision_ticks_take_their_models_as_dicts() -> None:
+    ep = sim.make_episode("corridor", table=sim.default_table())
+    model = recognition.default_user_model()
+    assert len(ep.time_decision_ticks(3, user_model=model, prior=recognition.default_prior())) == 3
+    assert len(ep.time_decision_ticks(3, user_model=json.dumps(model))) == 3
+    with pytest.raises(radhar.ConfigError) as info:
+        ep.time_decision_ticks(3, prior={"width": [0.1, 0.1], "switch_rat": 1.0})
+    assert info.value.path == "switch_rat"

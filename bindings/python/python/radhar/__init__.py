@@ -16,7 +16,7 @@ lookup table, fast enough for a 1 kHz control loop. This package re-exports it:
   :mod:`radhar.sim` for built-in scenarios, drivers and episode runs);
 * :class:`Joystick`, :class:`JoystickMap`, :class:`SafetyLimiter`,
   :class:`HapticGuidance`, :func:`visual_guidance` -- shared control (parameters as
-  JSON text).
+  dicts or JSON text).
 
 Units are SI everywhere (m, s, rad, m/s, rad/s). The robot frame has x forward, y left
 and its origin at the point that follows the path. Geometry goes in and out as numpy
@@ -25,7 +25,10 @@ float64, per-path results as float32, cell indices as uint32.
 Errors are named exceptions: :class:`GeometryError`, :class:`PathError`,
 :class:`GridError`, :class:`BuildError`, :class:`QueryError` subclass ``ValueError``;
 :class:`ScenarioError` and :class:`ConfigError` (the simulator's),
-:class:`RecognitionError` and :class:`ControlError` too;
+:class:`RecognitionError` and :class:`ControlError` too; a misspelt or out-of-range
+parameter of a shared-control class or of a plan filter's model raises
+:class:`ControlConfigError` or :class:`RecognitionConfigError`, each both its
+component's error and a :class:`ConfigError` (with the field's ``path``);
 :class:`MapError` and :class:`TableFileError` subclass ``OSError``.
 
 The hot kernels (the collision query, the scanners' ray walk, the local grid's
@@ -57,6 +60,7 @@ from radhar._core import (
     BuildError,
     CollisionTable,
     ConfigError,
+    ControlConfigError,
     ControlError,
     Episode,
     Footprint,
@@ -73,6 +77,7 @@ from radhar._core import (
     PathSet,
     PlanFilter,
     QueryError,
+    RecognitionConfigError,
     RecognitionError,
     SafetyLimiter,
     Scenario,
@@ -98,6 +103,7 @@ __all__ = [
     "BuildError",
     "CollisionTable",
     "ConfigError",
+    "ControlConfigError",
     "ControlError",
     "Episode",
     "Footprint",
@@ -114,6 +120,7 @@ __all__ = [
     "PathSet",
     "PlanFilter",
     "QueryError",
+    "RecognitionConfigError",
     "RecognitionError",
     "SafetyLimiter",
     "Scenario",

@@ -29,6 +29,7 @@ __all__ = [
     "BuildError",
     "CollisionTable",
     "ConfigError",
+    "ControlConfigError",
     "ControlError",
     "Episode",
     "Footprint",
@@ -45,6 +46,7 @@ __all__ = [
     "PathSet",
     "PlanFilter",
     "QueryError",
+    "RecognitionConfigError",
     "RecognitionError",
     "SafetyLimiter",
     "Scenario",
@@ -581,14 +583,17 @@ class Episode:
         table: CollisionTable,
         config: Mapping[str, Any] | str | None = None,
         world: World | None = None,
-    ) -> Self: ...
+    ) -> Self:
+        """An episode of `scenario` checking plans with `table`; `config` overrides the
+        defaults (``radhar.sim.default_config()``), a mapping or JSON text. A field
+        misspelt or out of range raises ConfigError with its `path`."""
     def step(
         self,
         joystick: tuple[float, float] | None = None,
         command: tuple[float, float] | None = None,
         plans: bool = False,
     ) -> dict[str, Any]:
-        """One tick; returns the tick record. A non-finite or out-of-range command, or
+        """One tick; returns the tick record and its events. A non-finite or out-of-range command, or
         joystick under policy ``none``, raises ValueError and integrates nothing; under
         any other policy a broken joystick signal brakes the chair to a stop (an
         ``assistance_stop`` event says why)."""
@@ -597,7 +602,11 @@ class Episode:
     def time_run(self, seconds: float) -> tuple[float, float]:
         """Times `seconds` of simulated time: (simulated s, wall s)."""
     def time_decision_ticks(
-        self, ticks: int, user_model: str | None = None, prior: str | None = None, policy: str | None = None
+        self,
+        ticks: int,
+        user_model: Mapping[str, Any] | str | None = None,
+        prior: Mapping[str, Any] | str | None = None,
+        policy: str | None = None,
     ) -> _F64:
         """Duration of each of `ticks` cycles of the assistance pipeline (``Assistance::update``)
         on the episode's scans, with the episode's settings and every component on unless
@@ -607,7 +616,8 @@ class Episode:
         """Simulated time [s]."""
     @property
     def status(self) -> str: ...
-    def metrics(self) -> dict[str, Any]: ...
+    def metrics(self) -> dict[str, Any]:
+        """The metrics so far."""
     def set_policy(self, policy: str) -> None:
         """Switches the shared-control policy from the next tick on (e.g. "haptic+safety_limiter")."""
     def set_profiling(self, on: bool) -> None:
@@ -665,11 +675,23 @@ def driver_params(group: str) -> str:
 class RecognitionError(ValueError):
     """Bad recognition input or model: the message names the field or parameter."""
 
+class RecognitionConfigError(RecognitionError, ConfigError):
+    """A user model or transition prior misspelt: a RecognitionError and a ConfigError,
+    whose `path` names the field within the model."""
+
 @final
 class PlanFilter:
     """The posterior over a path set's plans given the joystick signals so far."""
 
-    def __new__(cls, paths: PathSet, user_model: str | None = None, prior: str | None = None) -> Self: ...
+    def __new__(
+        cls,
+        paths: PathSet,
+        user_model: Mapping[str, Any] | str | None = None,
+        prior: Mapping[str, Any] | str | None = None,
+    ) -> Self:
+        """A filter over the plans of `paths`; `user_model` and `prior` each a mapping
+        or JSON text (default: the parametric model and the default prior). A misspelt
+        field raises RecognitionConfigError with its `path`."""
     def update(self, joystick: tuple[float, float], free_time: npt.NDArray[np.float32], dt: float) -> str:
         """One tick; returns "updated", "all_blocked" or "underflow"."""
     @property
@@ -723,11 +745,17 @@ def parse_policy(text: str) -> str:
 class ControlError(ValueError):
     """Bad shared-control input or parameter: the message names it."""
 
+class ControlConfigError(ControlError, ConfigError):
+    """A shared-control parameter misspelt or out of range: a ControlError and a
+    ConfigError, whose `path` names the field within the parameters."""
+
 @final
 class Joystick:
     """The 2-DOF haptic joystick (mass, centring spring, damper, gate, motor)."""
 
-    def __new__(cls, params: str | None = None) -> Self: ...
+    def __new__(cls, params: Mapping[str, Any] | str | None = None) -> Self:
+        """A stick at rest; `params` a mapping or JSON text (ControlConfigError naming
+        a misspelt or out-of-range field)."""
     def step(self, dt: float, hand: tuple[float, float], motor: tuple[float, float]) -> tuple[float, float]:
         """Advances `dt` [s] under the hand and motor forces [N]; returns the motor force applied [N]."""
     @property
@@ -742,7 +770,9 @@ class Joystick:
 class JoystickMap:
     """The map from deflection to the command (v [m/s], omega [rad/s])."""
 
-    def __new__(cls, params: str | None = None) -> Self: ...
+    def __new__(cls, params: Mapping[str, Any] | str | None = None) -> Self:
+        """`params` a mapping or JSON text (ControlConfigError naming a misspelt or
+        out-of-range field)."""
     def command(self, deflection: tuple[float, float]) -> tuple[float, float]:
         """The command (v, omega) of a deflection."""
     def params(self) -> str:
@@ -752,7 +782,9 @@ class JoystickMap:
 class SafetyLimiter:
     """The safety limiter: a free path at least as long as the stopping distance plus a margin."""
 
-    def __new__(cls, params: str | None = None) -> Self: ...
+    def __new__(cls, params: Mapping[str, Any] | str | None = None) -> Self:
+        """`params` a mapping or JSON text (ControlConfigError naming a misspelt or
+        out-of-range field)."""
     def limit(
         self, asked: tuple[float, float], paths: PathSet, free_time: npt.NDArray[np.float32]
     ) -> dict[str, Any]:
@@ -770,7 +802,9 @@ class Assistance:
     """The assistance pipeline on your own data: scans -> local grid (with memory) -> every path's
     collision check -> recognition -> limiter with deflection, haptic force, screen."""
 
-    def __new__(cls, table: CollisionTable, config: dict[str, Any] | str | None = None) -> Self: ...
+    def __new__(cls, table: CollisionTable, config: Mapping[str, Any] | str | None = None) -> Self:
+        """The assistance checking plans with `table`; `config` a mapping or JSON text
+        (ConfigError naming a misspelt or out-of-range field)."""
     def update(
         self,
         t: float,
@@ -793,13 +827,15 @@ class Assistance:
 class HapticGuidance:
     """Haptic guidance from the collision-free paths."""
 
-    def __new__(cls, params: str | None = None) -> Self: ...
+    def __new__(cls, params: Mapping[str, Any] | str | None = None) -> Self:
+        """`params` a mapping or JSON text (ControlConfigError naming a misspelt or
+        out-of-range field)."""
     def field(
         self,
         paths: PathSet,
         free_time: npt.NDArray[np.float32],
         deflections: npt.NDArray[np.float64],
-        map: str | None = None,
+        map: Mapping[str, Any] | str | None = None,
         reach: float = 0.6,
     ) -> tuple[npt.NDArray[np.float64], _F64]:
         """Motor force [N] (M, 2) and freedom [1] (M,) at each deflection (M, 2)."""

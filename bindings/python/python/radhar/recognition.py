@@ -64,11 +64,7 @@ def make_filter(
     prior: Mapping[str, Any] | None = None,
 ) -> radhar.PlanFilter:
     """A :class:`radhar.PlanFilter` over `paths` (models as dicts; defaults when None)."""
-    return radhar.PlanFilter(
-        paths,
-        None if user_model is None else json.dumps(user_model),
-        None if prior is None else json.dumps(prior),
-    )
+    return radhar.PlanFilter(paths, user_model, prior)
 
 
 def score(posteriors: npt.ArrayLike, true_plans: npt.ArrayLike) -> dict[str, Any]:

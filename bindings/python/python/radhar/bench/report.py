@@ -371,7 +371,7 @@ def moment_figures(moment: Any) -> list[tuple[str, Any, Any]]:
     guidance = None
     if isinstance(full.get("haptic"), Mapping):
         try:
-            guidance = radhar.HapticGuidance(json.dumps(full["haptic"]))
+            guidance = radhar.HapticGuidance(full["haptic"])
         except ValueError:
             guidance = None
     dt = 1.0 / float(full["tick_hz"])
