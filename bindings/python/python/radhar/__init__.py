@@ -16,7 +16,9 @@ lookup table, fast enough for a 1 kHz control loop. This package re-exports it:
   :mod:`radhar.sim` for built-in scenarios, drivers and episode runs);
 * :class:`Joystick`, :class:`JoystickMap`, :class:`SafetyLimiter`,
   :class:`HapticGuidance`, :func:`visual_guidance` -- shared control (parameters as
-  dicts or JSON text).
+  dicts or JSON text);
+* :mod:`radhar.types` -- the configuration, the tick record and the metrics as
+  ``TypedDict`` classes for mypy (:class:`EpisodeConfig`, :class:`Tick`, ...).
 
 Units are SI everywhere (m, s, rad, m/s, rad/s). The robot frame has x forward, y left
 and its origin at the point that follows the path. Geometry goes in and out as numpy
@@ -91,6 +93,7 @@ from radhar._core import (
     set_kernel,
     visual_guidance,
 )
+from radhar.types import AssistConfig, EpisodeConfig, Metrics, StepRecord, Tick
 
 #: Structured dtype accepted as ``timed`` by the queries: a cell index and the window
 #: [t0, t1] [s] during which it is occupied (an (m, 3) float array works too).
@@ -98,6 +101,7 @@ TIMED_DTYPE = np.dtype([("cell", "<u4"), ("t0", "<f4"), ("t1", "<f4")])
 
 __all__ = [
     "TIMED_DTYPE",
+    "AssistConfig",
     "AssistError",
     "Assistance",
     "BuildError",
@@ -106,6 +110,7 @@ __all__ = [
     "ControlConfigError",
     "ControlError",
     "Episode",
+    "EpisodeConfig",
     "Footprint",
     "GeometryError",
     "GridError",
@@ -115,6 +120,7 @@ __all__ = [
     "JoystickMap",
     "KernelError",
     "MapError",
+    "Metrics",
     "OccupancyMap",
     "PathError",
     "PathSet",
@@ -125,7 +131,9 @@ __all__ = [
     "SafetyLimiter",
     "Scenario",
     "ScenarioError",
+    "StepRecord",
     "TableFileError",
+    "Tick",
     "World",
     "__version__",
     "first_contact",

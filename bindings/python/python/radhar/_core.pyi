@@ -13,6 +13,20 @@ import numpy as np
 import numpy.typing as npt
 from typing_extensions import Self, TypeAlias
 
+from radhar.types import (
+    AssistConfig,
+    ChairParams,
+    EpisodeConfig,
+    HapticGuidanceParams,
+    JoystickMapParams,
+    JoystickParams,
+    Metrics,
+    SafetyLimiterParams,
+    StepRecord,
+    TransitionPrior,
+    UserModel,
+)
+
 _Path: TypeAlias = str | os.PathLike[str]
 _F64: TypeAlias = npt.NDArray[np.float64]
 _F32: TypeAlias = npt.NDArray[np.float32]
@@ -581,7 +595,7 @@ class Episode:
         cls,
         scenario: Scenario,
         table: CollisionTable,
-        config: Mapping[str, Any] | str | None = None,
+        config: EpisodeConfig | Mapping[str, Any] | str | None = None,
         world: World | None = None,
     ) -> Self:
         """An episode of `scenario` checking plans with `table`; `config` overrides the
@@ -592,10 +606,11 @@ class Episode:
         joystick: tuple[float, float] | None = None,
         command: tuple[float, float] | None = None,
         plans: bool = False,
-    ) -> dict[str, Any]:
-        """One tick; returns the tick record and its events. A non-finite or out-of-range command, or
-        joystick under policy ``none``, raises ValueError and integrates nothing; under
-        any other policy a broken joystick signal brakes the chair to a stop (an
+    ) -> StepRecord:
+        """One tick; returns the tick record (``radhar.types.Tick``, with ``plans`` when
+        asked) and its events. A non-finite or out-of-range command, or joystick under
+        policy ``none``, raises ValueError and integrates nothing; under any other
+        policy a broken joystick signal brakes the chair to a stop (an
         ``assistance_stop`` event says why)."""
     def run(self, max_time: float | None = None) -> str:
         """Runs the driver model to the end or `max_time` [s]; returns the status."""
@@ -604,8 +619,8 @@ class Episode:
     def time_decision_ticks(
         self,
         ticks: int,
-        user_model: Mapping[str, Any] | str | None = None,
-        prior: Mapping[str, Any] | str | None = None,
+        user_model: UserModel | Mapping[str, Any] | str | None = None,
+        prior: TransitionPrior | Mapping[str, Any] | str | None = None,
         policy: str | None = None,
     ) -> _F64:
         """Duration of each of `ticks` cycles of the assistance pipeline (``Assistance::update``)
@@ -616,7 +631,7 @@ class Episode:
         """Simulated time [s]."""
     @property
     def status(self) -> str: ...
-    def metrics(self) -> dict[str, Any]:
+    def metrics(self) -> Metrics:
         """The metrics so far."""
     def set_policy(self, policy: str) -> None:
         """Switches the shared-control policy from the next tick on (e.g. "haptic+safety_limiter")."""
@@ -659,7 +674,7 @@ def chair_table(name: str) -> CollisionTable:
 TICK_FIELDS: tuple[tuple[str, str, int, str, bool, float | None, float | None, str], ...]
 
 def chair_responses(
-    chair: Mapping[str, Any] | str,
+    chair: ChairParams | Mapping[str, Any] | str,
     commands: npt.NDArray[np.float64],
     v0: float,
     w0: float,
@@ -686,8 +701,8 @@ class PlanFilter:
     def __new__(
         cls,
         paths: PathSet,
-        user_model: Mapping[str, Any] | str | None = None,
-        prior: Mapping[str, Any] | str | None = None,
+        user_model: UserModel | Mapping[str, Any] | str | None = None,
+        prior: TransitionPrior | Mapping[str, Any] | str | None = None,
     ) -> Self:
         """A filter over the plans of `paths`; `user_model` and `prior` each a mapping
         or JSON text (default: the parametric model and the default prior). A misspelt
@@ -753,7 +768,7 @@ class ControlConfigError(ControlError, ConfigError):
 class Joystick:
     """The 2-DOF haptic joystick (mass, centring spring, damper, gate, motor)."""
 
-    def __new__(cls, params: Mapping[str, Any] | str | None = None) -> Self:
+    def __new__(cls, params: JoystickParams | Mapping[str, Any] | str | None = None) -> Self:
         """A stick at rest; `params` a mapping or JSON text (ControlConfigError naming
         a misspelt or out-of-range field)."""
     def step(self, dt: float, hand: tuple[float, float], motor: tuple[float, float]) -> tuple[float, float]:
@@ -770,7 +785,7 @@ class Joystick:
 class JoystickMap:
     """The map from deflection to the command (v [m/s], omega [rad/s])."""
 
-    def __new__(cls, params: Mapping[str, Any] | str | None = None) -> Self:
+    def __new__(cls, params: JoystickMapParams | Mapping[str, Any] | str | None = None) -> Self:
         """`params` a mapping or JSON text (ControlConfigError naming a misspelt or
         out-of-range field)."""
     def command(self, deflection: tuple[float, float]) -> tuple[float, float]:
@@ -782,7 +797,7 @@ class JoystickMap:
 class SafetyLimiter:
     """The safety limiter: a free path at least as long as the stopping distance plus a margin."""
 
-    def __new__(cls, params: Mapping[str, Any] | str | None = None) -> Self:
+    def __new__(cls, params: SafetyLimiterParams | Mapping[str, Any] | str | None = None) -> Self:
         """`params` a mapping or JSON text (ControlConfigError naming a misspelt or
         out-of-range field)."""
     def limit(
@@ -802,7 +817,9 @@ class Assistance:
     """The assistance pipeline on your own data: scans -> local grid (with memory) -> every path's
     collision check -> recognition -> limiter with deflection, haptic force, screen."""
 
-    def __new__(cls, table: CollisionTable, config: Mapping[str, Any] | str | None = None) -> Self:
+    def __new__(
+        cls, table: CollisionTable, config: AssistConfig | Mapping[str, Any] | str | None = None
+    ) -> Self:
         """The assistance checking plans with `table`; `config` a mapping or JSON text
         (ConfigError naming a misspelt or out-of-range field)."""
     def update(
@@ -827,7 +844,7 @@ class Assistance:
 class HapticGuidance:
     """Haptic guidance from the collision-free paths."""
 
-    def __new__(cls, params: Mapping[str, Any] | str | None = None) -> Self:
+    def __new__(cls, params: HapticGuidanceParams | Mapping[str, Any] | str | None = None) -> Self:
         """`params` a mapping or JSON text (ControlConfigError naming a misspelt or
         out-of-range field)."""
     def field(
@@ -835,7 +852,7 @@ class HapticGuidance:
         paths: PathSet,
         free_time: npt.NDArray[np.float32],
         deflections: npt.NDArray[np.float64],
-        map: Mapping[str, Any] | str | None = None,
+        map: JoystickMapParams | Mapping[str, Any] | str | None = None,
         reach: float = 0.6,
     ) -> tuple[npt.NDArray[np.float64], _F64]:
         """Motor force [N] (M, 2) and freedom [1] (M,) at each deflection (M, 2)."""

@@ -47,6 +47,7 @@ from gymnasium import spaces
 import radhar
 from radhar import sim
 from radhar.sim import merge_config
+from radhar.types import Event, StepRecord
 
 __all__ = ["ENV_ID", "WheelchairEnv", "builtin_scenarios", "shared_collision_table"]
 
@@ -183,7 +184,7 @@ class WheelchairEnv(gymnasium.Env):
         )
 
         self._episode: radhar.Episode | None = None
-        self._record: dict[str, Any] | None = None
+        self._record: StepRecord | None = None
         self._done = False
         self._trail: list[tuple[float, float]] = []
         self._background: np.ndarray | None = None
@@ -207,7 +208,7 @@ class WheelchairEnv(gymnasium.Env):
         self._episode = radhar.Episode(self.scenario, self._table, config=config, world=self._world)
         self._done = False
         self._trail = []
-        events: list[dict[str, Any]] = []
+        events: list[Event] = []
         for _ in range(self._warm_up_ticks):
             rec = self._tick((0.0, 0.0))
             events.extend(rec.get("events", []))
@@ -232,7 +233,7 @@ class WheelchairEnv(gymnasium.Env):
         goal = self._goals[self._goal_index()] if self._goals else None
         before = self._distance(goal)
         t0 = float(self._record["t"]) if self._record is not None else 0.0
-        events: list[dict[str, Any]] = []
+        events: list[Event] = []
         for _ in range(self.decimation):
             rec = self._tick(joystick)
             events.extend(rec.get("events", []))
@@ -266,7 +267,7 @@ class WheelchairEnv(gymnasium.Env):
 
     # -- internals ----------------------------------------------------------------------
 
-    def _tick(self, joystick: tuple[float, float]) -> dict[str, Any]:
+    def _tick(self, joystick: tuple[float, float]) -> StepRecord:
         assert self._episode is not None
         rec = self._episode.step(joystick=joystick, plans=True)
         self._record = rec
@@ -300,7 +301,7 @@ class WheelchairEnv(gymnasium.Env):
         velocity = np.clip(np.asarray(rec["velocity"], dtype=np.float32), self._v_lo, self._v_hi)
         return {"free_time": free, "goal": goal, "velocity": velocity}
 
-    def _info(self, events: list[dict[str, Any]], contacts: int) -> dict[str, Any]:
+    def _info(self, events: list[Event], contacts: int) -> dict[str, Any]:
         rec = self._record
         assert rec is not None and self._episode is not None
         info: dict[str, Any] = {

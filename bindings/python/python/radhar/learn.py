@@ -237,7 +237,7 @@ def fit_prior(
     """
     from scipy.optimize import minimize
 
-    base = dict(start or recognition.default_prior())
+    base: dict[str, Any] = dict(start or recognition.default_prior())
     n = len(cmds)
     src, dst = plans[:-1], plans[1:]
     w_free = np.maximum(free[1:], 0.0)
@@ -307,7 +307,7 @@ def fit_prior_filtered(
     and of the fitted prior."""
     from scipy.optimize import minimize
 
-    base = dict(start or recognition.default_prior())
+    base: dict[str, Any] = dict(start or recognition.default_prior())
     ps = radhar.PathSet(np.asarray(paths))
     u = np.ascontiguousarray(joystick, dtype=np.float64)
     f = np.ascontiguousarray(np.nan_to_num(free, nan=0.0, posinf=4.0), dtype=np.float32)

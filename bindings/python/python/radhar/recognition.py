@@ -39,6 +39,7 @@ import numpy.typing as npt
 
 import radhar
 from radhar import _core
+from radhar.types import TransitionPrior, UserModel
 
 __all__ = ["PlanFollower", "default_prior", "default_user_model", "free_times", "make_filter", "score"]
 
@@ -46,22 +47,22 @@ __all__ = ["PlanFollower", "default_prior", "default_user_model", "free_times", 
 LOG_LOSS_FLOOR: float = _core.LOG_LOSS_FLOOR
 
 
-def default_user_model() -> dict[str, Any]:
+def default_user_model() -> UserModel:
     """The default parametric user model: ``{"kind": {"parametric": {...}}, "outlier"}``."""
-    model: dict[str, Any] = json.loads(_core.default_user_model())
+    model: UserModel = json.loads(_core.default_user_model())
     return model
 
 
-def default_prior() -> dict[str, Any]:
+def default_prior() -> TransitionPrior:
     """The default transition prior: width, switch_rate [1/s], free_scale [s], limits."""
-    prior: dict[str, Any] = json.loads(_core.default_transition_prior())
+    prior: TransitionPrior = json.loads(_core.default_transition_prior())
     return prior
 
 
 def make_filter(
     paths: radhar.PathSet,
-    user_model: Mapping[str, Any] | None = None,
-    prior: Mapping[str, Any] | None = None,
+    user_model: UserModel | Mapping[str, Any] | None = None,
+    prior: TransitionPrior | Mapping[str, Any] | None = None,
 ) -> radhar.PlanFilter:
     """A :class:`radhar.PlanFilter` over `paths` (models as dicts; defaults when None)."""
     return radhar.PlanFilter(paths, user_model, prior)

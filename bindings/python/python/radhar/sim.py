@@ -9,7 +9,8 @@ driver model, or with a driver written in Python -- optionally logging them as M
 * :func:`scenario_names`, :func:`load_scenario` -- the built-in scenarios (elevator,
   doorway, corridor, docking, home_tour) or any scenario file;
 * :func:`default_config`, :func:`driver_params` -- the episode configuration and the
-  driver groups (:data:`DRIVER_GROUPS`) as plain dicts;
+  driver groups (:data:`DRIVER_GROUPS`) as plain dicts (typed as
+  :class:`radhar.types.EpisodeConfig` and :class:`radhar.types.DriverParams`);
 * :func:`default_table` -- the paper's 1000 paths × (upright, arm out) on the 2 cm grid;
 * :func:`make_episode`, :func:`run_episode` -- episodes; a Python driver is any object
   with ``act(record) -> (forward, turn)`` (see :class:`Driver`);
@@ -32,12 +33,13 @@ import os
 import threading
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Callable, Protocol, Union
+from typing import Any, Callable, Protocol, Union, cast
 
 import numpy as np
 
 import radhar
 from radhar import _core, recognition
+from radhar.types import DriverParams, EpisodeConfig, Event, StepRecord, TransitionPrior, UserModel
 
 __all__ = [
     "CHAIR_PRESETS",
@@ -71,7 +73,7 @@ ScenarioLike = Union[str, "os.PathLike[str]", radhar.Scenario]
 class Driver(Protocol):
     """A driver written in Python: given the last tick's record, moves the joystick."""
 
-    def act(self, record: Mapping[str, Any]) -> tuple[float, float]:
+    def act(self, record: StepRecord) -> tuple[float, float]:
         """Joystick deflection (forward, turn) in [-1, 1] (turn > 0 = left)."""
         ...
 
@@ -105,15 +107,15 @@ def load_scenario(scenario: ScenarioLike) -> radhar.Scenario:
     return radhar.Scenario.load(text)
 
 
-def default_config() -> dict[str, Any]:
+def default_config() -> EpisodeConfig:
     """The default episode configuration: tick, seed, chair, scanners, odometry, driver."""
-    config: dict[str, Any] = json.loads(_core.default_config())
+    config: EpisodeConfig = json.loads(_core.default_config())
     return config
 
 
-def driver_params(group: str) -> dict[str, Any]:
+def driver_params(group: str) -> DriverParams:
     """The parameters of a driver group (:data:`DRIVER_GROUPS`) as a dict."""
-    params: dict[str, Any] = json.loads(_core.driver_params(group))
+    params: DriverParams = json.loads(_core.driver_params(group))
     return params
 
 
@@ -224,9 +226,9 @@ def default_table() -> radhar.CollisionTable:
 def make_episode(
     scenario: ScenarioLike,
     *,
-    driver: str | Mapping[str, Any] = "expert",
+    driver: str | DriverParams | Mapping[str, Any] = "expert",
     seed: int = 0,
-    config: Mapping[str, Any] | None = None,
+    config: EpisodeConfig | Mapping[str, Any] | None = None,
     table: radhar.CollisionTable | None = None,
     world: radhar.World | None = None,
 ) -> radhar.Episode:
@@ -254,13 +256,13 @@ def make_episode(
 def run_episode(
     scenario: ScenarioLike,
     *,
-    driver: str | Mapping[str, Any] | Driver = "expert",
+    driver: str | DriverParams | Mapping[str, Any] | Driver = "expert",
     seed: int = 0,
-    config: Mapping[str, Any] | None = None,
+    config: EpisodeConfig | Mapping[str, Any] | None = None,
     log: str | os.PathLike[str] | None = None,
     plans_every: int = 10,
     table: radhar.CollisionTable | None = None,
-    on_tick: Callable[[dict[str, Any]], None] | None = None,
+    on_tick: Callable[[StepRecord], None] | None = None,
     recognise: bool | str | os.PathLike[str] | Mapping[str, Any] = False,
 ) -> dict[str, Any]:
     """Runs an episode to its end; returns ``{"status", "metrics", "events", "ticks"}``.
@@ -275,7 +277,7 @@ def run_episode(
     a ``recognition`` score against the plan the driver model meant
     (:func:`radhar.recognition.score`, without the per-tick arrays).
     """
-    python_driver = driver if hasattr(driver, "act") else None
+    python_driver = cast("Driver", driver) if hasattr(driver, "act") else None
     model: str | Mapping[str, Any] = "expert" if python_driver is not None else driver  # type: ignore[assignment]
     scen = load_scenario(scenario)
     ep = make_episode(scen, driver=model, seed=seed, config=config, table=table)
@@ -294,9 +296,9 @@ def run_episode(
             "chair": json.loads(ep.config())["chair"],
         }
         writer = EpisodeLogWriter(log, meta)
-    events: list[dict[str, Any]] = []
+    events: list[Event] = []
     ticks = 0
-    record: dict[str, Any] | None = None
+    record: StepRecord | None = None
     follower = None
     if recognise is not False:
         doc = None if recognise is True else recognise
@@ -312,8 +314,8 @@ def run_episode(
             log_plans = writer is not None and ticks % plans_every == 0
             want_plans = python_driver is not None or follower is not None or log_plans
             if python_driver is not None:
-                joystick = (0.0, 0.0) if record is None else python_driver.act(record)
-                record = ep.step(joystick=tuple(joystick), plans=True)
+                forward, turn = (0.0, 0.0) if record is None else python_driver.act(record)
+                record = ep.step(joystick=(forward, turn), plans=True)
             else:
                 record = ep.step(plans=want_plans)
             ticks += 1
@@ -344,11 +346,11 @@ def run_episode(
 def recognise_drive(
     scenario: ScenarioLike,
     *,
-    driver: str | Mapping[str, Any] = "expert",
+    driver: str | DriverParams | Mapping[str, Any] = "expert",
     seed: int = 0,
-    user_model: Mapping[str, Any] | None = None,
-    prior: Mapping[str, Any] | None = None,
-    config: Mapping[str, Any] | None = None,
+    user_model: UserModel | Mapping[str, Any] | None = None,
+    prior: TransitionPrior | Mapping[str, Any] | None = None,
+    config: EpisodeConfig | Mapping[str, Any] | None = None,
     table: radhar.CollisionTable | None = None,
 ) -> dict[str, Any]:
     """Runs a simulated episode with a driver model and follows its joystick signal

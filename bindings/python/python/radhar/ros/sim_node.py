@@ -22,7 +22,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import radhar
@@ -43,7 +43,7 @@ def stamp(t: float) -> Any:
     return Time(sec=int(sec), nanosec=min(round((t - sec) * 1e9), 999_999_999))
 
 
-def scan_message(scan: dict[str, Any]) -> Any:
+def scan_message(scan: Mapping[str, Any]) -> Any:
     """A scan of a tick record (``name``, ``t``, ``angle_min``, ``angle_increment``,
     ``range_max``, ``ranges``) as a ``sensor_msgs/LaserScan`` in the scanner's frame."""
     from sensor_msgs.msg import LaserScan

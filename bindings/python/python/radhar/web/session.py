@@ -47,6 +47,7 @@ import numpy as np
 import radhar
 from radhar import recognition, sim
 from radhar.io.limits import loads_json
+from radhar.types import Event, Scan, StepRecord
 
 __all__ = ["Catalogue", "DriveSession", "ReplaySession", "footprints", "map_message"]
 
@@ -389,10 +390,10 @@ class DriveSession:
         self.follower = recognition.PlanFollower(self.paths, keep=False)
         self.joystick = (0.0, 0.0)
         self.joystick_wall: float | None = None
-        self.record: dict[str, Any] | None = None
+        self.record: StepRecord | None = None
         self.posterior: np.ndarray | None = None
-        self.scans: list[dict[str, Any]] = []
-        self.events: list[dict[str, Any]] = []
+        self.scans: list[Scan] = []
+        self.events: list[Event] = []
         self.pushes = 0
         self.map_sent = False
 

@@ -15,6 +15,7 @@ import radhar
 from radhar import sim
 from radhar.bench.suite.drivers import _load_class
 from radhar.bench.suite.jobs import Job
+from radhar.types import StepRecord
 
 _SCENARIOS: dict[str, radhar.Scenario] = {}
 _WORLDS: dict[tuple[str, float], radhar.World] = {}
@@ -85,7 +86,7 @@ def _step_loop(ep: radhar.Episode, act: Callable[[Any], Any], job: Job) -> str:
     :class:`EpisodeFailure` naming the driver and the episode."""
     hz = float(json.loads(ep.config())["tick_hz"])
     max_time = job.max_time
-    record: dict[str, Any] | None = None
+    record: StepRecord | None = None
     status = "running"
     while status == "running" and (max_time is None or ep.time < max_time - 0.5 / hz):
         stick = (0.0, 0.0) if record is None else _stick(act(record), job, ep.time)
