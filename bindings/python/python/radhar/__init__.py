@@ -16,7 +16,9 @@ lookup table, fast enough for a 1 kHz control loop. This package re-exports it:
   :mod:`radhar.sim` for built-in scenarios, drivers and episode runs);
 * :class:`Joystick`, :class:`JoystickMap`, :class:`SafetyLimiter`,
   :class:`HapticGuidance`, :func:`visual_guidance` -- shared control (parameters as
-  JSON text).
+  dicts or JSON text);
+* :mod:`radhar.types` -- the configuration, the tick record and the metrics as
+  ``TypedDict`` classes for mypy (:class:`EpisodeConfig`, :class:`Tick`, ...).
 
 Units are SI everywhere (m, s, rad, m/s, rad/s). The robot frame has x forward, y left
 and its origin at the point that follows the path. Geometry goes in and out as numpy
@@ -25,7 +27,10 @@ float64, per-path results as float32, cell indices as uint32.
 Errors are named exceptions: :class:`GeometryError`, :class:`PathError`,
 :class:`GridError`, :class:`BuildError`, :class:`QueryError` subclass ``ValueError``;
 :class:`ScenarioError` and :class:`ConfigError` (the simulator's),
-:class:`RecognitionError` and :class:`ControlError` too;
+:class:`RecognitionError` and :class:`ControlError` too; a misspelt or out-of-range
+parameter of a shared-control class or of a plan filter's model raises
+:class:`ControlConfigError` or :class:`RecognitionConfigError`, each both its
+component's error and a :class:`ConfigError` (with the field's ``path``);
 :class:`MapError` and :class:`TableFileError` subclass ``OSError``.
 
 The hot kernels (the collision query, the scanners' ray walk, the local grid's
@@ -57,6 +62,7 @@ from radhar._core import (
     BuildError,
     CollisionTable,
     ConfigError,
+    ControlConfigError,
     ControlError,
     Episode,
     Footprint,
@@ -73,6 +79,7 @@ from radhar._core import (
     PathSet,
     PlanFilter,
     QueryError,
+    RecognitionConfigError,
     RecognitionError,
     SafetyLimiter,
     Scenario,
@@ -86,6 +93,7 @@ from radhar._core import (
     set_kernel,
     visual_guidance,
 )
+from radhar.types import AssistConfig, EpisodeConfig, Metrics, StepRecord, Tick
 
 #: Structured dtype accepted as ``timed`` by the queries: a cell index and the window
 #: [t0, t1] [s] during which it is occupied (an (m, 3) float array works too).
@@ -93,13 +101,16 @@ TIMED_DTYPE = np.dtype([("cell", "<u4"), ("t0", "<f4"), ("t1", "<f4")])
 
 __all__ = [
     "TIMED_DTYPE",
+    "AssistConfig",
     "AssistError",
     "Assistance",
     "BuildError",
     "CollisionTable",
     "ConfigError",
+    "ControlConfigError",
     "ControlError",
     "Episode",
+    "EpisodeConfig",
     "Footprint",
     "GeometryError",
     "GridError",
@@ -109,16 +120,20 @@ __all__ = [
     "JoystickMap",
     "KernelError",
     "MapError",
+    "Metrics",
     "OccupancyMap",
     "PathError",
     "PathSet",
     "PlanFilter",
     "QueryError",
+    "RecognitionConfigError",
     "RecognitionError",
     "SafetyLimiter",
     "Scenario",
     "ScenarioError",
+    "StepRecord",
     "TableFileError",
+    "Tick",
     "World",
     "__version__",
     "first_contact",
