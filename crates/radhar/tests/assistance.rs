@@ -169,6 +169,16 @@ fn bad_input_is_refused_by_name_and_brakes() {
         Assistance::new(table(), bad),
         Err(AssistError::Param(p)) if p.path == "stale_after" && p.value == "-1"
     ));
+    // One bound for stale perception, the assistance's own, which an episode's
+    // configuration checks through it: at most an hour.
+    let late = AssistConfig {
+        stale_after: 4000.0,
+        ..AssistConfig::default()
+    };
+    assert!(matches!(
+        Assistance::new(table(), late),
+        Err(AssistError::Param(p)) if p.path == "stale_after" && p.allowed.contains("3600")
+    ));
 }
 
 #[test]

@@ -129,12 +129,23 @@ impl PlanAssist {
     /// against `paths`, whether or not a filter runs: a setting is never accepted
     /// only because nothing reads it yet.
     pub fn validate(&self, paths: &crate::paths::PathSet) -> Checked {
+        self.validate_levels()?;
+        self.validate_models(paths)
+    }
+
+    /// Checks the levels of autonomy, each in [0, 1]: what needs no path set.
+    pub fn validate_levels(&self) -> Checked {
         if let Some(v) = self.autonomy {
             within("autonomy", v, 0.0, 1.0, "")?;
         }
         for (name, &v) in &self.levels {
             within(&format!("levels.{name}"), v, 0.0, 1.0, "")?;
         }
+        Ok(())
+    }
+
+    /// Checks the user model and the prior against `paths`.
+    pub fn validate_models(&self, paths: &crate::paths::PathSet) -> Checked {
         // The kind's own fields sit under it, as the configuration writes them.
         let kind = match self.user_model.kind {
             UserModelKind::Parametric { .. } => "kind.parametric",
@@ -152,6 +163,22 @@ impl PlanAssist {
         self.prior
             .validate()
             .map_err(|e| recognition_param(e).within("prior"))
+    }
+
+    /// Makes the recognition's full-deflection limits `limits` (v_max [m/s],
+    /// v_reverse_max [m/s], ω_max [rad/s]): the parametric user model's and the
+    /// transition prior's. A chair's, whose joystick drives it through them.
+    pub fn set_limits(&mut self, limits: [f64; 3]) {
+        if let UserModelKind::Parametric {
+            v_max,
+            v_reverse_max,
+            omega_max,
+            ..
+        } = &mut self.user_model.kind
+        {
+            (*v_max, *v_reverse_max, *omega_max) = (limits[0], limits[1], limits[2]);
+        }
+        self.prior.limits = limits;
     }
 
     /// The level of autonomy for the driver named `driver` [1].

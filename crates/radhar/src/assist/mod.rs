@@ -266,7 +266,18 @@ impl AssistConfig {
     /// Checks every setting, each error under its field's path (`limiter.decel`,
     /// `assist.levels.expert`); the plan filter's models against `paths`.
     pub fn validate(&self, paths: &crate::paths::PathSet) -> crate::params::Checked {
-        use crate::params::{positive, within};
+        self.validate_settings()?;
+        self.assist
+            .validate_models(paths)
+            .map_err(|e| e.within("assist"))
+    }
+
+    /// Checks every setting that needs no path set (all but the plan filter's
+    /// models), each in its own struct, each error under its field's path: what an
+    /// episode's configuration checks of its assistance before it has a table.
+    /// `stale_after` in (0, 3600] s.
+    pub fn validate_settings(&self) -> crate::params::Checked {
+        use crate::params::{positive, up_to, within};
         self.limiter.validate().map_err(|e| e.within("limiter"))?;
         self.deflection
             .validate()
@@ -280,11 +291,12 @@ impl AssistConfig {
         {
             positive(what, v).map_err(|e| e.within("limits"))?;
         }
-        positive("stale_after", self.stale_after)?;
-        within("autonomy", self.autonomy, 0.0, 1.0, "")?;
+        up_to("stale_after", self.stale_after, 3600.0, "s")?;
+        // The levels before the one they give this driver.
         self.assist
-            .validate(paths)
+            .validate_levels()
             .map_err(|e| e.within("assist"))?;
+        within("autonomy", self.autonomy, 0.0, 1.0, "")?;
         self.screen.validate().map_err(|e| e.within("screen"))?;
         self.prediction
             .validate()

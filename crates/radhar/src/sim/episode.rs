@@ -17,7 +17,7 @@ use crate::collision::{CollisionTable, QueryScratch};
 use crate::control::{visual, Deflection, HapticGuidance, Joystick, JoystickParams, SafetyLimiter};
 use crate::geometry::{Footprint, Point, Pose2};
 use crate::grid::{Occupancy, TimedCell};
-use crate::params::{check, up_to, within, Checked, ParamError};
+use crate::params::{check, within, Checked, ParamError};
 use crate::recognition::{FilterStatus, PlanFilter};
 
 use super::chair::{wrap, ChairParams, ChairState};
@@ -501,27 +501,9 @@ impl Episode {
         // whether or not a filter runs).
         config
             .assist
-            .validate(table.paths())
+            .validate_models(table.paths())
             .map_err(|e| e.within("assist"))?;
-        let lim = config.chair;
-        let assistance = Assistance::new(
-            table.clone(),
-            AssistConfig {
-                policy: config.policy,
-                limits: [lim.v_max, lim.v_reverse_max, lim.omega_max],
-                stale_after: config.stale_after,
-                limiter: config.limiter,
-                deflection: config.deflection,
-                escape: config.escape,
-                assist: config.assist.clone(),
-                autonomy: config.assist.autonomy_for(&config.driver.name),
-                haptic: config.haptic,
-                screen: config.screen,
-                prediction: config.prediction,
-                memory: config.memory,
-            },
-        )
-        .map_err(sim_config)?;
+        let assistance = Assistance::new(table.clone(), config.assistance()).map_err(sim_config)?;
         let r = config.score_recognition_hz;
         let scorer = if r > 0.0 {
             let f = config.assist.filter(table.paths()).map_err(sim_config)?;
@@ -1289,15 +1271,45 @@ impl Episode {
 }
 
 impl EpisodeConfig {
+    /// Puts the chair `chair` in, with the recognition's full-deflection limits
+    /// made its own ([`PlanAssist::set_limits`]): the joystick drives the chair
+    /// through its limits, so a plan's predicted deflection must use them.
+    pub fn set_chair(&mut self, chair: ChairParams) {
+        self.chair = chair;
+        self.assist
+            .set_limits([chair.v_max, chair.v_reverse_max, chair.omega_max]);
+    }
+
+    /// The assistance this configuration runs: its policy and settings, the chair's
+    /// limits, and the level of autonomy of its driver.
+    pub fn assistance(&self) -> AssistConfig {
+        let lim = self.chair;
+        AssistConfig {
+            policy: self.policy,
+            limits: [lim.v_max, lim.v_reverse_max, lim.omega_max],
+            stale_after: self.stale_after,
+            limiter: self.limiter,
+            deflection: self.deflection,
+            escape: self.escape,
+            assist: self.assist.clone(),
+            autonomy: self.assist.autonomy_for(&self.driver.name),
+            haptic: self.haptic,
+            screen: self.screen,
+            prediction: self.prediction,
+            memory: self.memory,
+        }
+    }
+
     /// Checks every setting that needs no collision table, each error under its
     /// path in the configuration (`chair.v_max`, `scanners[1].fov`, `driver.sight`);
     /// [`Episode::new`] adds the recognition's models against the table's paths.
     ///
     /// Bounds beyond each part's own: a tick rate in [1, 10000] Hz, a world of cells
     /// from 5 mm to 1 m and a driver's way of cells from 1 cm to 1 m (finer grids of
-    /// a building take gigabytes), stale perception after (0, 3600] s, a clearance
-    /// in [0, 5] m, at most 32 scanners, recognition scored at most every tick, and
-    /// the driver's hand stepped stably at the tick (ω·Δt ≤ 1).
+    /// a building take gigabytes), a clearance in [0, 5] m, at most 32 scanners,
+    /// recognition scored at most every tick, and the driver's hand stepped stably
+    /// at the tick (ω·Δt ≤ 1). The assistance's settings are its own
+    /// ([`AssistConfig::validate_settings`]).
     pub fn validate(&self) -> Checked {
         within("tick_hz", self.tick_hz, 1.0, 10_000.0, "Hz")?;
         self.chair.validate().map_err(|e| e.within("chair"))?;
@@ -1312,7 +1324,6 @@ impl EpisodeConfig {
                 .map_err(|e| e.within(&format!("scanners[{k}]")))?;
         }
         self.odometry.validate().map_err(|e| e.within("odometry"))?;
-        up_to("stale_after", self.stale_after, 3600.0, "s")?;
         within("world_resolution", self.world_resolution, 0.005, 1.0, "m")?;
         within("nav_resolution", self.nav_resolution, 0.01, 1.0, "m")?;
         within("nav_clearance", self.nav_clearance, 0.0, 5.0, "m")?;
@@ -1326,24 +1337,11 @@ impl EpisodeConfig {
                 self.tick_hz
             ),
         )?;
-        self.limiter.validate().map_err(|e| e.within("limiter"))?;
-        self.deflection
-            .validate()
-            .map_err(|e| e.within("deflection"))?;
-        self.memory.validate().map_err(|e| e.within("memory"))?;
-        self.escape.validate().map_err(|e| e.within("escape"))?;
-        if let Some(v) = self.assist.autonomy {
-            within("assist.autonomy", v, 0.0, 1.0, "")?;
-        }
-        for (name, &v) in &self.assist.levels {
-            within(&format!("assist.levels.{name}"), v, 0.0, 1.0, "")?;
-        }
+        // The assistance's settings, each checked by its own struct under the same
+        // path as here (`limiter.decel`, `assist.levels.expert`, `stale_after`); the
+        // limits it takes are the chair's, checked above.
+        self.assistance().validate_settings()?;
         self.joystick.validate().map_err(|e| e.within("joystick"))?;
-        self.haptic.validate().map_err(|e| e.within("haptic"))?;
-        self.screen.validate().map_err(|e| e.within("screen"))?;
-        self.prediction
-            .validate()
-            .map_err(|e| e.within("prediction"))?;
         within(
             "score_recognition_hz",
             self.score_recognition_hz,

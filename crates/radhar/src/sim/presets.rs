@@ -14,7 +14,6 @@
 
 use crate::geometry::{Footprint, Polygon, Pose2};
 use crate::params::ParamError;
-use crate::recognition::UserModelKind;
 
 use super::{ChairParams, EpisodeConfig};
 
@@ -141,24 +140,12 @@ impl ChairPreset {
     /// other names are left as they are) and, for the recognition's models, its
     /// full-deflection limits (a parametric user model's and the transition prior's).
     pub fn apply(&self, config: &mut EpisodeConfig) {
-        let p = self.params;
-        config.chair = p;
+        config.set_chair(self.params);
         for s in &mut config.scanners {
             if let Some((_, mount)) = self.scanner_mounts.iter().find(|(n, _)| *n == s.name) {
                 s.mount = *mount;
             }
         }
-        let limits = [p.v_max, p.v_reverse_max, p.omega_max];
-        if let UserModelKind::Parametric {
-            v_max,
-            v_reverse_max,
-            omega_max,
-            ..
-        } = &mut config.assist.user_model.kind
-        {
-            (*v_max, *v_reverse_max, *omega_max) = (limits[0], limits[1], limits[2]);
-        }
-        config.assist.prior.limits = limits;
     }
 }
 
@@ -220,6 +207,25 @@ mod tests {
         w.apply(&mut c);
         assert_eq!(c.assist.prior.limits, [1.667, 0.6, 1.0]);
         c.validate().unwrap();
+    }
+
+    #[test]
+    fn the_recognition_takes_the_limits_of_the_chair_set_in() {
+        let mut c = EpisodeConfig::default();
+        c.set_chair(ChairParams {
+            v_max: 0.5,
+            omega_max: 0.8,
+            ..ChairParams::default()
+        });
+        assert_eq!(c.chair.v_max, 0.5);
+        assert_eq!(c.assist.prior.limits, [0.5, 0.6, 0.8]);
+        let crate::recognition::UserModelKind::Parametric {
+            v_max, omega_max, ..
+        } = c.assist.user_model.kind
+        else {
+            panic!("the default user model is parametric")
+        };
+        assert_eq!((v_max, omega_max), (0.5, 0.8));
     }
 
     #[test]
