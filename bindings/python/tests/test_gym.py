@@ -310,3 +310,30 @@ def test_registration_is_guarded() -> None:
         warnings.simplefilter("error")  # gymnasium warns when an id is overridden
         importlib.reload(radhar.gym)
     assert ENV_ID in gymnasium.registry
+
+
+def test_the_env_checks_paths_with_the_table_of_its_chair(table: radhar.CollisionTable) -> None:
+    from radhar import sim
+
+    assert WheelchairEnv("doorway").table is table is sim.default_table()
+    whill = sim.chair_preset("whill_model_cr")
+    for config, v_max in (
+        ({"chair": "whill_model_cr"}, 1.667),
+        ({"chair": {"preset": "whill_model_cr", "v_max": 0.8}}, 0.8),
+    ):
+        env = WheelchairEnv("doorway", seed_config=config, render_mode="rgb_array")
+        assert env.table is sim.chair_table("whill_model_cr") is shared_collision_table(config)
+        assert [[p.tolist() for p in f.polygons] for f in env.table.footprints] == whill["footprints"]
+        assert env.observation_space["velocity"].high[0] == pytest.approx(v_max)
+        obs, _ = env.reset(seed=0)
+        # The WHILL's own scanners and table see the doorway otherwise than the default chair's.
+        default_obs, _ = WheelchairEnv("doorway").reset(seed=0)
+        assert not np.array_equal(obs["free_time"], default_obs["free_time"])
+        assert obs["free_time"].shape == (env.n_paths,)
+        env.step(np.array([0.5, 0.0]))
+        assert (env.render() == (40, 80, 220)).all(axis=2).any()  # its footprint drawn
+    # A scenario that names its chair brings it.
+    scen = radhar.Scenario.parse(NEAR_GOAL + "chair: whill_model_cr\n")
+    assert WheelchairEnv(scen).table is sim.chair_table("whill_model_cr")
+    with pytest.raises(radhar.ConfigError, match="chair.preset"):
+        WheelchairEnv(seed_config={"chair": "tank"})

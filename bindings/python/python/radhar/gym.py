@@ -35,7 +35,6 @@ Requires ``gymnasium>=1.0,<2``.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from typing import Any
@@ -46,7 +45,6 @@ from gymnasium import spaces
 
 import radhar
 from radhar import sim
-from radhar.sim import merge_config
 
 __all__ = ["ENV_ID", "WheelchairEnv", "builtin_scenarios", "shared_collision_table"]
 
@@ -56,10 +54,12 @@ ENV_ID = "radhar/Wheelchair-v0"
 _SEED_LIMIT = 2**64  # the core's seeds are u64
 
 
-def shared_collision_table() -> radhar.CollisionTable:
-    """The collision table every :class:`WheelchairEnv` of this process shares:
-    :func:`radhar.sim.default_table` (the core's default, built once per process)."""
-    return sim.default_table()
+def shared_collision_table(config: dict[str, Any] | str | None = None) -> radhar.CollisionTable:
+    """The collision table the :class:`WheelchairEnv` of this process share for the
+    chair `config` names (a configuration or a preset's name):
+    :func:`radhar.sim.chair_table`, built once per process per chair; the default
+    chair's without one."""
+    return sim.chair_table(config)
 
 
 def builtin_scenarios() -> list[str]:
@@ -74,6 +74,17 @@ def _load_scenario(scenario: str | os.PathLike | radhar.Scenario) -> radhar.Scen
     return sim.load_scenario(scenario)
 
 
+def _inside(u: np.ndarray, v: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Which points (u, v) lie inside the polygon `poly` (k, 2) (even-odd rule)."""
+    inside = np.zeros(u.shape, dtype=bool)
+    for (x0, y0), (x1, y1) in zip(poly, np.roll(poly, -1, axis=0)):
+        if y0 == y1:
+            continue
+        crosses = (v >= min(y0, y1)) & (v < max(y0, y1))
+        inside ^= crosses & (u < x0 + (v - y0) * (x1 - x0) / (y1 - y0))
+    return inside
+
+
 def _wrap(angle: float) -> float:
     return math.atan2(math.sin(angle), math.cos(angle))
 
@@ -85,9 +96,12 @@ class WheelchairEnv(gymnasium.Env):
         scenario: a built-in scenario name (see :func:`builtin_scenarios`), a path to a
             scenario YAML file, or a :class:`radhar.Scenario`.
         seed_config: overrides merged into the default episode configuration
-            (``radhar._core.default_config()``; nested dicts merge key by key, e.g.
-            ``{"stop_on_collision": False, "chair": {"v_max": 0.6}}``). It may not set
-            ``"seed"``: seed through ``reset(seed=...)``.
+            (:func:`radhar.sim.default_config`; nested dicts merge key by key, e.g.
+            ``{"stop_on_collision": False, "chair": {"v_max": 0.6}}``), a chair preset
+            among them (``{"chair": "whill_model_cr"}``, else the scenario's ``chair``)
+            as :func:`radhar.sim.configure` resolves it: the episodes check their paths
+            with that chair's table (:attr:`table`). It may not set ``"seed"``: seed
+            through ``reset(seed=...)``.
         decimation: control ticks per environment step; the action is held over them.
         render_mode: ``None`` or ``"rgb_array"`` (a top-down uint8 image, numpy only).
         collision_penalty: reward subtracted per contact event.
@@ -140,8 +154,8 @@ class WheelchairEnv(gymnasium.Env):
         self.success_bonus = float(success_bonus)
         self.time_cost = float(time_cost)
 
-        self._config = merge_config(json.loads(radhar._core.default_config()), overrides)
-        self._table = shared_collision_table()
+        # The chair the overrides or the scenario name, its settings and its table.
+        self._config, self._table = sim.configure(self.scenario, overrides)
         self._world = radhar.World(self.scenario, float(self._config["world_resolution"]))
         self._goals = [
             (float(g["pose"]["x"]), float(g["pose"]["y"]), float(g["pose"]["theta"]))
@@ -187,6 +201,11 @@ class WheelchairEnv(gymnasium.Env):
         self._done = False
         self._trail: list[tuple[float, float]] = []
         self._background: np.ndarray | None = None
+
+    @property
+    def table(self) -> radhar.CollisionTable:
+        """The collision table the episodes check their paths with: the configured chair's."""
+        return self._table
 
     # -- Gymnasium API ------------------------------------------------------------------
 
@@ -356,8 +375,13 @@ class WheelchairEnv(gymnasium.Env):
             c, s = math.cos(th), math.sin(th)
             u = c * (gx - x) + s * (gy - y)  # robot frame: forward
             v = -s * (gx - x) + c * (gy - y)  # robot frame: left
-            img[(u >= -0.75) & (u <= 0.30) & (np.abs(v) <= 0.33)] = (40, 80, 220)
-            img[(u >= 0.10) & (u <= 0.30) & (np.abs(v) <= 0.10)] = (250, 210, 40)
+            # The chair's own upright footprint, its nose the front 0.2 m of it.
+            body = np.zeros(u.shape, dtype=bool)
+            for poly in self._table.footprints[0].polygons:
+                body |= _inside(u, v, np.asarray(poly, dtype=np.float64))
+            front = float(u[body].max()) if body.any() else 0.0
+            img[body] = (40, 80, 220)
+            img[body & (u >= front - 0.2) & (np.abs(v) <= 0.10)] = (250, 210, 40)
         return img
 
 

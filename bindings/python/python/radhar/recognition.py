@@ -156,6 +156,28 @@ class PlanFollower:
             return cls(paths, **kwargs)
         return cls(paths, model.get("user_model"), model.get("prior"), **kwargs)
 
+    @classmethod
+    def for_episode(
+        cls,
+        episode: radhar.Episode,
+        paths: radhar.PathSet,
+        user_model: Mapping[str, Any] | None = None,
+        prior: Mapping[str, Any] | None = None,
+        **kwargs: Any,
+    ) -> PlanFollower:
+        """A follower of `episode` with `user_model` and `prior`, each, where not
+        given, the episode's own (its configuration's ``assist``: with the limits of
+        its chair); it shows the acting filter unless a model was given (as
+        :class:`PlanFollower`)."""
+        kwargs.setdefault("acting", user_model is None and prior is None)
+        assist = json.loads(episode.config())["assist"]
+        return cls(
+            paths,
+            assist["user_model"] if user_model is None else user_model,
+            assist["prior"] if prior is None else prior,
+            **kwargs,
+        )
+
     def update(
         self,
         joystick: Any,

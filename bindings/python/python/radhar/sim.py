@@ -11,6 +11,8 @@ driver model, or with a driver written in Python -- optionally logging them as M
 * :func:`default_config`, :func:`driver_params` -- the episode configuration and the
   driver groups (:data:`DRIVER_GROUPS`) as plain dicts;
 * :func:`default_table` -- the paper's 1000 paths × (upright, arm out) on the 2 cm grid;
+  :func:`chair_table` the same for a chair preset's footprints;
+* :func:`configure` -- a configuration's full form and its table (the chair it names);
 * :func:`make_episode`, :func:`run_episode` -- episodes; a Python driver is any object
   with ``act(record) -> (forward, turn)`` (see :class:`Driver`);
 * :func:`recognise_drive` -- an episode followed by a plan filter, scored against the
@@ -48,6 +50,7 @@ __all__ = [
     "chair_of",
     "chair_preset",
     "chair_table",
+    "configure",
     "default_config",
     "default_table",
     "driver_params",
@@ -162,22 +165,64 @@ def chair_of(config: Mapping[str, Any] | None) -> str | None:
     return None
 
 
+#: The chair's limits an episode configuration's ``chair`` holds, in the order of the
+#: recognition's ``limits`` [m/s, m/s, rad/s].
+_LIMIT_FIELDS = ("v_max", "v_reverse_max", "omega_max")
+
+
 def resolve_chair(config: Mapping[str, Any] | None, default: str | None = None) -> dict[str, Any]:
-    """`config` (overrides of :func:`default_config`) with the chair preset it names
-    (:func:`chair_of`; else `default`, e.g. the scenario's ``chair``) put in: the
-    preset's settings, then the configuration's own over them (the chair's fields
-    given beside ``preset`` over the preset's chair). Without a preset, `config` as
-    it is."""
-    config = dict(config or {})
-    name = chair_of(config) or default
-    if name is None:
-        return config
-    chair = config.pop("chair", None)
+    """`config` (overrides of :func:`default_config`) with its chair resolved: the
+    preset it names (:func:`chair_of`; else `default`, e.g. the scenario's
+    ``chair``) put in -- the preset's settings, then the configuration's own over
+    them (the chair's fields given beside ``preset`` over the preset's chair) -- and
+    the recognition's full-deflection limits (the parametric user model's and the
+    transition prior's) made those of the chair it ends with, the preset's or the
+    default chair's with the fields given over it (``chair: {v_max: 0.5}`` is
+    recognised with 0.5 m/s), except those `config` sets itself. The joystick drives
+    the chair through its limits, so a plan's predicted deflection must use them.
+    A configuration that names no preset and no chair field, as it is."""
+    own = dict(config or {})
+    name = chair_of(own) or default
+    chair = own.get("chair")
     over = {k: v for k, v in chair.items() if k != "preset"} if isinstance(chair, Mapping) else {}
-    out = merge_config(chair_preset(name)["config"], config)
-    if over:
-        out["chair"] = merge_config(out["chair"], over)
-    return out
+    if name is None:
+        if not over:
+            return own
+        out = merge_config(own, {})
+        base = default_config()["chair"]
+    else:
+        rest = {k: v for k, v in own.items() if k != "chair"}
+        out = merge_config(chair_preset(name)["config"], rest)
+        base = out["chair"]
+    out["chair"] = merge_config(base, over)
+    return merge_config(out, _recognition_limits(own, out["chair"]))
+
+
+def _recognition_limits(own: Mapping[str, Any], chair: Mapping[str, Any]) -> dict[str, Any]:
+    """The recognition's limits of `chair` as configuration overrides, leaving out
+    those the configuration `own` sets itself (and the parametric model's where it
+    names another kind of user model)."""
+
+    # A value of the wrong type is left in place, for the core to refuse by its path.
+    def mapping(v: Any) -> Mapping[str, Any] | None:
+        return {} if v is None else v if isinstance(v, Mapping) else None
+
+    limits = [chair.get(k) for k in _LIMIT_FIELDS]
+    out: dict[str, Any] = {}
+    assist = mapping(own.get("assist"))
+    if assist is None:
+        return out
+    prior = mapping(assist.get("prior"))
+    if prior is not None and "limits" not in prior:
+        out["prior"] = {"limits": limits}
+    model = mapping(assist.get("user_model"))
+    kind = None if model is None else mapping(model.get("kind"))
+    given = None if kind is None or set(kind) - {"parametric"} else mapping(kind.get("parametric"))
+    if given is not None:
+        parametric = {k: v for k, v in zip(_LIMIT_FIELDS, limits) if k not in given}
+        if parametric:
+            out["user_model"] = {"kind": {"parametric": parametric}}
+    return {"assist": out} if out else {}
 
 
 def _check_table(table: radhar.CollisionTable, name: str) -> None:
@@ -221,6 +266,26 @@ def default_table() -> radhar.CollisionTable:
         return _TABLE
 
 
+def configure(
+    scenario: radhar.Scenario,
+    config: Mapping[str, Any] | None = None,
+    table: radhar.CollisionTable | None = None,
+) -> tuple[dict[str, Any], radhar.CollisionTable]:
+    """The full episode configuration of `config` (overrides merged over
+    :func:`default_config`) on `scenario`, and the collision table for it: the chair
+    preset the configuration names (``chair: whill_model_cr``), else the scenario's
+    (its ``chair``), brings its settings (:func:`resolve_chair`) and, without a
+    `table`, its table (:func:`chair_table`); a `table` built for another chair is
+    refused (:class:`radhar.ConfigError`). The one way from a configuration to its
+    table: :func:`make_episode` and the Gymnasium environment take it."""
+    name = chair_of(config) or scenario.chair
+    if table is None:
+        table = chair_table(name)
+    elif name is not None:
+        _check_table(table, name)
+    return merge_config(default_config(), resolve_chair(config, scenario.chair)), table
+
+
 def make_episode(
     scenario: ScenarioLike,
     *,
@@ -231,18 +296,10 @@ def make_episode(
     world: radhar.World | None = None,
 ) -> radhar.Episode:
     """A :class:`radhar.Episode`: `driver` is a group name or a parameter dict (merged
-    over the expert's), `config` overrides merged over :func:`default_config`. The chair
-    preset the configuration names (``chair: whill_model_cr``), else the scenario's
-    (its ``chair``), brings its settings (:func:`resolve_chair`) and, without a
-    `table`, its table (:func:`chair_table`); a `table` built for another chair is
-    refused (:class:`radhar.ConfigError`)."""
+    over the expert's), `config` overrides merged over :func:`default_config`, with
+    the chair's settings and table as :func:`configure` finds them."""
     scen = load_scenario(scenario)
-    name = chair_of(config) or scen.chair
-    if table is None:
-        table = chair_table(name)
-    elif name is not None:
-        _check_table(table, name)
-    cfg = merge_config(default_config(), resolve_chair(config, scen.chair))
+    cfg, table = configure(scen, config, table)
     if isinstance(driver, str):
         cfg["driver"] = driver_params(driver)
     else:
@@ -269,8 +326,9 @@ def run_episode(
     ``act`` sees the last tick's record, with ``plans``). With `log`, every tick is
     written to an MCAP episode log (``plans`` every `plans_every` ticks).
 
-    With `recognise` (True for the default user model, or a model file or document
-    of :mod:`radhar.learn`), a :class:`radhar.PlanFilter` follows the joystick every
+    With `recognise` (True for the episode's own user model and prior, those of
+    its configuration with its chair's limits, or a model file or document of
+    :mod:`radhar.learn`), a :class:`radhar.PlanFilter` follows the joystick every
     tick: each record gets its ``posterior`` (logged with the plans), and the result
     a ``recognition`` score against the plan the driver model meant
     (:func:`radhar.recognition.score`, without the per-tick arrays).
@@ -304,7 +362,10 @@ def run_episode(
             from radhar import learn
 
             doc = learn.load_model(doc)
-        follower = recognition.PlanFollower.for_model((table or default_table()).paths, doc)
+        models: Mapping[str, Any] = {} if doc is None else doc
+        follower = recognition.PlanFollower.for_episode(
+            ep, (table or default_table()).paths, models.get("user_model"), models.get("prior")
+        )
     dt = 1.0 / float(json.loads(ep.config())["tick_hz"])
     try:
         status = "running"
@@ -312,8 +373,8 @@ def run_episode(
             log_plans = writer is not None and ticks % plans_every == 0
             want_plans = python_driver is not None or follower is not None or log_plans
             if python_driver is not None:
-                joystick = (0.0, 0.0) if record is None else python_driver.act(record)
-                record = ep.step(joystick=tuple(joystick), plans=True)
+                forward, turn = (0.0, 0.0) if record is None else python_driver.act(record)
+                record = ep.step(joystick=(forward, turn), plans=True)
             else:
                 record = ep.step(plans=want_plans)
             ticks += 1
@@ -353,11 +414,11 @@ def recognise_drive(
 ) -> dict[str, Any]:
     """Runs a simulated episode with a driver model and follows its joystick signal
     tick by tick with a plan filter (:class:`radhar.recognition.PlanFollower`: the
-    models given, or the defaults; under ``plan_assist`` without models of its own,
-    the filter that acts); returns :func:`radhar.recognition.score` against the plan
+    models given, or the episode's own, with its chair's limits; under
+    ``plan_assist`` without models of its own, the filter that acts); returns :func:`radhar.recognition.score` against the plan
     the driver meant, plus ``status``."""
     ep = make_episode(scenario, driver=driver, seed=seed, config=config, table=table)
-    follower = recognition.PlanFollower((table or default_table()).paths, user_model, prior)
+    follower = recognition.PlanFollower.for_episode(ep, (table or default_table()).paths, user_model, prior)
     dt = 1.0 / float(json.loads(ep.config())["tick_hz"])
     status = "running"
     while status == "running":
