@@ -348,18 +348,20 @@ def _trajectories_section(res: Any) -> str:
     return "\n".join(out)
 
 
-def moment_figures(moment: Any) -> list[tuple[str, Any, Any]]:
+def moment_figures(moment: Any, config: Mapping[str, Any] | None = None) -> list[tuple[str, Any, Any]]:
     """For a :class:`radhar.bench.suite.Moment`: the episode stepped with a plan filter
     following the joystick (:class:`radhar.recognition.PlanFollower`: plan assistance's
-    own filter where the policy runs one, else the default user model's); at each
-    chosen instant, the
-    caption, the paper's Fig. 10 (force field) and Fig. 2 (plans and posterior)."""
+    own filter where the policy runs one, else one with the episode's own models), on
+    the suite's configuration `config` (its chair among it) under the moment's policy;
+    at each chosen instant, the caption, the paper's Fig. 10 (force field) and Fig. 2
+    (plans and posterior)."""
     from radhar import plots, recognition
 
-    cfg = dict(moment.policy.config)
-    table = sim.chair_table(cfg)
+    # The suite's configuration (`config`: its chair among it) under the policy's.
+    cfg = sim.merge_config(config or {}, moment.policy.config)
     params = dict(moment.driver.params)
     scen = sim.load_scenario(moment.scenario.file)
+    _, table = sim.configure(scen, cfg)
     times = list(moment.times)
     if moment.fractions:
         ep = sim.make_episode(scen, driver=params, seed=moment.seed, config=cfg, table=table)
@@ -376,7 +378,7 @@ def moment_figures(moment: Any) -> list[tuple[str, Any, Any]]:
             guidance = None
     dt = 1.0 / float(full["tick_hz"])
     # The filter that acts where plan assistance runs, the default one beside it otherwise.
-    follower = recognition.PlanFollower(table.paths, keep=False)
+    follower = recognition.PlanFollower.for_episode(ep, table.paths, keep=False)
     snaps: list[tuple[float, dict[str, Any], np.ndarray, np.ndarray]] = []
     poses: list[list[float]] = []
     pending = list(times)
@@ -428,7 +430,7 @@ def _moments_section(res: Any) -> str:
         ),
     ]
     for m in moments:
-        for caption, f10, f2 in moment_figures(m):
+        for caption, f10, f2 in moment_figures(m, getattr(res.suite, "config", None)):
             out.append(f"<h3>{html.escape(caption)}</h3>")
             out.append(_png(f10))
             out.append(_png(f2))

@@ -96,7 +96,9 @@ from radhar.bench.suite.schema import (
     Suite,
     SuiteError,
     load_suite,
+    on_chair,
     parse_suite,
+    suite_chair,
     suite_names,
 )
 from radhar.bench.suite.schema import SUITE_FORMAT as SUITE_FORMAT
@@ -118,9 +120,11 @@ __all__ = [
     "SuiteError",
     "expand",
     "load_suite",
+    "on_chair",
     "parse_suite",
     "run_job",
     "run_suite",
+    "suite_chair",
     "suite_names",
     "write_results",
 ]

@@ -13,10 +13,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from radhar import sim
 from radhar.bench.suite.jobs import expand
 from radhar.bench.suite.printing import print_tables
 from radhar.bench.suite.results import run_suite, write_results
-from radhar.bench.suite.schema import DEFAULT_EPISODE_TIMEOUT, SuiteError, load_suite, suite_names
+from radhar.bench.suite.schema import DEFAULT_EPISODE_TIMEOUT, SuiteError, load_suite, on_chair, suite_names
 from radhar.io.outputs import check_folder
 
 
@@ -32,11 +33,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--out", type=Path, help="results folder (default bench-results)")
     p.add_argument(
+        "--chair",
+        metavar="NAME",
+        help=f"run the suite on the chair preset NAME ({', '.join(sim.CHAIR_PRESETS)}) in place of every "
+        "chair its configuration, policies or scenarios name; a --resume keeps the chair its run began on",
+    )
+    p.add_argument(
         "--resume",
         type=Path,
         metavar="DIR",
         help="finish the suite whose results folder DIR is (cut by Ctrl-C, SIGTERM, SIGKILL): run only "
-        "the episodes its journal, DIR/episodes.jsonl, lacks; the suite and seeds come from the journal",
+        "the episodes its journal, DIR/episodes.jsonl, lacks; the suite, seeds and chair come from the journal",
     )
     p.add_argument(
         "--episode-timeout",
@@ -99,12 +106,25 @@ def main(args: argparse.Namespace) -> int:
             header, _, _ = read_journal(args.resume / JOURNAL_NAME)
         except JournalError as e:
             raise SuiteError(str(e)) from None
+        # The run is finished on the chair it began on: a resume on another would mix
+        # two chairs in one set of results.
+        chair = header.get("chair")
+        if args.chair is not None and args.chair != chair:
+            began = (
+                f"on chair {chair!r} (--chair {chair})" if chair else "on the suite's own chair (no --chair)"
+            )
+            raise SuiteError(
+                f"--resume: the run in {args.resume} began {began}; drop --chair to finish it "
+                "on that chair, or start afresh with --out and --force"
+            )
         out = args.resume
         # The results of the run being finished are rewritten: no --force needed.
         check_folder(out, names, force=True)
         s = load_suite(header["suite"]["file"])
         s.seeds = list(header["seeds"])
         s.definition["seeds"] = s.seeds
+        if chair is not None:
+            on_chair(s, chair)
         seed_offset = int(header["seed_offset"])
     else:
         out = args.out if args.out is not None else Path("bench-results")
@@ -114,6 +134,8 @@ def main(args: argparse.Namespace) -> int:
         if args.seeds is not None:
             s.seeds = list(range(args.seeds))
             s.definition["seeds"] = s.seeds
+        if args.chair is not None:
+            on_chair(s, args.chair)
         seed_offset = args.seed_offset or 0
     stream = sys.stderr if args.json else sys.stdout
     console = Console(stderr=args.json, width=None if stream.isatty() else 140)

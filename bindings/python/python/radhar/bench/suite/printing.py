@@ -142,6 +142,11 @@ def print_tables(res: Results, console: Any = None) -> None:
             )
         console.print(t)
     tm = doc["timing"]
+    chair = doc["suite"].get("chair")
+    if chair:
+        fields = ", ".join(f"{k} {v}" for k, v in chair["fields"].items())
+        by = {"--chair": "--chair", "suite": "the suite's", "scenarios": "each scenario's own"}[chair["by"]]
+        console.print(escape(f"chair: {chair['preset']}{f' with {fields}' if fields else ''} ({by})"))
     console.print(
         f"{tm['episodes']} episodes in {tm['wall_s']:.1f} s on {tm['workers']} "
         f"{'workers' if tm['engine'] == 'local' else 'Ray CPUs'}: "

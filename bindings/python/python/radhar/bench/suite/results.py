@@ -23,7 +23,7 @@ import radhar
 from radhar import sim
 from radhar.bench.suite.engine import Progress, _cpus, _run_local, _run_ray
 from radhar.bench.suite.jobs import Job, expand
-from radhar.bench.suite.schema import SUITE_FORMAT, TABLE1_CONDITIONS, Suite, SuiteError
+from radhar.bench.suite.schema import SUITE_FORMAT, TABLE1_CONDITIONS, Suite, SuiteError, suite_chair
 from radhar.io.limits import LimitError, load_yaml
 
 
@@ -179,6 +179,8 @@ def _journal_header(suite: Suite, jobs: Sequence[Job], seed_offset: int) -> dict
 
     return {
         "suite": {"name": suite.name, "file": suite.source, "sha256": suite.sha256},
+        # The command line's --chair, which a resume puts the suite on again.
+        "chair": suite.chair,
         "seeds": list(suite.seeds),
         "seed_offset": seed_offset,
         "scenario_files": _file_hashes(suite),
@@ -232,6 +234,12 @@ def run_suite(
                 old, outs, keep = read_journal(path)
             except JournalError as e:
                 raise SuiteError(str(e)) from None
+            if old.get("chair") != header["chair"]:
+                raise SuiteError(
+                    f"{path}: its episodes ran on chair {old.get('chair') or 'of the suite'}, "
+                    f"this run is on chair {header['chair'] or 'of the suite'}; resume on the same chair "
+                    "(--chair as the run began), or start afresh with --force"
+                )
             for k in ("suite", "seeds", "seed_offset", "scenario_files", "jobs_sha256"):
                 if old.get(k) != header[k]:
                     raise SuiteError(
@@ -287,6 +295,7 @@ def run_suite(
             "file": suite.source,
             "sha256": suite.sha256,
             "seed_offset": seed_offset,
+            "chair": suite_chair(suite),
             "definition": suite.definition,
         },
         "versions": versions(),

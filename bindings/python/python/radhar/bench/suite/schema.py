@@ -9,7 +9,7 @@ import math
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -156,6 +156,8 @@ class Suite:
     moments: list[Moment] = field(default_factory=list)
     definition: dict[str, Any] = field(default_factory=dict)
     sha256: str | None = None
+    #: The chair preset the command line put the suite on (``--chair``), or None.
+    chair: str | None = None
 
 
 def suite_names() -> list[str]:
@@ -227,7 +229,9 @@ def _mapping(value: Any, source: str, where: str) -> dict[str, Any]:
 
 def _check_config_keys(over: Mapping[str, Any], base: Mapping[str, Any], source: str, where: str) -> None:
     """Every key of `over` must be a key of `base` (recursively, where `base` has a
-    mapping with fixed keys); names the first unknown one."""
+    mapping with fixed keys); names the first unknown one. The chair may also name
+    its preset (``chair: {preset: whill_model_cr, v_max: 0.8}``), whose name the
+    episode checks."""
     for key, value in over.items():
         if key not in base:
             raise SuiteError(
@@ -235,6 +239,8 @@ def _check_config_keys(over: Mapping[str, Any], base: Mapping[str, Any], source:
                 f"known: {', '.join(sorted(base))}"
             )
         sub = base[key]
+        if key == "chair" and isinstance(sub, Mapping) and "tick_hz" in base:
+            sub = {"preset": None, **sub}  # the episode configuration's chair
         if isinstance(value, Mapping) and isinstance(sub, Mapping) and sub and key not in ("driver",):
             _check_config_keys(value, sub, source, f"{where}.{key}")
 
@@ -534,6 +540,43 @@ def parse_suite(doc: Any, *, source: str = "<suite>", folder: Path | None = None
     return suite
 
 
+def on_chair(suite: Suite, name: str) -> None:
+    """Puts `suite` on the chair preset `name` (``radhar bench suite --chair``): every
+    chair setting of its configuration, of its policies' and of its report's moments,
+    and its scenarios' own ``chair``, give way to the preset as it is (the suite's
+    overrides of another chair's fields are not carried over to this one).
+    :class:`SuiteError` at ``--chair`` for another name."""
+    if name not in sim.CHAIR_PRESETS:
+        raise SuiteError(f"--chair: {name!r} is not a chair preset (one of {', '.join(sim.CHAIR_PRESETS)})")
+
+    def put(p: PolicySpec) -> PolicySpec:
+        return replace(p, config={**p.config, "chair": name}) if "chair" in p.config else p
+
+    suite.config["chair"] = name
+    suite.policies = [put(p) for p in suite.policies]
+    suite.moments = [replace(m, policy=put(m.policy)) for m in suite.moments]
+    suite.chair = name
+    suite.definition = _definition(suite)
+
+
+def suite_chair(suite: Suite) -> dict[str, Any]:
+    """The chair the suite's episodes run on, for its results: ``preset`` (its name;
+    ``"default"`` where nothing names one), ``fields`` (the suite's overrides of the
+    preset's fields) and ``by`` (``"--chair"``, ``"suite"`` for its ``config``, or
+    ``"scenarios"`` for each scenario's own ``chair``; then ``preset`` lists them)."""
+    chair = suite.config.get("chair")
+    fields = {k: v for k, v in chair.items() if k != "preset"} if isinstance(chair, Mapping) else {}
+    name = sim.chair_of(suite.config)
+    if name is not None or fields:
+        by = "--chair" if suite.chair is not None else "suite"
+        return {"preset": name or "default", "fields": fields, "by": by}
+    files = [sc.file for sc in suite.scenarios]
+    if suite.table1 is not None:
+        files.append(suite.table1["scenario"].file)
+    names = sorted({sim.load_scenario(f).chair or "default" for f in files})
+    return {"preset": ", ".join(names), "fields": {}, "by": "scenarios"}
+
+
 def _definition(s: Suite) -> dict[str, Any]:
     """The suite as resolved plain data (what the results record as the configuration)."""
     return {
@@ -547,6 +590,7 @@ def _definition(s: Suite) -> dict[str, Any]:
         "policies": [{"name": p.name, "config": dict(p.config)} for p in s.policies],
         "seeds": list(s.seeds),
         "config": s.config,
+        "chair": s.chair,
         "max_time": s.max_time,
         "episode_timeout": s.episode_timeout,
         "table1": None
