@@ -219,4 +219,13 @@ fn a_chair_set_down_15_mm_in_front_of_a_wall_is_not_held_there_for_good() {
     let (_, fwd) = cycle(&mut a, 0.01, &pts, [0.0; 2], [0.5, 0.0]);
     assert_eq!(fwd.command, [0.0, 0.0]);
     assert_eq!(fwd.limit, Some(LimitReason::Blocked));
+    // A wall the scanners no longer see is only remembered, carried along by the
+    // odometry with its drift: the escape does not measure millimetres against it, so
+    // the chair stays held (by the table's conservative cells) however it pushes.
+    let mut blind = Assistance::new(table(), AssistConfig::default()).unwrap();
+    cycle(&mut blind, 0.0, &pts, [0.2, 0.0], [-0.5, 0.0]);
+    let (_, out) = cycle(&mut blind, 0.01, &(vec![], vec![]), [0.0; 2], [-0.5, 0.0]);
+    assert!(!blind.memory().is_empty(), "the wall is remembered");
+    assert_eq!(out.limit, Some(LimitReason::Blocked), "{out:?}");
+    assert_eq!(out.command, [0.0, 0.0]);
 }

@@ -11,8 +11,10 @@
 //!
 //! When the limiter blocks a command of a chair at rest (under 2 cm/s and 0.05 rad/s
 //! measured: a chair still braking stops first, since its motors would carry it past
-//! the length checked), the escape takes the obstacle points the grid
-//! holds near the footprint (the contact points) and tries the paths of the set,
+//! the length checked), the escape takes the obstacle points the latest scans show
+//! near the footprint (the contact points; remembered points carry the odometry's
+//! drift, so they stay in the grid, where the table's cells cover them) and tries the
+//! paths of the set,
 //! nearest to the driver's command first, in the driver's direction of travel:
 //!
 //! 1. on the grid without the contact points' cells, the table's free time gives the

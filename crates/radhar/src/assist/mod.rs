@@ -682,17 +682,15 @@ impl Assistance {
     }
 
     /// The release from contact ([`escape`]) for the blocked command `asked`
-    /// (v [m/s], ω [rad/s]): the points the grid holds near the footprint (the
-    /// memory's, which hold each scanner's latest scan too), the table on the grid
-    /// without their cells, and the curves tried against the points. None when the
-    /// memory is off (it holds the latest scans too), no point is near, or no curve
-    /// passes.
+    /// (v [m/s], ω [rad/s]): the points each scanner's latest scan shows near the
+    /// footprint, the table on the grid without their cells, and the curves tried
+    /// against the points. Remembered points stay in the grid: they carry the
+    /// odometry's drift, which the escape's millimetres cannot allow for (a chair
+    /// whose contact only the memory holds stays held). None when the memory is off
+    /// (it holds the latest scans), no point is near, or no curve passes.
     fn escape(&mut self, asked: [f64; 2], along: Option<escape::Moving>) -> Option<Limited> {
         let fp = &self.table.footprints()[self.footprint];
-        let clouds = self
-            .memory
-            .latest()
-            .chain(std::iter::once(self.memory.cloud()));
+        let clouds = self.memory.latest();
         self.escaping
             .gather(&self.config.escape, fp, self.odom, clouds);
         if self.escaping.points.is_empty() {
