@@ -144,6 +144,13 @@ class DriverParams(TypedDict, total=False):
     refusal_memory: float  #: [s]
     screen_rate: float  #: [Hz]
     screen_noise: float  #: [1]
+    signal_offset: list[float]  #: added to the joystick signal [1] (forward, turn)
+    signal_gain: list[float]  #: on each axis of the hand's deflection [1]
+    signal_rotation: float  #: of the deflection [rad] (> 0: a forward push turns left)
+    signal_dead_zone: float  #: radius, radial [1]
+    signal_step: float  #: quantisation of the signal [1] (0: none)
+    adapts: bool  #: the hand learns the signal map's inverse
+    adaptation_time: float  #: time constant of that learning [s]
 
 
 class SafetyLimiterParams(TypedDict, total=False):

@@ -13,6 +13,7 @@ use crate::paths::PathSet;
 
 use super::chair::wrap;
 use super::scenario::{Direction, Goal};
+pub use super::signal_map::{Adaptation, SignalMap};
 
 // The navigation field has a file of its own; its old path stays.
 pub use super::navigation::NavigationField;
@@ -106,6 +107,33 @@ pub struct DriverParams {
     /// Error of reading lengths off the screen [1]: standard deviation of the log of
     /// read / shown, drawn per glance.
     pub screen_noise: f64,
+    /// The signal map between the hand and the joystick signal
+    /// ([`SignalMap`]: gain, rotation, offset, radial dead zone, quantisation, in
+    /// that order); the defaults leave the deflection as it is. Offset added to the
+    /// signal [deflection, 1] (forward, turn).
+    pub signal_offset: [f64; 2],
+    /// Factor on each axis of the hand's deflection [1] (negative: a reversed axis).
+    pub signal_gain: [f64; 2],
+    /// Rotation of the deflection [rad] (> 0: a forward push turns left).
+    pub signal_rotation: f64,
+    /// Radius of the signal's dead zone [deflection, 1]; outside it the signal is
+    /// stretched back to the full range.
+    pub signal_dead_zone: f64,
+    /// Quantisation step of the signal [deflection, 1] (0: none).
+    pub signal_step: f64,
+    /// Whether the driver adapts to the signal map: its hand learns the map's
+    /// inverse from what the chair does ([`Adaptation`]). Nothing to learn with the
+    /// identity map.
+    pub adapts: bool,
+    /// Time constant of that learning [s]. Not fitted to people: tracking with
+    /// rotated visual feedback, people bring their error down gradually over the
+    /// exposure (Abeele & Bock 2001), adapting to spatial perturbations within a
+    /// short time (Foulkes & Miall 2000), and reaching studies report adaptation to a
+    /// rotation over tens of trials of about a second. The default, 1 s, stands for
+    /// the fast part: a driver sees the chair veer within a reaction time and pushes
+    /// beside the stick within the first seconds (2 s was too slow for the doorway's
+    /// 10° driver to get through before it hit the post).
+    pub adaptation_time: f64,
 }
 
 impl Default for DriverParams {
@@ -154,6 +182,15 @@ impl Default for DriverParams {
             refusal_memory: 4.0,
             screen_rate: 1.0,
             screen_noise: 0.2,
+            signal_offset: [0.0, 0.0],
+            signal_gain: [1.0, 1.0],
+            signal_rotation: 0.0,
+            signal_dead_zone: 0.0,
+            signal_step: 0.0,
+            adapts: true,
+            // Not fitted (see the field's doc): the fast part of adaptation, a
+            // second; full adaptation in studies takes tens of trials.
+            adaptation_time: 1.0,
         }
     }
 }
@@ -222,7 +259,33 @@ impl DriverParams {
         positive("held_patience", self.held_patience)?;
         non_negative("refusal_memory", self.refusal_memory)?;
         up_to("screen_rate", self.screen_rate, 1000.0, "Hz")?;
-        within("screen_noise", self.screen_noise, 0.0, 10.0, "")
+        within("screen_noise", self.screen_noise, 0.0, 10.0, "")?;
+        for k in 0..2 {
+            within(
+                &format!("signal_offset[{k}]"),
+                self.signal_offset[k],
+                -1.0,
+                1.0,
+                "",
+            )?;
+            within(
+                &format!("signal_gain[{k}]"),
+                self.signal_gain[k],
+                -10.0,
+                10.0,
+                "",
+            )?;
+        }
+        let pi = std::f64::consts::PI;
+        within("signal_rotation", self.signal_rotation, -pi, pi, "rad")?;
+        within("signal_dead_zone", self.signal_dead_zone, 0.0, 0.9, "")?;
+        within("signal_step", self.signal_step, 0.0, 1.0, "")?;
+        up_to("adaptation_time", self.adaptation_time, 3600.0, "s")
+    }
+
+    /// The signal map between its hand and the joystick.
+    pub fn signal_map(&self) -> SignalMap {
+        SignalMap::of(self)
     }
 
     /// Whether its left turns are weak (`max_left` below [`WEAK_LEFT`]).
@@ -366,12 +429,17 @@ pub struct DriverModel {
     held_since: Option<f64>,
     /// Plans whose curves it takes as refused, and until when [s].
     refused: Vec<(i32, f64)>,
+    /// The inverse of the signal map it has learned; `None` when it does not adapt
+    /// or the map is the identity.
+    adaptation: Option<Adaptation>,
 }
 
 impl DriverModel {
     /// A driver with its own random stream.
     pub fn new(params: DriverParams, rng: ChaCha8Rng) -> Self {
         let mut rng = rng;
+        let adaptation = (params.adapts && !params.signal_map().is_identity())
+            .then(|| Adaptation::new(params.adaptation_time));
         let tremor_phase = [
             rng.random::<f64>() * std::f64::consts::TAU,
             rng.random::<f64>() * std::f64::consts::TAU,
@@ -398,7 +466,24 @@ impl DriverModel {
             belief: [0.0; 3],
             held_since: None,
             refused: Vec::new(),
+            adaptation,
         }
+    }
+
+    /// Learns the signal map from its hand's deflection `hand` [1] and the signal the
+    /// chair answered with, `signal` [1], over `dt` [s] (no-op when it does not adapt).
+    /// Called only on ticks where the chair does what the signal says: where the
+    /// assistance changed the command or pushed the stick, it would learn the
+    /// assistance.
+    pub fn observe(&mut self, hand: [f64; 2], signal: [f64; 2], dt: f64) {
+        if let Some(a) = self.adaptation.as_mut() {
+            a.observe(hand, signal, dt);
+        }
+    }
+
+    /// What it has learned of its signal map so far, `None` when it does not adapt.
+    pub fn adaptation(&self) -> Option<&Adaptation> {
+        self.adaptation.as_ref()
     }
 
     /// Whether a decision is due at `t` [s] (then call [`DriverModel::decide`]).
@@ -491,8 +576,14 @@ impl DriverModel {
         }
         if t >= self.lapse_until || self.lapse_until < 0.0 {
             let (w, z) = (p.hand_omega, p.hand_zeta);
+            // The hand goes to the pre-image of the signal it aims at.
+            let target = match &self.adaptation {
+                Some(a) => a.hand_for(self.target),
+                None => self.target,
+            };
+            #[allow(clippy::needless_range_loop)] // both axes of four arrays
             for a in 0..2 {
-                let acc = w * w * (self.target[a] - self.hand[a]) - 2.0 * z * w * self.hand_vel[a];
+                let acc = w * w * (target[a] - self.hand[a]) - 2.0 * z * w * self.hand_vel[a];
                 self.hand_vel[a] += acc * dt;
                 self.hand[a] += self.hand_vel[a] * dt;
             }
@@ -797,6 +888,68 @@ mod tests {
             most > 0.9 * reach,
             "it still pushes left as far as it can: {most}"
         );
+    }
+
+    /// Worst error [deflection, 1] of the signal its hand makes for the signals it
+    /// wants: lengths 0.3 and 0.5, 16 directions.
+    fn miss(d: &DriverModel) -> f64 {
+        let map = d.params.signal_map();
+        let a = d.adaptation.as_ref().unwrap();
+        let mut worst = 0.0f64;
+        for r in [0.3, 0.5] {
+            for k in 0..16 {
+                let t = k as f64 * std::f64::consts::TAU / 16.0;
+                let want = [r * t.cos(), r * t.sin()];
+                let got = map.apply(a.hand_for(want));
+                worst = worst.max((got[0] - want[0]).hypot(got[1] - want[1]));
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn the_hand_learns_the_inverse_of_its_signal_map_within_seconds() {
+        let rotated = DriverParams {
+            signal_rotation: 10f64.to_radians(),
+            ..DriverParams::default()
+        };
+        let weak = DriverParams {
+            signal_gain: [0.7, 0.7],
+            signal_offset: [0.05, -0.05],
+            signal_dead_zone: 0.1,
+            ..DriverParams::default()
+        };
+        for p in [rotated, weak] {
+            let tau = p.adaptation_time;
+            let map = p.signal_map();
+            let mut d = DriverModel::new(p, rand::SeedableRng::seed_from_u64(2));
+            let start = miss(&d);
+            assert!(start > 0.08, "the map matters: {start}");
+            let dt = 0.01;
+            let mut early = f64::NAN;
+            // Targets in every direction (golden angle) at three lengths, 0.5 s each.
+            for k in 0..(5.0 * tau / dt) as usize {
+                if k % 50 == 0 {
+                    let n = (k / 50) as f64;
+                    let a = n * 2.399_963;
+                    let r = [0.3, 0.5, 0.7][(k / 50) % 3];
+                    d.target = [r * a.cos(), r * a.sin()];
+                }
+                let h = d.hand(k as f64 * dt, dt);
+                d.observe(h, map.apply(h), dt);
+                if k + 1 == (0.25 * tau / dt) as usize {
+                    early = miss(&d);
+                }
+            }
+            let end = miss(&d);
+            // Learnt over seconds, not at once; after 5 time constants it pushes
+            // the pre-image of what it wants to within 0.02.
+            assert!(early > 0.4 * start, "{early} of {start} after τ/4");
+            assert!(end < 0.02, "{end} of {start} after 5τ");
+        }
+        // The identity map: nothing to learn, no adaptation at all.
+        let d = DriverModel::new(DriverParams::default(), rand::SeedableRng::seed_from_u64(2));
+        assert!(d.adaptation().is_none());
     }
 
     #[test]

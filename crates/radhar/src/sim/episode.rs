@@ -26,6 +26,7 @@ use super::navigation::NavigationField;
 use super::people::Person;
 use super::scenario::{Direction, Scenario, Success};
 use super::sensors::{Cloud, LocalGridBuilder, Odometry, OdometryParams, Scanner, ScannerParams};
+use super::signal_map::SignalMap;
 use super::world::World;
 use super::SimError;
 
@@ -346,6 +347,10 @@ pub struct Metrics {
 
 /// Threshold of an intervention [1] (see [`Metrics::interventions`]).
 pub const INTERVENTION: f64 = 0.05;
+/// The executed command is the joystick's, for the driver's learning of its signal
+/// map, when they differ by less than this [1, shares of the chair's limits summed]:
+/// a driver does not see the limiter's smallest trims.
+const UNCHANGED: f64 = 1e-3;
 
 /// Sums behind the per-tick means of [`Metrics`].
 #[derive(Debug, Clone, Copy, Default)]
@@ -398,6 +403,8 @@ pub struct Episode {
     scanners: Vec<Scanner>,
     people: Vec<Person>,
     driver: DriverModel,
+    /// Between the driver model's hand and the joystick signal.
+    signal_map: SignalMap,
     /// The way to each goal, built when first needed; shared with restarts, which
     /// have the same world, goals and settings.
     fields: Vec<Option<Arc<NavigationField>>>,
@@ -557,6 +564,7 @@ impl Episode {
             scanners: config.scanners.iter().cloned().map(Scanner::new).collect(),
             people: scenario.people.iter().map(Person::new).collect(),
             driver: DriverModel::new(config.driver.clone(), stream(3)),
+            signal_map: config.driver.signal_map(),
             fields,
             assistance,
             tracked: Vec::new(),
@@ -716,6 +724,11 @@ impl Episode {
     /// The scanners and their latest scans.
     pub fn scanners(&self) -> &[Scanner] {
         &self.scanners
+    }
+
+    /// The driver model (its learned inverse of the signal map, its plan).
+    pub fn driver(&self) -> &DriverModel {
+        &self.driver
     }
 
     /// Collision-free time of each path as the driver last saw the scene [s].
@@ -902,7 +915,9 @@ impl Episode {
             None => self.stick.deflection(),
         };
         let mut motor = self.assistance.guidance_force(at);
-        let (joystick, hand_force) = if self.config.policy.haptic && outside.is_none() {
+        // The stick's deflection under the hand, and the signal the chair reads from
+        // it through the driver's signal map (a joystick from outside is the signal).
+        let (stick, hand_force) = if self.config.policy.haptic && outside.is_none() {
             let hand = self
                 .driver
                 .hold(aim, self.stick.deflection(), motor, &self.config.joystick);
@@ -916,6 +931,14 @@ impl Episode {
             let f = self.config.joystick.holding_force(aim);
             (aim, f[0].hypot(f[1]))
         };
+        let signal = |u: [f64; 2]| {
+            if outside.is_none() {
+                self.signal_map.apply(u)
+            } else {
+                u
+            }
+        };
+        let joystick = signal(stick);
         let to_command = |u: [f64; 2]| {
             [
                 if u[0] >= 0.0 {
@@ -927,7 +950,8 @@ impl Episode {
             ]
         };
         let user = to_command(joystick);
-        let meant = to_command(aim);
+        // What its aim makes through the map: the distortion is no intervention.
+        let meant = to_command(signal(aim));
         let mut command = input.command.unwrap_or(user);
         if let Some((f, every)) = self.scorer.as_mut() {
             if self.tick.is_multiple_of(*every) {
@@ -959,6 +983,17 @@ impl Episode {
             });
         }
         command = decided.command;
+        if outside.is_none() {
+            // The driver sees the chair do what the signal says where the
+            // assistance left the command alone and the stick unpushed, and learns
+            // its map there: elsewhere it would learn the assistance.
+            let unchanged = ((command[0] - user[0]) / lim.v_max).abs()
+                + ((command[1] - user[1]) / lim.omega_max).abs()
+                < UNCHANGED;
+            if unchanged && motor == [0.0, 0.0] {
+                self.driver.observe(stick, joystick, self.dt);
+            }
+        }
 
         self.account(meant, command, hand_force, motor);
         self.driver.track(self.chair.v, self.dt);

@@ -31,6 +31,7 @@ pub mod people;
 pub mod presets;
 pub mod scenario;
 pub mod sensors;
+pub mod signal_map;
 pub mod tick;
 pub mod world;
 
@@ -48,6 +49,7 @@ pub use scenario::{Scenario, ScenarioError, SCENARIO_VERSION};
 pub use sensors::{
     Cloud, LocalGridBuilder, Odometry, OdometryParams, Scan, Scanner, ScannerParams,
 };
+pub use signal_map::{Adaptation, SignalMap};
 pub use tick::{tick_field, TickField, TickKind, TICK_FIELDS};
 pub use world::World;
 
