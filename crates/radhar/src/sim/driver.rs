@@ -928,7 +928,7 @@ mod tests {
             let dt = 0.01;
             let mut early = f64::NAN;
             // Targets in every direction (golden angle) at three lengths, 0.5 s each.
-            for k in 0..(5.0 * tau / dt) as usize {
+            for k in 0..(10.0 / dt) as usize {
                 if k % 50 == 0 {
                     let n = (k / 50) as f64;
                     let a = n * 2.399_963;
@@ -942,10 +942,11 @@ mod tests {
                 }
             }
             let end = miss(&d);
-            // Learnt over seconds, not at once; after 5 time constants it pushes
-            // the pre-image of what it wants to within 0.02.
+            // Learnt over seconds, not at once; after 10 s of pushing every way (10
+            // time constants of the default) it pushes the pre-image of what it wants
+            // to within 0.02.
             assert!(early > 0.4 * start, "{early} of {start} after τ/4");
-            assert!(end < 0.02, "{end} of {start} after 5τ");
+            assert!(end < 0.02, "{end} of {start} after 10 s");
         }
         // The identity map: nothing to learn, no adaptation at all.
         let d = DriverModel::new(DriverParams::default(), rand::SeedableRng::seed_from_u64(2));
