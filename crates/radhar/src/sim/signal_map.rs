@@ -154,10 +154,12 @@ impl Adaptation {
     }
 
     /// Learns from the hand's deflection `h` and the signal `s` it observed, over
-    /// `dt` [s]. Pairs that say nothing about the map are skipped: a signal of 0 (the
-    /// chair did not answer: a dead zone) or at the end of its range on an axis (cut).
+    /// `dt` [s]. A signal of 0 says nothing about the map (the chair did not answer:
+    /// a dead zone) and is skipped. A signal at the end of its range is learnt from
+    /// as any other, as a person cannot tell a cut signal from full speed (and a
+    /// quantised signal rounds up to it).
     pub fn observe(&mut self, h: [f64; 2], s: [f64; 2], dt: f64) {
-        if s == [0.0, 0.0] || s.iter().any(|x| x.abs() >= 1.0 - 1e-9) {
+        if s == [0.0, 0.0] {
             return;
         }
         let decay = (-dt / ADAPTATION_MEMORY).exp();
