@@ -71,4 +71,8 @@ pub enum RecognitionError {
     /// A tabulated user model does not fit the plans.
     #[error("user model table: {0}")]
     BadTable(String),
+    /// What a recognition score was given does not fit together
+    /// ([`score::score`]).
+    #[error("recognition score: {0}")]
+    BadScore(String),
 }
