@@ -274,6 +274,7 @@ fn a_broken_joystick_signal_under_a_policy_brakes_the_chair_and_says_why() {
         let push = StepInput {
             joystick: Some([1.0, 0.0]),
             command: None,
+            meant_plan: None,
         };
         for _ in 0..150 {
             ep.step(&push, &mut out);
@@ -287,6 +288,7 @@ fn a_broken_joystick_signal_under_a_policy_brakes_the_chair_and_says_why() {
             let input = StepInput {
                 joystick: Some(if k % 2 == 0 { bad } else { [3.0, 0.0] }),
                 command: None,
+                meant_plan: None,
             };
             let st = ep.step(&input, &mut out);
             assert!(!matches!(st, radhar::sim::Status::InvalidInput));
@@ -317,6 +319,7 @@ fn a_broken_joystick_signal_under_a_policy_brakes_the_chair_and_says_why() {
     let input = StepInput {
         joystick: Some([f64::NAN, 0.0]),
         command: None,
+        meant_plan: None,
     };
     assert_eq!(
         ep.step(&input, &mut StepOutput::default()),

@@ -149,14 +149,17 @@ fn non_finite_or_out_of_range_input_is_refused_and_nothing_integrated() {
         StepInput {
             joystick: Some([f64::NAN, 0.0]),
             command: None,
+            meant_plan: None,
         },
         StepInput {
             joystick: Some([1.5, 0.0]),
             command: None,
+            meant_plan: None,
         },
         StepInput {
             joystick: None,
             command: Some([0.2, f64::INFINITY]),
+            meant_plan: None,
         },
     ] {
         assert_eq!(ep.step(&input, &mut out), Status::InvalidInput);
@@ -206,6 +209,7 @@ fn the_arm_out_of_the_chair_does_not_pass_a_door_the_chair_passes() {
         let push = StepInput {
             joystick: Some([0.5, 0.0]),
             command: None,
+            meant_plan: None,
         };
         for _ in 0..800 {
             ep.step(&push, &mut out);
@@ -238,4 +242,58 @@ fn every_kernel_path_drives_the_same_episode() {
         assert!(outs == outs0, "{k} drives another episode than {k0}");
         assert_eq!(m, m0, "{k} vs {k0}");
     }
+}
+
+#[test]
+fn an_outside_driver_is_scored_against_the_plan_it_says_it_means() {
+    let config = EpisodeConfig {
+        score_recognition_hz: 10.0,
+        ..EpisodeConfig::default()
+    };
+    let mut ep = Episode::new(&scenario("doorway"), config.clone(), table()).unwrap();
+    // Slowly straight ahead, meaning the plan nearest to that command.
+    let k = ep.nearest_plan([0.4, 0.0]).unwrap();
+    let p = ep.table().paths().paths()[k];
+    assert!((p.v - 0.4).abs() < 0.15 && p.omega.abs() < 0.1, "{p:?}");
+    let mut out = StepOutput::default();
+    let says = StepInput {
+        joystick: Some([0.4 / config.chair.v_max, 0.0]),
+        command: None,
+        meant_plan: Some(k),
+    };
+    for _ in 0..300 {
+        ep.step(&says, &mut out);
+    }
+    assert_eq!(out.intended_plan, k as i32);
+    let m = ep.metrics();
+    assert_eq!(
+        (m.recognition_ticks, m.recognition_unscored),
+        (Some(30), Some(0))
+    );
+    assert!(m.recognition_top1_within.unwrap() > 0.5, "{m:?}");
+    // Saying nothing: every update unscored, no score at all.
+    let mut ep = Episode::new(&scenario("doorway"), config, table()).unwrap();
+    let silent = StepInput {
+        meant_plan: None,
+        ..says
+    };
+    for _ in 0..300 {
+        ep.step(&silent, &mut out);
+    }
+    assert_eq!(out.intended_plan, -1);
+    let m = ep.metrics();
+    assert_eq!(
+        (m.recognition_ticks, m.recognition_unscored),
+        (Some(0), Some(30))
+    );
+    assert_eq!(
+        (m.recognition_top1, m.recognition_top1_within),
+        (None, None)
+    );
+    // A plan that is not one is refused.
+    let bad = StepInput {
+        meant_plan: Some(ep.table().len()),
+        ..says
+    };
+    assert_eq!(ep.step(&bad, &mut out), Status::InvalidInput);
 }

@@ -185,6 +185,9 @@ pub struct Decided {
     pub began_stop: bool,
     /// The recognition's most likely plan, when it updated.
     pub recognised: Option<usize>,
+    /// What the recognition's update said, when it ran (`None`: no filter, or it
+    /// refused its input).
+    pub recognition: Option<FilterStatus>,
 }
 
 /// The state of an [`Assistance::update`].
@@ -551,9 +554,11 @@ impl Assistance {
     ) -> Decided {
         let mut command = command;
         let mut recognised = None;
+        let mut recognition = None;
         if let Some(f) = self.filter.as_mut() {
+            recognition = f.update(joystick, &self.free_time, dt).ok();
             // Blend toward the recognised plan by how sure the recognition is.
-            if let Ok(FilterStatus::Updated) = f.update(joystick, &self.free_time, dt) {
+            if recognition == Some(FilterStatus::Updated) {
                 let k = f.most_likely();
                 recognised = Some(k);
                 let p = f.posterior()[k];
@@ -573,6 +578,7 @@ impl Assistance {
             why: "",
             began_stop: false,
             recognised,
+            recognition,
         };
         if self.config.policy.limits() || bad_joystick {
             // Never on old or invalid data: a broken joystick signal or stale

@@ -18,7 +18,8 @@ use crate::control::{visual, Deflection, HapticGuidance, Joystick, JoystickParam
 use crate::geometry::{Footprint, Point, Pose2};
 use crate::grid::{Occupancy, TimedCell};
 use crate::params::{check, up_to, within, Checked, ParamError};
-use crate::recognition::{FilterStatus, PlanFilter};
+use crate::recognition::score::{Tally, DEFAULT_DELTA};
+use crate::recognition::{plan_commands, FilterStatus, PlanFilter};
 
 use super::chair::{wrap, ChairParams, ChairState};
 use super::driver::{DriverModel, DriverParams, DriverView};
@@ -179,6 +180,11 @@ pub struct StepInput {
     /// The executed command (v [m/s], ω [rad/s]) chosen by a control policy; `None`
     /// drives the joystick's command directly.
     pub command: Option<[f64; 2]>,
+    /// The plan an outside driver means (index into the path set), so that the
+    /// recognition is scored against it; ignored without `joystick` (the driver
+    /// model says its own). `None` with `joystick`: the update is counted as
+    /// unscored ([`Metrics::recognition_unscored`]).
+    pub meant_plan: Option<usize>,
 }
 
 /// A contact of the chair's true footprint with the world or a person.
@@ -334,14 +340,35 @@ pub struct Metrics {
     /// Mean strength of the interventions [1]: the larger of the command's change and
     /// the guidance force as a share of its largest, over the ticks intervening.
     pub intervention_strength: f64,
-    /// Share of updates on which the plan the driver means is strictly the most
-    /// probable [1] (ties count against it: [`crate::recognition::score`], the
-    /// rule of `radhar.recognition.score`'s `top1`): of the scoring filter when
-    /// `score_recognition_hz` is set, else of `plan_assist`'s own; `None` when
-    /// nothing recognises.
+    /// Share of recognition updates on which the plan the driver means is strictly
+    /// the most probable [1] (ties count against it), of the scoring filter when
+    /// `score_recognition_hz` is set, else of `plan_assist`'s own. All the
+    /// `recognition_` scores are [`crate::recognition::score`]'s (the rule of
+    /// `radhar.recognition.score`), against the driver model's meant plan or the one
+    /// an outside driver says it means ([`StepInput::meant_plan`]), over the updates
+    /// that had one and were not blocked; `None` when nothing recognises or no update
+    /// was scored.
     pub recognition_top1: Option<f64>,
-    /// Mean posterior probability of the plan the driver means [1], likewise.
+    /// Mean posterior probability of the plan the driver means [1].
     pub recognition_mass: Option<f64>,
+    /// Share of updates whose most probable plan (strictly) commands within δ =
+    /// [`crate::recognition::score::DEFAULT_DELTA`] of the meant plan [1], commands as
+    /// deflections normalised by the chair's limits.
+    pub recognition_top1_within: Option<f64>,
+    /// Mean posterior mass of the plans commanding within δ of the meant plan [1].
+    pub recognition_mass_within: Option<f64>,
+    /// Mean expected command error [1, deflection]: the posterior-weighted
+    /// normalised distance of each plan's command to the meant plan's.
+    pub recognition_command_error: Option<f64>,
+    /// Updates scored [1] (with a meant plan, not blocked); `None` when nothing
+    /// recognises.
+    pub recognition_ticks: Option<u64>,
+    /// Updates with a meant plan on which every plan was blocked [1]: counted apart,
+    /// in no score.
+    pub recognition_blocked: Option<u64>,
+    /// Updates with no meant plan [1]: an outside driver that did not say what it
+    /// means (or before the driver model's first decision). Not scored.
+    pub recognition_unscored: Option<u64>,
 }
 
 /// Threshold of an intervention [1] (see [`Metrics::interventions`]).
@@ -357,19 +384,26 @@ struct Sums {
     intervening: bool,
     intervention_ticks: u64,
     strength: f64,
-    recognised: u64,
-    top1: u64,
-    mass: f64,
 }
 
-impl Sums {
-    /// Scores one recognition update's `posterior` against the plan the driver means,
-    /// `intended` (an index into it): a hit only when it is strictly the most
-    /// probable ([`crate::recognition::score::rank`]: ties count against it).
-    fn score(&mut self, posterior: &[f64], intended: usize) {
-        self.recognised += 1;
-        self.top1 += (crate::recognition::score::rank(posterior, intended) == 0) as u64;
-        self.mass += posterior[intended];
+/// The recognition's scores: the one scorer's tally, and the updates it could not
+/// score.
+#[derive(Debug, Clone)]
+struct RecognitionSums {
+    tally: Tally,
+    unscored: u64,
+}
+
+impl RecognitionSums {
+    /// Scores one update that said `status`, with `posterior`, against the plan
+    /// meant (`meant`: −1 for none): a blocked update is counted apart, one
+    /// without a meant plan as unscored.
+    fn score(&mut self, status: FilterStatus, posterior: &[f64], meant: i32) {
+        match (usize::try_from(meant), status) {
+            (Err(_), _) => self.unscored += 1,
+            (Ok(_), FilterStatus::AllBlocked) => self.tally.add_blocked(),
+            (Ok(k), _) => self.tally.add(posterior, k),
+        }
     }
 }
 
@@ -426,6 +460,8 @@ pub struct Episode {
     stale: bool,
     metrics: Metrics,
     sums: Sums,
+    /// The recognition's scores (reported while a filter runs or once one scored).
+    recognition: RecognitionSums,
     jerk_sum: f64,
     prev_accel: f64,
     /// Phase times, while profiling is on.
@@ -529,6 +565,13 @@ impl Episode {
         } else {
             None
         };
+        let commands = plan_commands(table.paths(), [lim.v_max, lim.v_reverse_max, lim.omega_max]);
+        let recognition = RecognitionSums {
+            tally: Tally::new(Some(commands), DEFAULT_DELTA)
+                .map_err(|e| SimError::Config(e.to_string()))?
+                .without_per_tick(),
+            unscored: 0,
+        };
         let footprints = table.footprints().to_vec();
         let pieces = footprints.iter().map(Footprint::convex_pieces).collect();
         let outlines = footprints
@@ -554,6 +597,7 @@ impl Episode {
             next_glance: 0.0,
             trajectory: vec![[0.0, start.x, start.y, start.theta]],
             sums: Sums::default(),
+            recognition,
             scanners: config.scanners.iter().cloned().map(Scanner::new).collect(),
             people: scenario.people.iter().map(Person::new).collect(),
             driver: DriverModel::new(config.driver.clone(), stream(3)),
@@ -738,6 +782,24 @@ impl Episode {
         self.tick as f64 * self.dt
     }
 
+    /// The plan whose command is nearest to `command` (v [m/s], ω [rad/s]), in the
+    /// recognition's command space (deflections normalised by the chair's limits,
+    /// [`crate::recognition::score`]): the meant plan of an outside driver that says
+    /// the command it means. `None` for a non-finite command.
+    pub fn nearest_plan(&self, command: [f64; 2]) -> Option<usize> {
+        let lim = &self.config.chair;
+        let fwd = if command[0] >= 0.0 {
+            command[0] / lim.v_max
+        } else {
+            command[0] / lim.v_reverse_max
+        };
+        let c = [
+            fwd.clamp(-1.0, 1.0),
+            (command[1] / lim.omega_max).clamp(-1.0, 1.0),
+        ];
+        crate::recognition::score::nearest(self.recognition.tally.commands()?, c)
+    }
+
     /// Status after the last tick.
     pub fn status(&self) -> Status {
         self.status
@@ -759,9 +821,19 @@ impl Episode {
         m.disagreement = mean(s.disagreement, s.ticks);
         m.intervention_time = s.intervention_ticks as f64 * self.dt;
         m.intervention_strength = mean(s.strength, s.intervention_ticks);
-        if self.assistance.filter().is_some() || self.scorer.is_some() {
-            m.recognition_top1 = Some(mean(s.top1 as f64, s.recognised));
-            m.recognition_mass = Some(mean(s.mass, s.recognised));
+        let r = &self.recognition;
+        let touched = r.tally.ticks() + r.tally.blocked_ticks() > 0 || r.unscored > 0;
+        if self.assistance.filter().is_some() || self.scorer.is_some() || touched {
+            if let Some(sc) = r.tally.finish() {
+                m.recognition_top1 = Some(sc.top1);
+                m.recognition_mass = Some(sc.true_plan_mass);
+                m.recognition_top1_within = sc.top1_within;
+                m.recognition_mass_within = sc.mass_within;
+                m.recognition_command_error = sc.command_error;
+            }
+            m.recognition_ticks = Some(r.tally.ticks() as u64);
+            m.recognition_blocked = Some(r.tally.blocked_ticks() as u64);
+            m.recognition_unscored = Some(r.unscored);
         }
         m
     }
@@ -790,6 +862,7 @@ impl Episode {
                 &input.command,
                 [lim.v_max.max(lim.v_reverse_max), lim.omega_max],
             )
+            || input.meant_plan.is_some_and(|k| k >= self.table.len())
         {
             return Status::InvalidInput;
         }
@@ -929,25 +1002,29 @@ impl Episode {
         let user = to_command(joystick);
         let meant = to_command(aim);
         let mut command = input.command.unwrap_or(user);
+        // The plan meant: the driver model's, or what an outside driver says.
+        let meant_plan = match (outside, input.meant_plan) {
+            (None, _) => self.driver.intended_plan(),
+            (Some(_), Some(k)) => k as i32,
+            (Some(_), None) => -1,
+        };
         if let Some((f, every)) = self.scorer.as_mut() {
             if self.tick.is_multiple_of(*every) {
                 let dt = *every as f64 * self.dt;
-                let intended = self.driver.intended_plan();
-                if let Ok(FilterStatus::Updated) = f.update(joystick, &out.free_time, dt) {
-                    if outside.is_none() && intended >= 0 {
-                        self.sums.score(f.posterior(), intended as usize);
-                    }
+                if let Ok(st) = f.update(joystick, &out.free_time, dt) {
+                    self.recognition.score(st, f.posterior(), meant_plan);
                 }
             }
         }
         let decided = self
             .assistance
             .decide(joystick, command, bad_joystick, self.dt);
-        if let (Some(_), Some(f)) = (decided.recognised, self.assistance.filter()) {
-            let intended = self.driver.intended_plan();
-            if self.scorer.is_none() && outside.is_none() && intended >= 0 {
-                self.sums.score(f.posterior(), intended as usize);
-            }
+        if let (Some(st), Some(f), true) = (
+            decided.recognition,
+            self.assistance.filter(),
+            self.scorer.is_none(),
+        ) {
+            self.recognition.score(st, f.posterior(), meant_plan);
         }
         if decided.began_stop {
             out.events.push(Event {
@@ -1085,11 +1162,7 @@ impl Episode {
         out.hand_force = hand_force;
         out.guidance_force = motor;
         out.command = command;
-        out.intended_plan = if outside.is_some() {
-            -1
-        } else {
-            self.driver.intended_plan()
-        };
+        out.intended_plan = meant_plan;
         out.posture = Some(posture);
         out.occupied_cells = self.assistance.grid().cells().len();
         out.perception_stale = self.stale;
