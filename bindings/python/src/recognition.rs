@@ -14,7 +14,7 @@ use numpy::{
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::PyType;
+use pyo3::types::{PyDict, PyType};
 
 use radhar::recognition::{
     PlanFilter, RecognitionError as CoreRecognitionError, TransitionPrior, UserModel,
@@ -64,6 +64,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(score_recognition, m)?)?;
     m.add_function(wrap_pyfunction!(plan_commands, m)?)?;
     m.add("LOG_LOSS_FLOOR", radhar::recognition::score::LOG_LOSS_FLOOR)?;
+    m.add("DEFAULT_DELTA", radhar::recognition::score::DEFAULT_DELTA)?;
     Ok(())
 }
 
@@ -88,38 +89,60 @@ fn plan_commands<'py>(
     PyArray2::from_vec2(py, &rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
-/// The core's recognition scorer (`radhar::recognition::score`, ties count against
-/// the true plan) of `posteriors` (T, N) against `true_plans` (T,; negative: left
-/// out): (ticks, true_plan_mass, top1, top5, log_loss, per-tick mass, per-tick rank).
+/// The core's recognition scorer (`radhar::recognition::score`: ties count against
+/// the true plan, blocked ticks apart) of `posteriors` (T, N) against `true_plans`
+/// (T,; negative: left out), with `blocked` (T,) flags and the plans' `commands`
+/// (N, 2) deflections for the scores within `delta`: a dict of the score's fields
+/// (the command-space ones None without `commands`), `mass` and `rank` per scored
+/// tick as arrays.
 #[pyfunction]
-#[allow(clippy::type_complexity)]
+#[pyo3(signature = (posteriors, true_plans, blocked = None, commands = None, delta = radhar::recognition::score::DEFAULT_DELTA))]
 fn score_recognition<'py>(
     py: Python<'py>,
     posteriors: PyReadonlyArray2<'py, f64>,
     true_plans: PyReadonlyArray1<'py, i64>,
-) -> PyResult<(
-    usize,
-    f64,
-    f64,
-    f64,
-    f64,
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<i64>>,
-)> {
+    blocked: Option<PyReadonlyArray1<'py, bool>>,
+    commands: Option<PyReadonlyArray2<'py, f64>>,
+    delta: f64,
+) -> PyResult<Bound<'py, PyDict>> {
     let plans = posteriors.shape()[1];
     let post = posteriors.as_slice()?;
     let truth = true_plans.as_slice()?;
-    let s = radhar::recognition::score::score(post, plans, truth).map_err(rec_err)?;
+    let blocked = blocked.as_ref().map(|b| b.as_slice()).transpose()?;
+    let commands: Option<Vec<[f64; 2]>> = match &commands {
+        Some(c) if c.shape()[1] != 2 => {
+            return Err(rec_err(CoreRecognitionError::BadScore(format!(
+                "commands must be (N, 2) (forward, turn) deflections, got {:?}",
+                c.shape()
+            ))))
+        }
+        Some(c) => Some(
+            c.as_slice()?
+                .chunks_exact(2)
+                .map(|r| [r[0], r[1]])
+                .collect(),
+        ),
+        None => None,
+    };
+    let s =
+        radhar::recognition::score::score(post, plans, truth, blocked, commands.as_deref(), delta)
+            .map_err(rec_err)?;
+    let d = PyDict::new(py);
+    d.set_item("ticks", s.ticks)?;
+    d.set_item("blocked_ticks", s.blocked_ticks)?;
+    d.set_item("true_plan_mass", s.true_plan_mass)?;
+    d.set_item("top1", s.top1)?;
+    d.set_item("top5", s.top5)?;
+    d.set_item("log_loss", s.log_loss)?;
+    d.set_item("top1_within", s.top1_within)?;
+    d.set_item("top5_within", s.top5_within)?;
+    d.set_item("mass_within", s.mass_within)?;
+    d.set_item("command_error", s.command_error)?;
+    d.set_item("delta", s.delta)?;
     let rank: Vec<i64> = s.rank.iter().map(|&r| r as i64).collect();
-    Ok((
-        s.ticks,
-        s.true_plan_mass,
-        s.top1,
-        s.top5,
-        s.log_loss,
-        PyArray1::from_vec(py, s.mass),
-        PyArray1::from_vec(py, rank),
-    ))
+    d.set_item("mass", PyArray1::from_vec(py, s.mass))?;
+    d.set_item("rank", PyArray1::from_vec(py, rank))?;
+    Ok(d)
 }
 
 /// The default (parametric) user model as JSON text.

@@ -723,20 +723,58 @@ impl PyEpisode {
     /// out-of-range command, or joystick under policy `none`, raises ValueError and
     /// integrates nothing; under another policy a broken joystick signal brakes the
     /// chair (an `assistance_stop` event says why).
-    #[pyo3(signature = (joystick = None, command = None, plans = false))]
+    ///
+    /// With `joystick`, the driver may say what it means, so that the recognition is
+    /// scored against it (the record's `intended_plan`): `meant_plan`, an index
+    /// into the path set, or `meant_command` (v [m/s], ω [rad/s]), read as the plan
+    /// nearest to it in the recognition's command space. Without either, the update
+    /// is counted in the metrics' `recognition_unscored`.
+    #[pyo3(signature = (joystick = None, command = None, plans = false, meant_plan = None, meant_command = None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
         joystick: Option<(f64, f64)>,
         command: Option<(f64, f64)>,
         plans: bool,
+        meant_plan: Option<i64>,
+        meant_command: Option<(f64, f64)>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let input = StepInput {
-            // The core judges the joystick: under a policy a broken signal brakes.
-            joystick: joystick.map(|(a, b)| [a, b]),
-            command: pair("command", command)?,
-        };
+        let command_in = pair("command", command)?;
+        let meant_cmd = pair("meant_command", meant_command)?;
+        if joystick.is_none() && (meant_plan.is_some() || meant_cmd.is_some()) {
+            return Err(PyValueError::new_err(
+                "meant_plan and meant_command say what an outside driver means: give them \
+                 with joystick (the driver model says its own); nothing was integrated",
+            ));
+        }
+        if meant_plan.is_some() && meant_cmd.is_some() {
+            return Err(PyValueError::new_err(
+                "give meant_plan or meant_command, not both; nothing was integrated",
+            ));
+        }
         self.with(|st| {
+            let plans_n = st.ep.table().len();
+            let meant = match (meant_plan, meant_cmd) {
+                (Some(k), _) => Some(
+                    usize::try_from(k)
+                        .ok()
+                        .filter(|&k| k < plans_n)
+                        .ok_or_else(|| {
+                            PyValueError::new_err(format!(
+                                "meant_plan {k} is not a plan of the path set (0..{plans_n}); \
+                                 nothing was integrated"
+                            ))
+                        })?,
+                ),
+                (None, Some(c)) => st.ep.nearest_plan(c),
+                (None, None) => None,
+            };
+            let input = StepInput {
+                // The core judges the joystick: under a policy a broken signal brakes.
+                joystick: joystick.map(|(a, b)| [a, b]),
+                command: command_in,
+                meant_plan: meant,
+            };
             let status = st.ep.step(&input, &mut st.out);
             if status == radhar::sim::Status::InvalidInput {
                 return Err(PyValueError::new_err(format!(

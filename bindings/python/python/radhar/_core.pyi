@@ -34,6 +34,7 @@ _U32: TypeAlias = npt.NDArray[np.uint32]
 
 __all__ = [
     "CHAIR_PRESETS",
+    "DEFAULT_DELTA",
     "DRIVER_GROUPS",
     "LOG_LOSS_FLOOR",
     "POLICY_COMPONENTS",
@@ -606,12 +607,17 @@ class Episode:
         joystick: tuple[float, float] | None = None,
         command: tuple[float, float] | None = None,
         plans: bool = False,
+        meant_plan: int | None = None,
+        meant_command: tuple[float, float] | None = None,
     ) -> StepRecord:
         """One tick; returns the tick record (``radhar.types.Tick``, with ``plans`` when
         asked) and its events. A non-finite or out-of-range command, or joystick under
         policy ``none``, raises ValueError and integrates nothing; under any other
         policy a broken joystick signal brakes the chair to a stop (an
-        ``assistance_stop`` event says why)."""
+        ``assistance_stop`` event says why). With `joystick`, `meant_plan` (a path
+        index) or `meant_command` (v [m/s], omega [rad/s], read as the nearest plan
+        in command space) says what the driver means, and the recognition is scored
+        against it; without either the update counts as ``recognition_unscored``."""
     def run(self, max_time: float | None = None) -> str:
         """Runs the driver model to the end or `max_time` [s]; returns the status."""
     def time_run(self, seconds: float) -> tuple[float, float]:
@@ -746,11 +752,18 @@ def default_transition_prior() -> str:
 #: Probability floor in the recognition scorer's log loss.
 LOG_LOSS_FLOOR: float
 
+#: The default tolerance in command space of the recognition scorer [1, deflection].
+DEFAULT_DELTA: float
+
 def score_recognition(
-    posteriors: npt.NDArray[np.float64], true_plans: npt.NDArray[np.int64]
-) -> tuple[int, float, float, float, float, npt.NDArray[np.float64], npt.NDArray[np.int64]]:
-    """The core's recognition scorer (ties count against the true plan): (ticks,
-    true_plan_mass, top1, top5, log_loss, per-tick mass, per-tick rank)."""
+    posteriors: npt.NDArray[np.float64],
+    true_plans: npt.NDArray[np.int64],
+    blocked: npt.NDArray[np.bool_] | None = None,
+    commands: npt.NDArray[np.float64] | None = None,
+    delta: float = 0.1,
+) -> dict[str, Any]:
+    """The core's recognition scorer (ties count against the true plan, blocked ticks
+    apart): a dict of the score's fields, ``mass`` and ``rank`` per scored tick."""
 
 def plan_commands(paths: PathSet, limits: tuple[float, float, float]) -> npt.NDArray[np.float64]:
     """Each plan's command as deflections (N, 2) for a chair of `limits` (v_max,

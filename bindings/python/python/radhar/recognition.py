@@ -8,7 +8,8 @@ known, and scores them:
 
 * :func:`default_user_model`, :func:`default_prior` -- the models' parameters as dicts;
 * :func:`make_filter` -- a filter over a path set;
-* :func:`score` -- posterior mass on the true plan, top-1 and top-5 accuracy, log loss;
+* :func:`score` -- posterior mass on the true plan, top-1 and top-5 accuracy, log loss,
+  and the same within a tolerance in command space; blocked ticks apart;
 * :class:`PlanFollower` -- "follow a drive with a plan filter": the one piece that
   every follower of a drive uses (:func:`radhar.sim.run_episode` with ``recognise=``,
   :func:`radhar.sim.recognise_drive`, :func:`radhar.learn.evaluate`, the report's
@@ -41,10 +42,21 @@ import radhar
 from radhar import _core
 from radhar.types import TransitionPrior, UserModel
 
-__all__ = ["PlanFollower", "default_prior", "default_user_model", "free_times", "make_filter", "score"]
+__all__ = [
+    "PlanFollower",
+    "blocked",
+    "default_prior",
+    "default_user_model",
+    "free_times",
+    "make_filter",
+    "score",
+]
 
 #: Probability floor in the log loss, so that one tick with zero mass does not make it infinite.
 LOG_LOSS_FLOOR: float = _core.LOG_LOSS_FLOOR
+
+#: The default tolerance δ of :func:`score` in command space [1, deflection].
+DEFAULT_DELTA: float = _core.DEFAULT_DELTA
 
 
 def default_user_model() -> UserModel:
@@ -68,33 +80,62 @@ def make_filter(
     return radhar.PlanFilter(paths, user_model, prior)
 
 
-def score(posteriors: npt.ArrayLike, true_plans: npt.ArrayLike) -> dict[str, Any]:
+def score(
+    posteriors: npt.ArrayLike,
+    true_plans: npt.ArrayLike,
+    *,
+    blocked: npt.ArrayLike | None = None,
+    commands: npt.ArrayLike | None = None,
+    delta: float = DEFAULT_DELTA,
+) -> dict[str, Any]:
     """Recognition quality of posteriors (T, N) against the true plan of each tick (T,).
 
     The core's scorer (``radhar::recognition::score``), the one the episode's
-    ``recognition_top1`` uses. Ticks whose true plan is -1 (none yet) are left out.
-    Returns ``true_plan_mass`` (mean posterior probability of the true plan), ``top1``
-    and ``top5`` (fraction of ticks whose true plan's rank is below 1, or 5),
-    ``log_loss`` (mean of -ln p(true plan), floored at :data:`LOG_LOSS_FLOOR`),
-    ``ticks``, and ``per_tick`` arrays of the mass and the rank of the true plan.
+    ``recognition_*`` metrics use. Ticks whose true plan is -1 (none yet) are left
+    out; ticks flagged in `blocked` (T,; every plan's free time 0 s, see
+    :func:`blocked`) are counted apart in ``blocked_ticks``, never hits and in no rate.
+    Over the rest (``ticks``) it returns ``true_plan_mass`` (mean posterior probability
+    of the true plan), ``top1`` and ``top5`` (fraction of ticks whose true plan's rank
+    is below 1, or 5), ``log_loss`` (mean of -ln p(true plan), floored at
+    :data:`LOG_LOSS_FLOOR`), and ``per_tick`` arrays of the mass and the rank of the
+    true plan on each scored tick.
+
+    With `commands` (N, 2), each plan's command as a joystick deflection
+    (as ``radhar::recognition::plan_commands`` gives them: v / v_max forward, v / v_reverse_max backward,
+    omega / omega_max), it also scores in command space, distances Euclidean in
+    deflections [1]: ``top1_within`` (the most probable plan commands within `delta`
+    of the true plan's command, the boundary included), ``top5_within`` (some plan of
+    rank below 5 does), ``mass_within`` (mean posterior mass of the plans within
+    `delta`) and ``command_error`` (mean posterior-weighted distance to the true
+    plan's command); each None without `commands`. ``delta`` is echoed.
 
     The rank is the number of other plans at least as probable: **ties count against
     the true plan**, so a uniform posterior scores no top-1 hit (``[[0.5, 0.5]]``
-    with true plan 1 has rank 1).
+    with true plan 1 has rank 1), and a tie at the top names no plan for
+    ``top1_within`` either.
     """
     post = np.ascontiguousarray(posteriors, dtype=np.float64)
     truth = np.ascontiguousarray(true_plans, dtype=np.int64)
     if post.ndim != 2 or truth.shape != (post.shape[0],):
         raise ValueError(f"posteriors must be (T, N) and true_plans (T,); got {post.shape} and {truth.shape}")
-    ticks, mass, top1, top5, log_loss, per_mass, per_rank = _core.score_recognition(post, truth)
-    return {
-        "ticks": ticks,
-        "true_plan_mass": mass,
-        "top1": top1,
-        "top5": top5,
-        "log_loss": log_loss,
-        "per_tick": {"mass": per_mass, "rank": per_rank},
-    }
+    flags = None if blocked is None else np.ascontiguousarray(blocked, dtype=np.bool_)
+    if flags is not None and flags.shape != truth.shape:
+        raise ValueError(f"blocked must be (T,) = {truth.shape}; got {flags.shape}")
+    cmds = None if commands is None else np.ascontiguousarray(commands, dtype=np.float64)
+    if cmds is not None and cmds.shape != (post.shape[1], 2):
+        raise ValueError(f"commands must be (N, 2) = ({post.shape[1]}, 2); got {cmds.shape}")
+    res = _core.score_recognition(post, truth, flags, cmds, float(delta))
+    res["per_tick"] = {"mass": res.pop("mass"), "rank": res.pop("rank")}
+    return res
+
+
+def blocked(plans: npt.ArrayLike) -> bool:
+    """Whether a tick is blocked: every plan's collision-free time [s] is 0 (none
+    free), so the filter's posterior is reset to uniform and carries no information
+    (its update says ``"all_blocked"``). A non-finite time counts as free (the
+    path's horizon, as :func:`free_times` reads it)."""
+    ft = np.asarray(plans, dtype=np.float64)
+    return not bool(np.any(np.where(np.isfinite(ft), ft, 1.0) > 0.0))
 
 
 def free_times(plans: Any, horizons: npt.ArrayLike) -> np.ndarray:
@@ -120,6 +161,9 @@ class PlanFollower:
 
     :param keep: keep every tick's posterior for :meth:`score` (False for an endless
         drive: only the last is kept).
+    :param limits: the chair's (v_max [m/s], v_reverse_max [m/s], omega_max
+        [rad/s]), for :meth:`score`'s scores in command space; :meth:`follow` reads
+        them from the episode when not given.
     """
 
     def __init__(
@@ -130,8 +174,10 @@ class PlanFollower:
         *,
         acting: bool | None = None,
         keep: bool = True,
+        limits: tuple[float, float, float] | None = None,
     ) -> None:
         self.paths = paths
+        self.limits = limits
         self.filter = make_filter(paths, user_model, prior)
         self.prefer_acting = (user_model is None and prior is None) if acting is None else bool(acting)
         self.keep = keep
@@ -142,6 +188,8 @@ class PlanFollower:
         self.acting = False
         self.posteriors: list[np.ndarray] = []
         self.truth: list[int] = []
+        #: Per kept tick: every plan was blocked (:func:`blocked`).
+        self.blocked: list[bool] = []
 
     @classmethod
     def for_model(
@@ -165,33 +213,54 @@ class PlanFollower:
         """One tick: the joystick deflection (forward, turn), each path's free time
         [s] and the time since the last tick [s]; `intended` is the tick's true plan
         (-1: none), `acting` the posterior of a filter that acts (then this one is not
-        updated). Returns the posterior."""
+        updated). Returns the posterior. A tick is blocked when this filter says
+        ``"all_blocked"``, or, following one that acts, when every free time is 0."""
+        ft = free_times(plans, self._horizons)
         if acting is not None:
             post = np.asarray(acting, dtype=np.float64)
             self.acting = True
+            stuck = blocked(ft)
         else:
-            self.filter.update(tuple(joystick), free_times(plans, self._horizons), dt)
+            stuck = self.filter.update(tuple(joystick), ft, dt) == "all_blocked"
             post = self.filter.posterior
             self.acting = False
         self.posterior = post
         if self.keep:
             self.posteriors.append(post)
             self.truth.append(int(intended))
+            self.blocked.append(stuck)
         return post
 
     def follow(self, episode: radhar.Episode, record: Mapping[str, Any], dt: float) -> np.ndarray:
         """One tick of `episode`, whose record (stepped with ``plans=True``) is `record`."""
+        if self.limits is None:
+            chair = json.loads(episode.config())["chair"]
+            self.limits = (float(chair["v_max"]), float(chair["v_reverse_max"]), float(chair["omega_max"]))
         acting = episode.acting_posterior() if self.prefer_acting else None
         return self.update(
             record["joystick"], record["plans"], dt, intended=record.get("intended_plan", -1), acting=acting
         )
 
-    def score(self) -> dict[str, Any] | None:
-        """:func:`score` of the kept posteriors against the true plans, without the
-        per-tick arrays; None when no tick had a true plan."""
-        if not any(k >= 0 for k in self.truth):
+    def commands(self) -> np.ndarray | None:
+        """Each plan's command as a deflection (N, 2) for the chair's limits; None
+        before they are known."""
+        return None if self.limits is None else _core.plan_commands(self.paths, self.limits)
+
+    def score(self, delta: float = DEFAULT_DELTA) -> dict[str, Any] | None:
+        """:func:`score` of the kept posteriors against the true plans, blocked ticks
+        apart, in command space within `delta` when the chair's limits are known;
+        without the per-tick arrays. None when no tick had a true plan, or every one
+        that had was blocked (then nothing can be scored)."""
+        live = [k >= 0 and not b for k, b in zip(self.truth, self.blocked, strict=True)]
+        if not any(live):
             return None
-        res = score(np.array(self.posteriors), np.array(self.truth))
+        res = score(
+            np.array(self.posteriors),
+            np.array(self.truth),
+            blocked=np.array(self.blocked),
+            commands=self.commands(),
+            delta=delta,
+        )
         res.pop("per_tick")
         return res
 

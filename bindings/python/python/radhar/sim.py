@@ -52,6 +52,7 @@ __all__ = [
     "chair_table",
     "default_config",
     "default_table",
+    "driver_action",
     "driver_params",
     "load_scenario",
     "make_episode",
@@ -71,11 +72,51 @@ ScenarioLike = Union[str, "os.PathLike[str]", radhar.Scenario]
 
 
 class Driver(Protocol):
-    """A driver written in Python: given the last tick's record, moves the joystick."""
+    """A driver written in Python: given the last tick's record, moves the joystick.
 
-    def act(self, record: StepRecord) -> tuple[float, float]:
-        """Joystick deflection (forward, turn) in [-1, 1] (turn > 0 = left)."""
+    ``act`` returns the deflection (forward, turn), or, to have the recognition scored
+    against what it means, a mapping ``{"joystick": (forward, turn), "meant_plan": k}``
+    (an index into the path set) or ``{"joystick": ..., "meant_command": (v, omega)}``
+    ([m/s], [rad/s]; read as the plan nearest to it in command space). A driver that
+    does not say is not scored: its episode's ``recognition_unscored`` counts the
+    updates and the scores are None (see :func:`driver_action`)."""
+
+    def act(self, record: StepRecord) -> tuple[float, float] | Mapping[str, Any]:
+        """Joystick deflection (forward, turn) in [-1, 1] (turn > 0 = left), alone or
+        with the plan or command meant."""
         ...
+
+
+def driver_action(value: Any) -> tuple[tuple[float, float], dict[str, Any]]:
+    """What a :class:`Driver`'s ``act`` returned, as (joystick, the keyword arguments
+    of :meth:`radhar.Episode.step` that say what it means: ``meant_plan`` or
+    ``meant_command``, or none). ValueError when it is neither a pair nor such a
+    mapping."""
+    meant: dict[str, Any] = {}
+    stick = value
+    if isinstance(value, Mapping):
+        extra = set(value) - {"joystick", "meant_plan", "meant_command"}
+        if "joystick" not in value or extra:
+            raise ValueError(
+                f"a driver's action mapping has joystick and at most one of meant_plan, meant_command; "
+                f"got keys {sorted(value)}"
+            )
+        stick = value["joystick"]
+        if value.get("meant_plan") is not None and value.get("meant_command") is not None:
+            raise ValueError("a driver's action gives meant_plan or meant_command, not both")
+        if value.get("meant_plan") is not None:
+            k = value["meant_plan"]
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
+                raise ValueError(f"meant_plan must be a plan index (an int); got {k!r:.60}")
+            meant["meant_plan"] = int(k)
+        elif value.get("meant_command") is not None:
+            v, w = value["meant_command"]
+            meant["meant_command"] = (float(v), float(w))
+    try:
+        forward, turn = stick
+        return (float(forward), float(turn)), meant
+    except (TypeError, ValueError):
+        raise ValueError(f"expected (forward, turn), two numbers in [-1, 1]; got {stick!r:.80}") from None
 
 
 def scenario_names() -> list[str]:
@@ -318,8 +359,10 @@ def run_episode(
             log_plans = writer is not None and ticks % plans_every == 0
             want_plans = python_driver is not None or follower is not None or log_plans
             if python_driver is not None:
-                forward, turn = (0.0, 0.0) if record is None else python_driver.act(record)
-                record = ep.step(joystick=(forward, turn), plans=True)
+                stick, meant = (
+                    ((0.0, 0.0), {}) if record is None else driver_action(python_driver.act(record))
+                )
+                record = ep.step(joystick=stick, plans=True, **meant)
             else:
                 record = ep.step(plans=want_plans)
             ticks += 1
@@ -340,7 +383,17 @@ def run_episode(
     finally:
         if writer is not None:
             writer.close()
-    result = {"status": status, "metrics": ep.metrics(), "events": events, "ticks": ticks}
+    metrics = ep.metrics()
+    result = {"status": status, "metrics": metrics, "events": events, "ticks": ticks}
+    unscored = metrics.get("recognition_unscored") or 0
+    if python_driver is not None and unscored > 0 and not metrics.get("recognition_ticks"):
+        import warnings
+
+        warnings.warn(
+            f"the recognition was not scored: the Python driver said no meant plan on any of "
+            f"{unscored} updates (return {{'joystick': ..., 'meant_plan': k}} from act to score it)",
+            stacklevel=2,
+        )
     score = None if follower is None else follower.score()
     if score is not None:
         result["recognition"] = score
@@ -361,7 +414,8 @@ def recognise_drive(
     tick by tick with a plan filter (:class:`radhar.recognition.PlanFollower`: the
     models given, or the defaults; under ``plan_assist`` without models of its own,
     the filter that acts); returns :func:`radhar.recognition.score` against the plan
-    the driver meant, plus ``status``."""
+    the driver meant (blocked ticks apart, in command space for the episode's
+    chair), plus ``status``."""
     ep = make_episode(scenario, driver=driver, seed=seed, config=config, table=table)
     follower = recognition.PlanFollower((table or default_table()).paths, user_model, prior)
     dt = 1.0 / float(json.loads(ep.config())["tick_hz"])
@@ -370,6 +424,11 @@ def recognise_drive(
         rec = ep.step(plans=True)
         status = rec["status"]
         follower.follow(ep, rec, dt)
-    res = recognition.score(np.array(follower.posteriors), np.array(follower.truth))
+    res = recognition.score(
+        np.array(follower.posteriors),
+        np.array(follower.truth),
+        blocked=np.array(follower.blocked),
+        commands=follower.commands(),
+    )
     res["status"] = status
     return res

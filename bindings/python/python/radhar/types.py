@@ -426,3 +426,9 @@ class Metrics(TypedDict):
     intervention_strength: float  #: [1]
     recognition_top1: float | None  #: [1]
     recognition_mass: float | None  #: [1]
+    recognition_top1_within: float | None  #: [1], within δ in command space
+    recognition_mass_within: float | None  #: [1]
+    recognition_command_error: float | None  #: [1, deflection]
+    recognition_ticks: int | None  #: updates scored
+    recognition_blocked: int | None  #: updates with every plan blocked, apart
+    recognition_unscored: int | None  #: updates with no meant plan

@@ -18,7 +18,13 @@ JSON (``--json``)::
 
     {"update_us": {"min", "median", "max"}, "update_model", "plans",
      "drivers": [{"name", "scenario", "model", "top1", "top5", "true_plan_mass",
-                  "log_loss", "ticks"}, ...],
+                  "log_loss", "top1_within", "top5_within", "mass_within",
+                  "command_error", "delta", "ticks", "blocked_ticks"}, ...],
+
+The scores are :func:`radhar.recognition.score`'s, pooled per scored tick over the
+seeds: ticks where every plan was blocked are counted apart (``blocked_ticks``) and in
+no score; ``_within`` scores and ``command_error`` are in command space (deflections
+normalised by the chair's limits, tolerance ``delta``).
      "kernel", "machine": {"cpu"}}
 
 ``kernel`` is the path the drives' collision queries ran (``RADHAR_KERNEL`` picks
@@ -105,11 +111,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                     )
                     for s in seeds
                 ]
-                ticks = sum(r["ticks"] for r in runs)
-                row: dict[str, Any] = {"name": d, "scenario": scen, "model": name, "ticks": ticks}
-                for key in ("top1", "top5", "true_plan_mass", "log_loss"):
-                    row[key] = sum(r[key] * r["ticks"] for r in runs) / ticks
-                rows.append(row)
+                rows.append(pool(runs, {"name": d, "scenario": scen, "model": name}))
     return {
         "update_us": {"min": float(us.min()), "median": float(np.median(us)), "max": float(us.max())},
         "update_model": "default" if timed_model is None else "learned",
@@ -119,6 +121,31 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "kernel": radhar.kernel(),
         "machine": {"cpu": cpu_name()},
     }
+
+
+#: The scores :func:`pool` weighs by scored ticks.
+SCORES = (
+    "top1",
+    "top5",
+    "true_plan_mass",
+    "log_loss",
+    "top1_within",
+    "top5_within",
+    "mass_within",
+    "command_error",
+)
+
+
+def pool(runs: list[dict[str, Any]], row: dict[str, Any]) -> dict[str, Any]:
+    """`row` with the scores of `runs` (:func:`radhar.recognition.score` each) pooled
+    per scored tick, and their scored and blocked ticks summed."""
+    ticks = sum(r["ticks"] for r in runs)
+    out = {**row, "ticks": ticks, "blocked_ticks": sum(r["blocked_ticks"] for r in runs)}
+    out["delta"] = runs[0]["delta"]
+    for key in SCORES:
+        have = [r for r in runs if r[key] is not None]
+        out[key] = sum(r[key] * r["ticks"] for r in have) / ticks if have and ticks else None
+    return out
 
 
 def calibrate(driver: str, table: Any) -> dict[str, Any]:
@@ -149,17 +176,32 @@ def report(res: dict[str, Any]) -> str:
         f"(min {u['min']:.1f}, max {u['max']:.1f}); target ≤ 200 µs; "
         f"cpu {res['machine']['cpu']}, kernel path {res['kernel']}"
     )
+    delta = next((r["delta"] for r in res["drivers"]), recognition.DEFAULT_DELTA)
     lines = [
         head,
         "",
-        f"{'driver':<14} {'scenario':<10} {'model':<8} {'top-1':>6} {'top-5':>6} {'mass':>6} {'log loss':>8}",
+        (
+            f"{'driver':<14} {'scenario':<10} {'model':<8} {'top-1':>6} {'top-5':>6} {'mass':>6} {'log loss':>8} "
+            f"{'top-1 δ':>7} {'top-5 δ':>7} {'mass δ':>6} {'cmd err':>7} {'ticks':>6} {'blocked':>7}"
+        ),
     ]
+
+    def f(v: Any, spec: str) -> str:
+        return "–".rjust(int(spec.split(".")[0][1:])) if v is None else format(v, spec)
+
     for r in res["drivers"]:
         lines.append(
             f"{r['name']:<14} {r['scenario']:<10} {r['model']:<8} {r['top1']:>6.3f} {r['top5']:>6.3f} "
-            f"{r['true_plan_mass']:>6.3f} {r['log_loss']:>8.2f}"
+            f"{r['true_plan_mass']:>6.3f} {r['log_loss']:>8.2f} {f(r['top1_within'], '>7.3f')} "
+            f"{f(r['top5_within'], '>7.3f')} {f(r['mass_within'], '>6.3f')} {f(r['command_error'], '>7.3f')} "
+            f"{r['ticks']:>6} {r['blocked_ticks']:>7}"
         )
-    lines.append("(per tick, weighted by ticks over seeds; chance top-1 = 1/plans)")
+    lines.append(
+        "(per scored tick, weighted by ticks over seeds; chance top-1 = 1/plans; ties count against; "
+        f"blocked ticks, where every plan was blocked, counted apart and in no score; δ = {delta} "
+        "in deflections normalised by the chair's limits; cmd err: posterior-weighted distance to "
+        "the meant plan's command)"
+    )
     lines += [f"  {line}" for line in compare(res)]
     return "\n".join(lines)
 
@@ -175,9 +217,14 @@ def compare(res: dict[str, Any]) -> list[str]:
         out.append(
             f"learned vs default, {name} on {scen}: true-plan mass ×{r['true_plan_mass'] / d['true_plan_mass']:.2f}, "
             f"top-1 {r['top1'] - d['top1']:+.3f}, top-5 {r['top5'] - d['top5']:+.3f}, "
+            f"top-1 within δ {_diff(r['top1_within'], d['top1_within'])}, "
             f"log loss {r['log_loss'] - d['log_loss']:+.2f}"
         )
     return out
+
+
+def _diff(a: float | None, b: float | None) -> str:
+    return "–" if a is None or b is None else f"{a - b:+.3f}"
 
 
 def figure(path: Path, *, scenario: str = "doorway", tick: int = 400, ahead: int = 160) -> None:

@@ -22,6 +22,10 @@ TABLE_METRICS: dict[str, tuple[str, str, str]] = {
     "guidance_force": ("guid. F", "N", "{:.2f}"),
     "recognition_top1": ("rec. top-1", "", "{:.3f}"),
     "recognition_mass": ("rec. mass", "", "{:.3f}"),
+    "recognition_top1_within": ("rec. top-1 δ", "", "{:.3f}"),
+    "recognition_mass_within": ("rec. mass δ", "", "{:.3f}"),
+    "recognition_command_error": ("rec. cmd err", "", "{:.3f}"),
+    "recognition_blocked": ("rec. blocked", "", "{:.1f}"),
 }
 
 

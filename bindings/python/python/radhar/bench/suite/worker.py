@@ -63,19 +63,17 @@ class EpisodeFailure(Exception):
         self.kind = kind
 
 
-def _stick(value: Any, job: Job, t: float) -> tuple[float, float]:
-    """`value` as a joystick deflection (forward, turn), or :class:`EpisodeFailure`
-    naming the driver, the episode and the time [s]."""
+def _stick(value: Any, job: Job, t: float) -> tuple[tuple[float, float], dict[str, Any]]:
+    """`value` as a joystick deflection (forward, turn) and what the driver says it
+    means (:func:`radhar.sim.driver_action`), or :class:`EpisodeFailure` naming the
+    driver, the episode and the time [s]."""
     try:
-        forward, turn = value
-        pair = (float(forward), float(turn))
-    except (TypeError, ValueError):
+        return sim.driver_action(value)
+    except (TypeError, ValueError) as e:
         raise EpisodeFailure(
             "bad_action",
-            f"driver {job.driver}, episode {job.key}: act returned {value!r:.80} at t = {t:.2f} s; "
-            "expected (forward, turn), two numbers in [-1, 1]",
+            f"driver {job.driver}, episode {job.key}: act returned {value!r:.80} at t = {t:.2f} s; {e}",
         ) from None
-    return pair
 
 
 def _step_loop(ep: radhar.Episode, act: Callable[[Any], Any], job: Job) -> str:
@@ -89,14 +87,14 @@ def _step_loop(ep: radhar.Episode, act: Callable[[Any], Any], job: Job) -> str:
     record: StepRecord | None = None
     status = "running"
     while status == "running" and (max_time is None or ep.time < max_time - 0.5 / hz):
-        stick = (0.0, 0.0) if record is None else _stick(act(record), job, ep.time)
+        stick, meant = ((0.0, 0.0), {}) if record is None else _stick(act(record), job, ep.time)
         try:
-            record = ep.step(joystick=stick, plans=True)
-        except ValueError:
+            record = ep.step(joystick=stick, plans=True, **meant)
+        except ValueError as e:
             raise EpisodeFailure(
                 "bad_action",
                 f"driver {job.driver}, episode {job.key}: act returned ({stick[0]!r}, {stick[1]!r}) "
-                f"at t = {ep.time:.2f} s; the joystick is (forward, turn), each finite and in [-1, 1]",
+                f"at t = {ep.time:.2f} s; the joystick is (forward, turn), each finite and in [-1, 1] ({e})",
             ) from None
         status = record["status"]
     return ep.status
