@@ -94,17 +94,18 @@ fn plan_commands<'py>(
 /// (T,; negative: left out), with `blocked` (T,) flags and the plans' `commands`
 /// (N, 2) deflections for the scores within `delta`: a dict of the score's fields
 /// (the command-space ones None without `commands`), `mass` and `rank` per scored
-/// tick as arrays.
+/// tick as arrays. `delta` None: `DEFAULT_DELTA`.
 #[pyfunction]
-#[pyo3(signature = (posteriors, true_plans, blocked = None, commands = None, delta = radhar::recognition::score::DEFAULT_DELTA))]
+#[pyo3(signature = (posteriors, true_plans, blocked = None, commands = None, delta = None))]
 fn score_recognition<'py>(
     py: Python<'py>,
     posteriors: PyReadonlyArray2<'py, f64>,
     true_plans: PyReadonlyArray1<'py, i64>,
     blocked: Option<PyReadonlyArray1<'py, bool>>,
     commands: Option<PyReadonlyArray2<'py, f64>>,
-    delta: f64,
+    delta: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let delta = delta.unwrap_or(radhar::recognition::score::DEFAULT_DELTA);
     let plans = posteriors.shape()[1];
     let post = posteriors.as_slice()?;
     let truth = true_plans.as_slice()?;

@@ -96,10 +96,19 @@ def test_cli_learn_and_evaluate(
     out = tmp_path / "m.json"
     argv = ["learn", str(logs["drive"]), "--out", str(out), "--max-points", "100", "--json"]
     assert cli.main(argv) == 0
-    assert json.loads(capsys.readouterr().out)["diagnostics"]["samples"] == 100
+    got = capsys.readouterr()
+    assert json.loads(got.out)["diagnostics"]["samples"] == 100
+    # Issue 21: a line per stage on stderr, in order, stdout left one JSON object.
+    stages = ["opening", "matching", "fitting the user model", "fitting the transition prior", "done"]
+    lines = got.err.strip().splitlines()
+    assert len(lines) == len(stages) and all(s in line for s, line in zip(stages, lines)), got.err
+    assert cli.main([*argv, "--quiet", "--force"]) == 0
+    assert capsys.readouterr().err == ""
     assert cli.main(["learn", "--evaluate", str(out), str(logs["drive"]), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert set(res) == {"learned", "default"}
+    for r in res.values():  # the one scorer's fields, in command space for the log's chair
+        assert r["blocked_ticks"] >= 0 and r["top1_within"] >= r["top1"] and r["command_error"] >= 0
     assert cli.main(["learn"]) == 2
     assert "give CALIBRATION.mcap" in capsys.readouterr().err
 

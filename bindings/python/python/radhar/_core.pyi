@@ -760,7 +760,7 @@ def score_recognition(
     true_plans: npt.NDArray[np.int64],
     blocked: npt.NDArray[np.bool_] | None = None,
     commands: npt.NDArray[np.float64] | None = None,
-    delta: float = 0.1,
+    delta: float | None = None,
 ) -> dict[str, Any]:
     """The core's recognition scorer (ties count against the true plan, blocked ticks
     apart): a dict of the score's fields, ``mass`` and ``rank`` per scored tick."""

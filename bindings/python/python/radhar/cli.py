@@ -39,6 +39,7 @@ import math
 import os
 import re
 import sys
+import time
 from collections.abc import Sequence
 from typing import Any, Callable, NoReturn, TypeVar
 
@@ -363,17 +364,30 @@ def _learn(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps(res))
             return 0
-        print(f"{'model':<9} {'ticks':>6} {'top-1':>6} {'top-5':>6} {'mass':>6} {'log loss':>8}")
+        print(
+            f"{'model':<9} {'ticks':>6} {'blocked':>7} {'top-1':>6} {'top-5':>6} {'mass':>6} {'log loss':>8} "
+            f"{'top-1 δ':>7} {'mass δ':>6} {'cmd err':>7}"
+        )
         for name, r in res.items():
             print(
-                f"{name:<9} {r['ticks']:>6} {r['top1']:>6.3f} {r['top5']:>6.3f} "
-                f"{r['true_plan_mass']:>6.3f} {r['log_loss']:>8.2f}"
+                f"{name:<9} {r['ticks']:>6} {r['blocked_ticks']:>7} {r['top1']:>6.3f} {r['top5']:>6.3f} "
+                f"{r['true_plan_mass']:>6.3f} {r['log_loss']:>8.2f} {r['top1_within']:>7.3f} "
+                f"{r['mass_within']:>6.3f} {r['command_error']:>7.3f}"
             )
+        print(
+            f"(blocked ticks counted apart, in no score; δ = {res['default']['delta']} in normalised deflections)"
+        )
         return 0
     if args.calibration is None or args.out is None:
         raise UsageError("give CALIBRATION.mcap and --out MODEL.json, or --evaluate MODEL.json DRIVE.mcap")
     check_file(args.out, force=args.force)  # before minutes of fitting, not after
-    doc = learn.fit(args.calibration, max_points=args.max_points)
+    start = time.monotonic()
+
+    def stage(line: str) -> None:
+        # On stderr, so that --json's stdout stays one object.
+        print(f"[{time.monotonic() - start:6.1f} s] {line}", file=sys.stderr, flush=True)
+
+    doc = learn.fit(args.calibration, max_points=args.max_points, progress=None if args.quiet else stage)
     learn.save_model(doc, args.out)
     diag = doc["diagnostics"]
     if args.json:
@@ -566,6 +580,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="MODEL.json", help="where to write the model")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     p.add_argument("--max-points", type=int, default=600, help="GP training samples (default 600)")
+    p.add_argument("--quiet", action="store_true", help="no line per stage on stderr while fitting")
     p.add_argument("--evaluate", nargs=2, metavar=("MODEL.json", "DRIVE.mcap"), help="evaluate a model")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=_learn, prog=p.prog)

@@ -40,7 +40,7 @@ import math
 import os
 import warnings
 from collections.abc import Mapping
-from typing import Any, Union
+from typing import Any, Callable, Union
 
 import numpy as np
 
@@ -520,10 +520,14 @@ def fit(
     prior_ticks: int = 3000,
     seed: int = 0,
     outlier: float = 0.05,
+    progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Fits the GP user model (with its outlier fraction, starting from `outlier`)
     and the transition prior (:func:`fit_prior`) to a calibration drive's log;
-    returns the model document."""
+    returns the model document. `progress`, when given, is told each stage as it
+    begins (one line of text: what, and on how much)."""
+    say = progress or (lambda _line: None)
+    say(f"opening {os.fspath(getattr(calibration, 'path', calibration))}")
     log = _open_log(calibration)
     paths = _paths_of(log)
     end = log.ticks[-1]["t"] - MATCH_HORIZON if log.ticks else 0.0
@@ -533,6 +537,7 @@ def fit(
     rng = np.random.default_rng(seed)
     if len(rows) > max_points:
         rows = sorted(rng.choice(rows, size=max_points, replace=False).tolist())
+    say(f"matching {len(rows)} of {len(log.ticks)} ticks with the plans that explain the chair's motion")
     match = matched_plans(log, ticks=rows)
     rows = [k for k in rows if match[k] >= 0]
     plan = match[rows]
@@ -542,6 +547,7 @@ def fit(
     previous = np.array([log.ticks[max(k - 1, 0)]["joystick"] for k in rows], dtype=np.float64)
     dt = float(np.median(np.diff([tick["t"] for tick in log.ticks[:200]]))) if len(log.ticks) > 1 else 0.01
     chair = {**DEFAULT_CHAIR, **log.meta.get("chair", {})}
+    say(f"fitting the user model (lag, outliers, Gaussian process) on {len(rows)} samples")
     user_model, diag = fit_user_model(
         paths, joystick, plan, free, previous=previous, dt=dt, seed=seed, outlier=outlier, chair=chair
     )
@@ -549,6 +555,7 @@ def fit(
     # with the user model just fitted, scored against their matched plans.
     seq = [k for k, tick in enumerate(log.ticks) if tick.get("plans") is not None and tick["t"] < end]
     seq = seq[:prior_ticks]
+    say(f"fitting the transition prior on {len(seq)} contiguous ticks")
     dt_seq = float(np.median(np.diff([log.ticks[k]["t"] for k in seq]))) if len(seq) > 1 else dt
     seq_match = matched_plans(log, ticks=seq)[seq]
     seq_free = np.array([log.ticks[k]["plans"] for k in seq], dtype=np.float64)
@@ -559,6 +566,7 @@ def fit(
         paths, user_model, seq_joy, seq_free, seq_match, dt_seq, start=start
     )
     diag["prior"] = {"ticks": len(seq), "calibration_log_loss": prior_fit}
+    say("done")
     return {
         "radhar_model": MODEL_VERSION,
         "kind": "gp_table",
@@ -602,7 +610,8 @@ def load_model(path: PathLike) -> dict[str, Any]:
 def evaluate(model: PathLike | Mapping[str, Any] | None, drive: Any) -> dict[str, Any]:
     """Recognition quality of a model (a file, a document, or None for the default
     model) on a recorded drive whose true intended plan is known; see
-    :func:`radhar.recognition.score` (without the per-tick arrays)."""
+    :func:`radhar.recognition.score` (without the per-tick arrays; blocked ticks
+    apart, command-space scores for the log's chair)."""
     log = _open_log(drive)
     paths = _paths_of(log)
     if model is None:
@@ -611,7 +620,9 @@ def evaluate(model: PathLike | Mapping[str, Any] | None, drive: Any) -> dict[str
         doc = load_model(model) if not isinstance(model, Mapping) else model
     if np.asarray(doc["paths"]).shape != paths.shape or not np.allclose(doc["paths"], paths):
         raise ValueError(f"{log.path}: the drive's path set is not the model's")
-    follower = recognition.PlanFollower(radhar.PathSet(paths), doc["user_model"], doc["prior"])
+    follower = recognition.PlanFollower(
+        radhar.PathSet(paths), doc["user_model"], doc["prior"], limits=chair_limits(log.meta.get("chair"))
+    )
     last_t = None
     for tick in log.ticks:
         plans = tick.get("plans")
@@ -620,6 +631,11 @@ def evaluate(model: PathLike | Mapping[str, Any] | None, drive: Any) -> dict[str
         dt = 0.01 if last_t is None else max(tick["t"] - last_t, 1e-6)
         last_t = tick["t"]
         follower.update(tick["joystick"], plans, dt, intended=tick["intended_plan"])
-    res = recognition.score(np.array(follower.posteriors), np.array(follower.truth))
-    res.pop("per_tick")
+    res = follower.score()
+    if res is None:
+        blocked = sum(k >= 0 and b for k, b in zip(follower.truth, follower.blocked, strict=True))
+        raise ValueError(
+            f"{log.path}: no tick with plans has a true plan that is not blocked "
+            f"({blocked} blocked); nothing to score"
+        )
     return res
