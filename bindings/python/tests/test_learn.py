@@ -62,8 +62,13 @@ def test_fit_save_load_evaluate(logs: dict[str, Path], tmp_path: Path) -> None:
     learn.save_model(doc, path)
     assert learn.load_model(path)["kind"] == "gp_table"
     res = learn.evaluate(path, logs["drive"])
-    assert set(res) == {"ticks", "true_plan_mass", "top1", "top5", "log_loss"}
+    assert set(res) == {
+        *("ticks", "blocked_ticks", "true_plan_mass", "top1", "top5", "log_loss", "delta"),
+        *("top1_within", "top5_within", "mass_within", "command_error"),
+    }
     assert 0 <= res["top1"] <= res["top5"] <= 1 and res["ticks"] > 100
+    # The true plan itself lies within δ: within δ can only add hits.
+    assert res["top1"] <= res["top1_within"] <= res["top5_within"] <= 1
 
 
 def test_bad_model_files_are_refused(tmp_path: Path) -> None:
