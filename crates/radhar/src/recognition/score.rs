@@ -60,6 +60,12 @@ pub fn rank(posterior: &[f64], plan: usize) -> usize {
 
 /// Whether a tick is blocked (see the module's documentation): every plan's
 /// collision-free time is 0 s (a negative or NaN one counts as not free too).
+///
+/// The filter's own verdict ([`FilterStatus::AllBlocked`](super::FilterStatus)) is
+/// the same for its free-time weight 1 − exp(−t / free_scale) with free_scale > 0,
+/// since the collision table's times are 0 or at least one pose step; with
+/// free_scale = 0 the filter ignores free times and never says so. The episode
+/// counts the filter's verdict, a follower of the acting filter this rule.
 pub fn blocked(free_time: &[f32]) -> bool {
     !free_time.iter().any(|&t| t > 0.0)
 }

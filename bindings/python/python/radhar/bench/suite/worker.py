@@ -90,11 +90,12 @@ def _step_loop(ep: radhar.Episode, act: Callable[[Any], Any], job: Job) -> str:
         stick, meant = ((0.0, 0.0), {}) if record is None else _stick(act(record), job, ep.time)
         try:
             record = ep.step(joystick=stick, plans=True, **meant)
-        except ValueError as e:
+        except ValueError:
             raise EpisodeFailure(
                 "bad_action",
                 f"driver {job.driver}, episode {job.key}: act returned ({stick[0]!r}, {stick[1]!r}) "
-                f"at t = {ep.time:.2f} s; the joystick is (forward, turn), each finite and in [-1, 1] ({e})",
+                f"at t = {ep.time:.2f} s; the joystick is (forward, turn), each finite and in [-1, 1], "
+                "and a meant_plan a plan of the path set",
             ) from None
         status = record["status"]
     return ep.status
