@@ -281,26 +281,32 @@ impl Attempt<'_> {
             // curve first, the fastest of it, a half, a quarter and an eighth whose
             // stopping distance (reaction and braking: the floor is the escape's
             // margin) keeps the contact points off.
-            let (top, path_rate, point_speed) = if spot {
-                let top = self.limiter.largest_rate(p.omega.abs() * tf);
+            let (top, free_top, path_rate, point_speed) = if spot {
+                let free_top = self.limiter.largest_rate(p.omega.abs() * tf);
                 (
-                    w.abs().min(self.esc.rate).min(top),
+                    w.abs().min(self.esc.rate).min(free_top),
+                    free_top,
                     p.omega.abs(),
                     r * p.omega.abs(),
                 )
             } else {
                 let kp = p.omega / p.v.abs();
-                let mut top = self.limiter.largest_speed(p.v.abs() * tf);
+                let free_top = self.limiter.largest_speed(p.v.abs() * tf);
+                let mut top = free_top;
                 if kp != 0.0 {
                     top = top.min(w_max / kp.abs());
                 }
                 (
                     v.abs().min(self.esc.speed).min(top),
+                    free_top,
                     p.v.abs(),
                     p.v.abs() + p.omega.abs() * r,
                 )
             };
-            if top <= 0.0 {
+            // A chair under way must also stop in time for everything else from the
+            // speed it has, whatever it is given.
+            let under_way_too_fast = self.along.is_some_and(|m| m.speed > free_top);
+            if top <= 0.0 || under_way_too_fast {
                 continue;
             }
             // A point of a contact cell may lie a cell diagonal beyond the band: the
@@ -579,6 +585,14 @@ mod tests {
         let next = a.run([0.5, 0.0], &mut s).expect("goes on");
         assert_eq!(next.path, Some(k));
         assert!(next.command[0] > 0.0 && next.command[0] <= esc.speed + 1e-12);
+        // Something that is no contact point (a remembered one, in the grid) cuts the
+        // curve's free length to what stops from 5 cm/s: a chair under way at 0.1 m/s
+        // could not stop in time, whatever it is given, so it does not go on.
+        let mut short = ft.clone();
+        short[k] = (lim.stopping_distance(0.05) / p.v.abs()) as f32;
+        let mut cut = attempt(&esc, &lim, &paths, &short, &fp);
+        cut.along = Some(Moving { path: k, speed });
+        assert!(cut.run([0.5, 0.0], &mut s).is_none());
         // Not on it: backing, turning off its curvature, or faster than an escape.
         assert!(Moving::on(&p, [-0.1, 0.0], &esc).is_none());
         assert!(Moving::on(&p, [0.1, 0.4], &esc).is_none());
