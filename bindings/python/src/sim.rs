@@ -242,6 +242,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_config, m)?)?;
     m.add_function(wrap_pyfunction!(default_table, m)?)?;
     m.add_function(wrap_pyfunction!(chair_responses, m)?)?;
+    m.add_function(wrap_pyfunction!(route_scores, m)?)?;
     m.add_function(wrap_pyfunction!(chair_preset, m)?)?;
     m.add_function(wrap_pyfunction!(chair_table, m)?)?;
     m.add(
@@ -479,6 +480,68 @@ impl PyScenario {
             self.inner.time_limit
         )
     }
+}
+
+/// How well each plan follows the calibration protocol's route
+/// (`radhar::sim::RouteLabeller::scores`) at each of T ticks: (T, N) [m of route],
+/// −inf for plans it rules out (blocked at once, the wrong direction) and for every
+/// plan where the goal is negative or past the last. The route to destination
+/// `goal[k]` goes through `scenario`'s world, from pose `pose[k]` (T, 3) [m, m, rad]
+/// with the plans' free times `free[k]` (T, N) [s] (NaN or +inf: free beyond the
+/// horizon): the episode's way, a navigation grid of `resolution` [m] keeping
+/// `clearance` [m] off the walls, over the world rasterised at `world_resolution` [m].
+#[pyfunction]
+#[pyo3(signature = (scenario, paths, goal, pose, free, *, resolution = 0.05, clearance = 0.3, world_resolution = 0.02))]
+#[allow(clippy::too_many_arguments)] // the protocol's parts, each named
+fn route_scores<'py>(
+    py: Python<'py>,
+    scenario: PyRef<'py, PyScenario>,
+    paths: PyRef<'py, crate::paths::PyPathSet>,
+    goal: numpy::PyReadonlyArray1<'py, i64>,
+    pose: numpy::PyReadonlyArray2<'py, f64>,
+    free: numpy::PyReadonlyArray2<'py, f32>,
+    resolution: f64,
+    clearance: f64,
+    world_resolution: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (goal, pose, free) = (goal.as_array(), pose.as_array(), free.as_array());
+    let t = goal.len();
+    let n = paths.inner.len();
+    if pose.shape() != [t, 3] || free.shape() != [t, n] {
+        return Err(PyValueError::new_err(format!(
+            "route_scores: goal ({t},) needs pose ({t}, 3) and free ({t}, {n}), got pose {:?} and free {:?}",
+            pose.shape(),
+            free.shape()
+        )));
+    }
+    if pose.iter().any(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err("route_scores: pose must be finite"));
+    }
+    let scen = scenario.inner.clone();
+    let set = paths.inner.clone();
+    let (goal, pose) = (goal.to_owned(), pose.to_owned());
+    // NaN and +inf both mean free beyond the horizon; a score needs only "how long".
+    let free: Vec<f32> = free
+        .iter()
+        .map(|&v| if v.is_nan() { f32::INFINITY } else { v })
+        .collect();
+    let out = py.detach(move || -> Result<Vec<f64>, String> {
+        let world = World::from_scenario(&scen, world_resolution).map_err(|e| e.to_string())?;
+        let r = radhar::sim::RouteLabeller::new(&world, &scen.goals, &set, resolution, clearance)
+            .map_err(|e| format!("route_scores: navigation grid: {e}"))?;
+        let mut out = vec![f64::NEG_INFINITY; t * n];
+        for k in 0..t {
+            if goal[k] >= 0 {
+                let p = Pose2::new(pose[[k, 0]], pose[[k, 1]], pose[[k, 2]]);
+                let row = &mut out[k * n..(k + 1) * n];
+                r.scores(goal[k] as usize, p, &set, &free[k * n..(k + 1) * n], row);
+            }
+        }
+        Ok(out)
+    });
+    let a = numpy::ndarray::Array2::from_shape_vec((t, n), out.map_err(PyValueError::new_err)?)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(PyArray2::from_owned_array(py, a))
 }
 
 /// The rasterised static world of a scenario (cell (i, j) covers

@@ -104,7 +104,7 @@ def test_cli_learn_and_evaluate(
     got = capsys.readouterr()
     assert json.loads(got.out)["diagnostics"]["samples"] == 100
     # Issue 21: a line per stage on stderr, in order, stdout left one JSON object.
-    stages = ["opening", "matching", "fitting the user model", "fitting the transition prior", "done"]
+    stages = ["opening", "labelling", "fitting the user model", "fitting the transition prior", "done"]
     lines = got.err.strip().splitlines()
     assert len(lines) == len(stages) and all(s in line for s, line in zip(stages, lines)), got.err
     assert cli.main([*argv, "--quiet", "--force"]) == 0
@@ -200,6 +200,8 @@ def test_fit_prior_filtered_lowers_the_calibration_log_loss(logs: dict[str, Path
         paths, radhar_default_model(), joy, free, matched, 0.01, max_evals=15
     )
     assert loss["fitted"] <= loss["start"]
+    # Issue 21: a fit that ends on a bound says which parameters.
+    assert set(loss["at_bound"]) <= set(learn.PRIOR_PARAMETERS)
     assert learn.WIDTH_FLOOR * (1 - 1e-9) <= min(prior["width"]) and max(
         prior["width"]
     ) <= learn.WIDTH_CEILING * (1 + 1e-9)
@@ -272,3 +274,64 @@ def test_a_calibration_log_from_a_slow_chair_is_fitted_with_its_own_limits(tmp_p
     assert not np.allclose(cmds, learn._commands(paths.array))
     # And the model reads back and scores the drive.
     assert 0.0 <= learn.evaluate(doc, log)["top1"] <= 1.0
+
+
+def test_route_labels_follow_the_route_and_say_how_often_they_name_the_meant_plan(
+    logs: dict[str, Path],
+) -> None:
+    from radhar.io.episode_log import EpisodeLog
+
+    log = EpisodeLog.open(logs["drive"])
+    paths = np.asarray(log.meta["paths"])
+    cmds = learn._commands(paths)
+    labels = learn.route_plans(log)
+    have = labels >= 0
+    # Every tick with plans and a goal gets a free plan, forward (the doorway's
+    # destination is not to be reached backwards).
+    assert have.mean() > 0.9
+    free = np.array([log.ticks[k]["plans"][p] for k, p in zip(np.flatnonzero(have), labels[have])])
+    assert np.all(free > 0) and np.all(paths[labels[have], 0] >= 0)
+    truth = log.arrays()["intended_plan"]
+    agree = learn.label_agreement(labels, truth, cmds)
+    assert agree["ticks"] > 100 and 0 < agree["exact"] <= agree["within"] <= 1
+    some = learn.route_plans(log, ticks=[100, 200])
+    assert list(np.flatnonzero(some >= 0)) == [100, 200] and some[100] == labels[100]
+    with pytest.raises(ValueError, match="neither a file nor a built-in scenario"):
+        learn.route_plans(log, scenario="no-such-scenario")
+
+
+def test_label_agreement_counts_exact_and_within_delta() -> None:
+    cmds = np.array([[0.0, 0.0], [0.05, 0.0], [0.5, 0.0]])
+    labels = np.array([0, 1, 2, -1, 0])
+    truth = np.array([0, 0, 0, 0, -1])
+    got = learn.label_agreement(labels, truth, cmds)
+    # Three ticks where both are known: one exact, two within 0.1 (0 and 0.05 away).
+    assert got == {"ticks": 3, "exact": pytest.approx(1 / 3), "within": pytest.approx(2 / 3)}
+    assert learn.label_agreement(np.array([-1]), np.array([0]), cmds)["ticks"] == 0
+
+
+def test_fit_parametric_recovers_the_lag_noise_and_outliers_of_a_hand() -> None:
+    rng = np.random.default_rng(3)
+    dt, lag, n = 0.01, 0.08, 20000
+    # A meant command that changes now and then; the hand aims beside it (a
+    # Gaussian aim per command) and follows its aim with a first-order lag.
+    cmd = np.repeat(rng.uniform(-0.8, 0.8, size=(n // 100, 2)), 100, axis=0)
+    aim = cmd + np.repeat(rng.normal(0.0, [0.05, 0.03], size=(n // 100, 2)), 100, axis=0)
+    hand = np.zeros_like(cmd)
+    for k in range(1, n):
+        hand[k] = hand[k - 1] + dt / lag * (aim[k] - hand[k - 1])
+    signal = hand.copy()
+    slips = rng.random(n) < 0.03
+    signal[slips] = rng.uniform(-1, 1, size=(slips.sum(), 2))
+    signal = np.clip(signal, -1, 1)
+    model, diag = learn.fit_parametric(cmd[1:], signal[1:], signal[:-1], dt)
+    p = model["kind"]["parametric"]
+    assert p["delay"] in learn.DELAYS and abs(p["delay"] - lag) <= 0.04
+    assert p["v_max"] == learn.DEFAULT_CHAIR["v_max"]
+    # A slip's tick and the one after it read as a jump that undoing the lag
+    # magnifies: the spread is a little above the aim's.
+    assert 0.04 <= p["sigma"][0] <= 0.08 and 0.025 <= p["sigma"][1] <= 0.06, p
+    assert 0.01 <= model["outlier"] <= 0.1 and diag["samples"] == n - 1
+    radhar.PlanFilter(radhar.PathSet.paper_200(), model, None)  # the core takes it
+    with pytest.raises(ValueError, match="only 5 samples"):
+        learn.fit_parametric(cmd[:5], signal[:5], signal[:5], dt)

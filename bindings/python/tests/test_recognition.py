@@ -96,7 +96,15 @@ def test_a_table_model_equal_to_the_parametric_one_gives_the_same_posterior() ->
     sigma = base["kind"]["parametric"]["sigma"]
     mean = targets(PATHS)
     table = {
-        "kind": {"table": {"bins": [100.0], "mean": mean.tolist(), "std": [sigma] * len(PATHS)}},
+        "kind": {
+            "table": {
+                "bins": [100.0],
+                "mean": mean.tolist(),
+                "std": [sigma] * len(PATHS),
+                # The default hand's lag, undone the same way.
+                "delay": base["kind"]["parametric"]["delay"],
+            }
+        },
         "outlier": base["outlier"],
     }
     a, b = recognition.make_filter(PATHS), recognition.make_filter(PATHS, table)

@@ -84,6 +84,7 @@ __all__ = [
     "kernels",
     "parse_policy",
     "plan_commands",
+    "route_scores",
     "score_recognition",
     "set_kernel",
     "time_build",
@@ -694,6 +695,21 @@ def chair_responses(
 ) -> npt.NDArray[np.float64]:
     """Poses (P, S, 3) [m, m, rad] of the chair holding each command (P, 2) from
     (v0 [m/s], w0 [rad/s]), stepped in ticks of `dt` [s], after each of `ticks`."""
+
+def route_scores(
+    scenario: Scenario,
+    paths: PathSet,
+    goal: npt.NDArray[np.int64],
+    pose: npt.NDArray[np.float64],
+    free: npt.NDArray[np.float32],
+    *,
+    resolution: float = 0.05,
+    clearance: float = 0.3,
+    world_resolution: float = 0.02,
+) -> npt.NDArray[np.float64]:
+    """How well each plan follows the route to destination `goal[k]` (T,) from
+    `pose[k]` (T, 3) with free times `free[k]` (T, N) [s]: (T, N) [m of route], -inf
+    for plans ruled out (``radhar::sim::RouteLabeller::scores``)."""
 
 def driver_params(group: str) -> str:
     """The parameters of a driver group as JSON text."""

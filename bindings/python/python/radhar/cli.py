@@ -387,7 +387,12 @@ def _learn(args: argparse.Namespace) -> int:
         # On stderr, so that --json's stdout stays one object.
         print(f"[{time.monotonic() - start:6.1f} s] {line}", file=sys.stderr, flush=True)
 
-    doc = learn.fit(args.calibration, max_points=args.max_points, progress=None if args.quiet else stage)
+    doc = learn.fit(
+        args.calibration,
+        max_points=args.max_points,
+        labels=args.labels,
+        progress=None if args.quiet else stage,
+    )
     learn.save_model(doc, args.out)
     diag = doc["diagnostics"]
     if args.json:
@@ -405,6 +410,16 @@ def _learn(args: argparse.Namespace) -> int:
         f"prior       fitted on {diag['prior']['ticks']} ticks: log loss of the matched plans "
         f"{ll['fitted']:.3f} (default prior {ll['start']:.3f})"
     )
+    for name in diag["prior"].get("at_bound", []):
+        print(f"warning     the prior's {name} ended on its bound: the calibration does not pin it down")
+    agree = diag["labels"]["agreement"]
+    if agree["ticks"]:
+        print(
+            f"labels      {diag['labels']['source']}: the meant plan on {agree['exact']:.1%} of "
+            f"{agree['ticks']} ticks, within δ on {agree['within']:.1%} (the log knows what was meant)"
+        )
+    else:
+        print(f"labels      {diag['labels']['source']} (the log does not say what was meant)")
     print(f"model       {args.out}")
     return 0
 
@@ -580,6 +595,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="MODEL.json", help="where to write the model")
     p.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     p.add_argument("--max-points", type=int, default=600, help="GP training samples (default 600)")
+    p.add_argument(
+        "--labels",
+        choices=("motion", "route"),
+        default="motion",
+        help="where each tick's meant plan comes from: the chair's motion (default) or the "
+        "route to each destination",
+    )
     p.add_argument("--quiet", action="store_true", help="no line per stage on stderr while fitting")
     p.add_argument("--evaluate", nargs=2, metavar=("MODEL.json", "DRIVE.mcap"), help="evaluate a model")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -43,6 +43,7 @@ from collections.abc import Mapping
 from typing import Any, Callable, Union
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 import radhar
 from radhar import _core, recognition
@@ -57,12 +58,15 @@ __all__ = [
     "evaluate",
     "fit",
     "fit_delay",
+    "fit_parametric",
     "fit_prior",
     "fit_prior_filtered",
     "fit_user_model",
+    "label_agreement",
     "load_model",
     "match_arrays",
     "matched_plans",
+    "route_plans",
     "save_model",
 ]
 
@@ -91,6 +95,10 @@ WIDTH_FLOOR = 0.08
 #: Widest kernel [deflection]: the update's cost grows with it (at 0.5 each plan
 #: draws from about 125 others, and one update takes about 150 µs instead of 50).
 WIDTH_CEILING = 0.25
+#: The transition prior's fitted parameters, in the order of the fit's vector.
+PRIOR_PARAMETERS = ("width[0]", "width[1]", "switch_rate", "free_scale")
+#: A fitted log parameter this near its bound counts as on it [ln].
+BOUND_MARGIN = 0.01
 #: Hand lags tried by :func:`fit_delay` [s].
 DELAYS = (0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.15)
 #: Residuals beyond this count as this much when the lag is fitted [deflection].
@@ -189,6 +197,7 @@ def match_arrays(
     horizon: float = MATCH_HORIZON,
     samples: int = 8,
     ticks: Any = None,
+    return_errors: bool = False,
 ) -> np.ndarray:
     """:func:`matched_plans` on arrays: paths (N, 3), times t (T,) [s], poses (T, 3)
     [m, m, rad], velocities (T, 2) [m/s, rad/s], the chair's limits (default
@@ -198,6 +207,7 @@ def match_arrays(
     ts = np.linspace(horizon / samples, horizon, samples)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
     out = np.full(len(t), -1, dtype=np.int64)
+    errors = np.full((len(t), len(paths)), np.nan) if return_errors else None
     for k in range(len(t)) if ticks is None else sorted(int(i) for i in ticks):
         idx = np.searchsorted(t, t[k] + ts)
         if idx[-1] >= len(t):
@@ -212,7 +222,84 @@ def match_arrays(
             (r[:, :, 0] - lx) ** 2 + (r[:, :, 1] - ly) ** 2 + (HEADING_LENGTH * (r[:, :, 2] - dth)) ** 2
         ).mean(axis=1)
         out[k] = int(np.argmin(err))
+        if errors is not None:
+            errors[k] = err
+    return out if errors is None else errors
+
+
+def route_plans(
+    log: Any, *, scenario: Any = None, ticks: Any = None, return_scores: bool = False
+) -> np.ndarray:
+    """For each tick, the plan the calibration protocol says the driver means: the one
+    that best follows the route through the scenario's world to the destination of
+    the moment (the tick's ``goal``), from where the chair is, with the plans'
+    collision-free times of that tick (``radhar::sim::RouteLabeller``). Unlike
+    :func:`matched_plans` it does not look at where the chair went, so a distortion
+    of the signal that the chair executes does not bend the labels. -1 for ticks
+    without plans or goal, where no plan is free, and for ticks not in `ticks`
+    (indices; None = all). `scenario` is the scenario driven (a name, file or
+    :class:`radhar.Scenario`; default: the log's meta ``scenario``)."""
+    from radhar import sim
+
+    log = _open_log(log)
+    name = scenario if scenario is not None else log.meta.get("scenario")
+    if name is None:
+        raise ValueError(
+            f"{log.path}: the log's meta names no scenario; pass scenario= or use labels='motion'"
+        )
+    try:
+        scen = sim.load_scenario(name)
+    except (OSError, ValueError) as e:
+        raise ValueError(
+            f"{log.path}: cannot load its scenario {name!r} for the route ({e}); pass scenario= or use labels='motion'"
+        ) from e
+    paths = _paths_of(log)
+    want = range(len(log.ticks)) if ticks is None else sorted(int(i) for i in ticks)
+    rows = [k for k in want if log.ticks[k].get("plans") is not None and log.ticks[k].get("goal") is not None]
+    out = np.full(len(log.ticks), -1, dtype=np.int64)
+    if not rows:
+        return out
+    pose = np.array([log.ticks[k]["pose"] for k in rows], dtype=np.float64)
+    goal = np.array([log.ticks[k]["goal"] for k in rows], dtype=np.int64)
+    free = np.array([log.ticks[k]["plans"] for k in rows], dtype=np.float32)
+    cfg = sim.default_config()
+    scores = _core.route_scores(
+        scen,
+        radhar.PathSet(paths),
+        goal,
+        pose,
+        free,
+        resolution=float(cfg["nav_resolution"]),
+        clearance=float(cfg["nav_clearance"]),
+        world_resolution=float(cfg["world_resolution"]),
+    )
+    if return_scores:
+        full = np.full((len(log.ticks), len(paths)), -np.inf)
+        full[rows] = scores
+        return full
+    best = np.argmax(scores, axis=1)
+    out[rows] = np.where(np.isfinite(scores[np.arange(len(rows)), best]), best, -1)
     return out
+
+
+def label_agreement(
+    labels: np.ndarray, truth: np.ndarray, cmds: np.ndarray, *, delta: float = recognition.DEFAULT_DELTA
+) -> dict[str, Any]:
+    """How often `labels` (T,) name the plan the driver meant, `truth` (T,) (the
+    simulator's; -1 = unknown), over ticks where both are known: ``exact`` the same
+    plan, ``within`` a plan whose command (`cmds` (N, 2), normalised deflections)
+    lies within `delta` of the meant one's, ``ticks`` how many were compared."""
+    labels, truth = np.asarray(labels), np.asarray(truth)
+    both = (labels >= 0) & (truth >= 0)
+    if not both.any():
+        return {"ticks": 0, "exact": None, "within": None}
+    a, b = labels[both], truth[both]
+    dist = np.hypot(*(cmds[a] - cmds[b]).T)
+    return {
+        "ticks": int(both.sum()),
+        "exact": float((a == b).mean()),
+        "within": float((dist <= delta).mean()),
+    }
 
 
 def fit_prior(
@@ -291,7 +378,7 @@ def fit_prior_filtered(
     *,
     start: Mapping[str, Any] | None = None,
     max_evals: int = 50,
-) -> tuple[dict[str, Any], dict[str, float]]:
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """The transition prior that makes the whole filter -- this user model and the
     prior, a DBN over the plans -- best recognise the matched plans of a stretch of
     calibration drive: the conditional maximum likelihood of the plan sequence given
@@ -341,7 +428,25 @@ def fit_prior_filtered(
     res = minimize(
         loss, x0, method="Nelder-Mead", options={"maxfev": max_evals, "xatol": 0.05, "fatol": 1e-3}
     )
-    return prior_of(res.x), {"start": loss(x0), "fitted": float(res.fun)}
+    # A parameter the loss pushes onto its bound is not pinned down by the drive:
+    # say so rather than pass the bound off as a fit.
+    theta = np.clip(res.x, low, high)
+    at_bound = [
+        name
+        for name, x, lo, hi in zip(PRIOR_PARAMETERS, theta, low, high)
+        if x <= lo + BOUND_MARGIN or x >= hi - BOUND_MARGIN
+    ]
+    return prior_of(res.x), {"start": loss(x0), "fitted": float(res.fun), "at_bound": at_bound}
+
+
+def _prior_vector(prior: Mapping[str, Any]) -> list[float]:
+    """The prior's fitted parameters in the order of :data:`PRIOR_PARAMETERS`."""
+    return [
+        float(prior["width"][0]),
+        float(prior["width"][1]),
+        float(prior["switch_rate"]),
+        float(prior["free_scale"]),
+    ]
 
 
 def _features(cmds: np.ndarray, free: np.ndarray) -> np.ndarray:
@@ -366,14 +471,19 @@ def _robust_gp(
     frac = float(outlier)
     gps: list[Any] = []
     caught: list[list[str]] = [[], []]
+    start = [
+        ConstantKernel(0.01, (1e-4, 1.0))
+        * RBF(length_scale=[0.6, 0.6, 0.8], length_scale_bounds=(LENGTH_FLOOR, 10.0))
+        + WhiteKernel(0.01, (1e-4, 1.0))
+    ] * 2
     for _ in range(EM_ROUNDS):
         gps = []
         mean = np.zeros_like(u)
         std = np.zeros_like(u)
         for axis in range(2):
-            kernel = ConstantKernel(0.01, (1e-4, 1.0)) * RBF(
-                length_scale=[0.6, 0.6, 0.8], length_scale_bounds=(LENGTH_FLOOR, 10.0)
-            ) + WhiteKernel(0.01, (1e-4, 1.0))
+            # Each round starts from the last round's hyperparameters: the inliers
+            # change little, and the optimiser then needs a few steps, not dozens.
+            kernel = start[axis]
             # A zero prior mean on the departure (no normalisation of y).
             gp = GaussianProcessRegressor(kernel=kernel, normalize_y=False, random_state=seed)
             # The optimiser's warnings (a bound reached) go into the diagnostics.
@@ -382,6 +492,7 @@ def _robust_gp(
                 gp.fit(x[inliers], u[inliers, axis])
             caught[axis] = sorted({str(m.message) for m in w})
             gps.append(gp)
+            start[axis] = gp.kernel_
             mean[:, axis], std[:, axis] = gp.predict(x, return_std=True)
         std = np.maximum(std, STD_FLOOR)
         z = ((u - mean) / std) ** 2
@@ -411,6 +522,61 @@ def fit_delay(cmds: np.ndarray, joystick: np.ndarray, previous: np.ndarray, dt: 
         return float(np.minimum(r**2, TRIM**2).sum(axis=1).mean())
 
     return min(DELAYS, key=cost)
+
+
+def fit_parametric(
+    cmds: np.ndarray,
+    joystick: np.ndarray,
+    previous: np.ndarray,
+    dt: float,
+    *,
+    outlier: float = 0.05,
+    chair: Mapping[str, float] | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The parametric user model (``{"kind": {"parametric": ...}, "outlier"}``) of
+    samples: the meant plans' commands `cmds` (M, 2) [deflection], the joystick
+    signals (M, 2) and each one's signal a tick `dt` [s] before, `previous` (M, 2).
+    The hand's lag is :func:`fit_delay`'s; the noise's standard deviation per axis
+    and the outlier fraction (starting from `outlier`) are the mixture's maximum
+    likelihood (Gaussian around the command, or uniform over the joystick's square),
+    by EM. The chair's limits (`chair`, default :data:`DEFAULT_CHAIR`) go into the
+    model as they are. Returns the model and ``{"samples", "delay", "sigma",
+    "outlier", "rounds"}``."""
+    cmds, joystick = np.asarray(cmds, dtype=np.float64), np.asarray(joystick, dtype=np.float64)
+    previous = np.asarray(previous, dtype=np.float64)
+    if len(cmds) < 20:
+        raise ValueError(f"only {len(cmds)} samples: record more driving")
+    delay = fit_delay(cmds, joystick, previous, dt)
+    r = _lead(joystick, previous, dt, delay) - cmds
+    frac = float(outlier)
+    resp = np.ones(len(r))
+    sigma = np.sqrt(np.mean(np.minimum(r**2, TRIM**2), axis=0))
+    rounds = 0
+    for rounds in range(1, 101):
+        w = resp / resp.sum()
+        new = np.maximum(np.sqrt((w[:, None] * r**2).sum(axis=0)), 1e-3)
+        g = np.exp(-0.5 * ((r / new) ** 2).sum(axis=1)) / (2.0 * math.pi * new[0] * new[1])
+        resp = (1.0 - frac) * g / ((1.0 - frac) * g + frac * 0.25)
+        frac = float(np.clip(1.0 - resp.mean(), 1e-3, 0.5))
+        done = np.allclose(new, sigma, rtol=1e-4)
+        sigma = new
+        if done:
+            break
+    v, vr, wm = chair_limits(chair)
+    model = {
+        "kind": {
+            "parametric": {
+                "sigma": [float(sigma[0]), float(sigma[1])],
+                "delay": float(delay),
+                "v_max": v,
+                "v_reverse_max": vr,
+                "omega_max": wm,
+            }
+        },
+        "outlier": frac,
+    }
+    diag = {"samples": len(r), "delay": delay, "sigma": sigma.tolist(), "outlier": frac, "rounds": rounds}
+    return model, diag
 
 
 def fit_user_model(
@@ -520,12 +686,22 @@ def fit(
     prior_ticks: int = 3000,
     seed: int = 0,
     outlier: float = 0.05,
+    labels: str = "motion",
+    scenario: Any = None,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Fits the GP user model (with its outlier fraction, starting from `outlier`)
-    and the transition prior (:func:`fit_prior`) to a calibration drive's log;
-    returns the model document. `progress`, when given, is told each stage as it
-    begins (one line of text: what, and on how much)."""
+    and the transition prior (:func:`fit_prior_filtered`) to a calibration drive's
+    log; returns the model document. Each tick's label, the plan the driver meant,
+    comes from `labels`: ``"motion"`` (default) the plan that explains the chair's
+    next :data:`MATCH_HORIZON` seconds (:func:`matched_plans`), or ``"route"`` what
+    the protocol knows, the plan that follows the route to the destination of the
+    moment (:func:`route_plans`; `scenario` overrides the log's). The route does not
+    bend with a distortion the chair executes, but it is not what a driver means who
+    goes round a way it cannot take (the README gives both sources' agreement with
+    the simulator's truth); the diagnostics say how often the labels name the meant
+    plan where the log knows it. `progress`, when given,
+    is told each stage as it begins (one line of text: what, and on how much)."""
     say = progress or (lambda _line: None)
     say(f"opening {os.fspath(getattr(calibration, 'path', calibration))}")
     log = _open_log(calibration)
@@ -537,9 +713,13 @@ def fit(
     rng = np.random.default_rng(seed)
     if len(rows) > max_points:
         rows = sorted(rng.choice(rows, size=max_points, replace=False).tolist())
-    say(f"matching {len(rows)} of {len(log.ticks)} ticks with the plans that explain the chair's motion")
-    match = matched_plans(log, ticks=rows)
+    if labels not in LABELS:
+        raise ValueError(f"labels must be one of {', '.join(LABELS)}, got {labels!r}")
+    say(f"labelling {len(rows)} of {len(log.ticks)} ticks with {LABEL_SOURCES[labels]}")
+    match = _labels(log, rows, labels, scenario)
     rows = [k for k in rows if match[k] >= 0]
+    if len(rows) < 20:
+        raise ValueError(f"{log.path}: only {len(rows)} ticks have a label; record more driving")
     plan = match[rows]
     free = np.array([log.ticks[k]["plans"][p] for k, p in zip(rows, plan)], dtype=np.float64)
     joystick = np.array([log.ticks[k]["joystick"] for k in rows], dtype=np.float64)
@@ -548,16 +728,20 @@ def fit(
     dt = float(np.median(np.diff([tick["t"] for tick in log.ticks[:200]]))) if len(log.ticks) > 1 else 0.01
     chair = {**DEFAULT_CHAIR, **log.meta.get("chair", {})}
     say(f"fitting the user model (lag, outliers, Gaussian process) on {len(rows)} samples")
-    user_model, diag = fit_user_model(
-        paths, joystick, plan, free, previous=previous, dt=dt, seed=seed, outlier=outlier, chair=chair
-    )
+    # One BLAS thread: the GP's Cholesky factors are small (a few hundred rows),
+    # where threads only contend (3x slower on a loaded 2-core machine), and the
+    # fit is meant to take one core.
+    with threadpool_limits(limits=1):
+        user_model, diag = fit_user_model(
+            paths, joystick, plan, free, previous=previous, dt=dt, seed=seed, outlier=outlier, chair=chair
+        )
     # The prior from a contiguous stretch of ticks (up to `prior_ticks`), filtered
     # with the user model just fitted, scored against their matched plans.
     seq = [k for k, tick in enumerate(log.ticks) if tick.get("plans") is not None and tick["t"] < end]
     seq = seq[:prior_ticks]
     say(f"fitting the transition prior on {len(seq)} contiguous ticks")
     dt_seq = float(np.median(np.diff([log.ticks[k]["t"] for k in seq]))) if len(seq) > 1 else dt
-    seq_match = matched_plans(log, ticks=seq)[seq]
+    seq_match = _labels(log, seq, labels, scenario)[seq]
     seq_free = np.array([log.ticks[k]["plans"] for k in seq], dtype=np.float64)
     seq_joy = np.array([log.ticks[k]["joystick"] for k in seq], dtype=np.float64)
     # The prior's kernel over the plans' commands on the same chair.
@@ -565,7 +749,22 @@ def fit(
     prior, prior_fit = fit_prior_filtered(
         paths, user_model, seq_joy, seq_free, seq_match, dt_seq, start=start
     )
-    diag["prior"] = {"ticks": len(seq), "calibration_log_loss": prior_fit}
+    at_bound = prior_fit.pop("at_bound")
+    diag["prior"] = {"ticks": len(seq), "calibration_log_loss": prior_fit, "at_bound": at_bound}
+    for name, value in zip(PRIOR_PARAMETERS, _prior_vector(prior)):
+        if name not in at_bound:
+            continue
+        warnings.warn(
+            f"{log.path}: the transition prior's {name} ended on its bound ({value:.3g}); "
+            "the calibration drive does not pin it down",
+            stacklevel=2,
+        )
+    # How near the labels are to the intention, where the log knows it (a simulated drive).
+    truth = np.array([log.ticks[k].get("intended_plan", -1) for k in rows], dtype=np.int64)
+    diag["labels"] = {
+        "source": labels,
+        "agreement": label_agreement(match[rows], truth, _commands(paths, chair)),
+    }
     say("done")
     return {
         "radhar_model": MODEL_VERSION,
@@ -576,6 +775,20 @@ def fit(
         "prior": prior,
         "diagnostics": {"samples": len(rows), **diag},
     }
+
+
+#: Where a calibration drive's labels come from (see :func:`fit`).
+LABELS = ("route", "motion")
+LABEL_SOURCES = {
+    "route": "the plans that follow the route to each destination",
+    "motion": "the plans that explain the chair's motion",
+}
+
+
+def _labels(log: Any, rows: list[int], labels: str, scenario: Any) -> np.ndarray:
+    if labels == "route":
+        return route_plans(log, scenario=scenario, ticks=rows)
+    return matched_plans(log, ticks=rows)
 
 
 def save_model(doc: Mapping[str, Any], path: PathLike) -> None:

@@ -83,18 +83,23 @@ pub enum UserModelKind {
 }
 
 impl Default for UserModel {
-    /// The parametric model with the default chair's limits (1 m/s, 0.6 m/s back,
-    /// 1 rad/s), noise of 0.15 forward and 0.2 turn, no lag, 2 % outliers.
+    /// The parametric model of an ordinary hand on the default chair (1 m/s, 0.6 m/s
+    /// back, 1 rad/s): noise of 0.049 forward and 0.037 turn, a lag of 0.12 s and
+    /// 12.3 % outliers (the moments the hand is on its way to a new plan). Fitted
+    /// once on the expert driver's simulated drives against the plans it meant
+    /// (`radhar bench recognition --fit-default`: doorway and home tour, seeds
+    /// 200–202, 12 453 ticks) and fixed, so that a model learned from a driver's own
+    /// data is compared with an ordinary hand, not with a mis-tuned one.
     fn default() -> Self {
         Self {
             kind: UserModelKind::Parametric {
-                sigma: [0.15, 0.2],
-                delay: 0.0,
+                sigma: [0.049, 0.037],
+                delay: 0.12,
                 v_max: 1.0,
                 v_reverse_max: 0.6,
                 omega_max: 1.0,
             },
-            outlier: 0.02,
+            outlier: 0.123,
         }
     }
 }

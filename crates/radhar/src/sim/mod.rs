@@ -23,6 +23,7 @@
 //! assert!(ep.metrics().success);
 //! ```
 
+pub mod calibration;
 pub mod chair;
 pub mod driver;
 pub mod episode;
@@ -35,6 +36,7 @@ pub mod signal_map;
 pub mod tick;
 pub mod world;
 
+pub use calibration::RouteLabeller;
 pub use chair::{ChairParams, ChairState};
 pub use driver::{DriverModel, DriverParams, DRIVER_GROUPS};
 pub use episode::{

@@ -63,6 +63,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=_args.count, default=2, help="drives per driver and scenario (default 2)")
     p.add_argument("--quick", action="store_true", help="one scenario, two drivers, one seed, no learning")
     p.add_argument(
+        "--fit-default",
+        action="store_true",
+        help="only fit the default user model on the expert's drives and print it beside the core's",
+    )
+    p.add_argument(
         "--no-learned",
         action="store_true",
         help="skip the learned models (each needs a recorded calibration drive and a GP fit: minutes)",
@@ -168,6 +173,46 @@ def calibrate(driver: str, table: Any) -> dict[str, Any]:
         return learn.fit(log)
 
 
+#: Drives the fair default user model is fitted on (:func:`fit_default`): the
+#: expert on each built-in recognition scenario, seeds apart from the scored ones.
+DEFAULT_FIT_SEEDS = (200, 201, 202)
+
+
+def fit_default(
+    table: Any = None, *, driver: str = "expert", seeds: tuple[int, ...] = DEFAULT_FIT_SEEDS
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The parametric user model fitted on `driver`'s simulated drives of
+    :data:`SCENARIOS` (seeds `seeds`) against the plans the driver meant
+    (:func:`radhar.learn.fit_parametric`): every tick whose meant plan is known and
+    free, the hand's lag, noise and outlier fraction. How the core's default user
+    model (``radhar::recognition::UserModel::default``) was fitted, once; rerun with
+    ``radhar bench recognition --fit-default``."""
+    from radhar import learn
+
+    table = table or sim.default_table()
+    chair = learn.DEFAULT_CHAIR
+    cmds_all = learn._commands(table.paths.array, chair)
+    cmds, joy, prev = [], [], []
+    dt = 0.01
+    for scen in SCENARIOS:
+        for seed in seeds:
+            ep = sim.make_episode(scen, driver=driver, seed=seed, table=table)
+            dt = 1.0 / float(json.loads(ep.config())["tick_hz"])
+            last = None
+            while True:
+                rec = ep.step(plans=True)
+                u = tuple(rec["joystick"])
+                k = rec["intended_plan"]
+                if k >= 0 and last is not None and rec["plans"][k] > 0.0:
+                    cmds.append(cmds_all[k])
+                    joy.append(u)
+                    prev.append(last)
+                last = u
+                if rec["status"] != "running":
+                    break
+    return learn.fit_parametric(np.array(cmds), np.array(joy), np.array(prev), dt, chair=chair)
+
+
 def report(res: dict[str, Any]) -> str:
     """The results as tables."""
     u = res["update_us"]
@@ -256,6 +301,14 @@ def figure(path: Path, *, scenario: str = "doorway", tick: int = 400, ahead: int
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of ``radhar bench recognition``."""
+    if args.fit_default:
+        model, diag = fit_default()
+        print(
+            json.dumps(
+                {"fitted": model, "core_default": recognition.default_user_model(), "fit": diag}, indent=2
+            )
+        )
+        return 0
     if args.out is not None:  # before the work, not after it
         check_folder(args.out, ("recognition.json", "fig2_plans.png"), force=args.force)
     res = run(args)
