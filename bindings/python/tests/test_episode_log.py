@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import errno
 import json
 import math
@@ -287,6 +288,11 @@ def test_arrays_shapes_and_values(tmp_path: Path) -> None:
         "user_command": (4, 2),
         "command": (4, 2),
         "intended_plan": (4,),
+        # ticks 0 and 2 have plans and posteriors (issue 21: arrays() gives them too)
+        "plans": (2, 3),
+        "plans_tick": (2,),
+        "posterior": (2, 3),
+        "posterior_tick": (2,),
     }
     assert arrays["intended_plan"].dtype == np.int64 and arrays["pose"].dtype == np.float64
     np.testing.assert_array_equal(arrays["t"], [t["t"] for t in ticks])
@@ -420,10 +426,19 @@ def test_plain_mcap_reader_sees_schemas_topics_and_foxglove_shapes(tmp_path: Pat
     _, rear = by_topic["/scan/rear_left"][0]
     assert rear["pose"]["orientation"]["z"] == pytest.approx(1.0)
 
-    # /radhar/tick carries the non-finite numbers as the documented tokens
+    # /radhar/tick carries the non-finite ranges as the documented tokens, and (format 2,
+    # issue 21) plans and posterior packed: base64 of their little-endian bytes
     _, raw_tick = by_topic["/radhar/tick"][0]
-    assert raw_tick["plans"] == [1.5, "Infinity", 0.25]
+    assert raw_tick["plans"] == {
+        "dtype": "<f4",
+        "base64": base64.b64encode(np.array([1.5, np.inf, 0.25], "<f4").tobytes()).decode(),
+    }
+    assert raw_tick["posterior"] == {
+        "dtype": "<f8",
+        "base64": base64.b64encode(np.array([0.2, 0.7, 0.1], "<f8").tobytes()).decode(),
+    }
     assert raw_tick["scans"][0]["ranges"][1:5] == ["NaN", "Infinity", 2.5, "-Infinity"]
+    assert by_topic["/episode/meta"][0][1]["radhar_log"] == 2
 
 
 # --------------------------------------------------------------------------------------
@@ -818,11 +833,20 @@ def test_the_tick_schema_and_checks_come_from_the_cores_one_list_of_fields() -> 
     assert list(TICK["properties"]) == names
     assert TICK["required"] == [f[0] for f in _core.TICK_FIELDS if f[4]]
     assert episode_log._TICK_REQUIRED + episode_log._TICK_OPTIONAL == tuple(names)
-    # The schema the log files carry is the same, byte for byte, as before the change.
-    text = json.dumps(SCHEMAS["radhar.Tick"], separators=(",", ":"))
+    # The schema format-1 log files carry is the same, byte for byte, as before the change;
+    # format 2 (issue 21) changed only plans and posterior to packed arrays.
+    from radhar.io.episode_schemas import SCHEMAS_BY_FORMAT
+
+    text = json.dumps(SCHEMAS_BY_FORMAT[1]["radhar.Tick"], separators=(",", ":"))
     assert hashlib.sha256(text.encode()).hexdigest() == (
         "4c36c36aa99bd85f3de78898f43ba37051afd58762ca6dfb3e712ec09c6f10f8"
     )
+    text = json.dumps(SCHEMAS["radhar.Tick"], separators=(",", ":"))
+    assert hashlib.sha256(text.encode()).hexdigest() == (
+        "b89f040f5535a4a39262d9c3492e549c36defeb9e454db362835b524d4ee7232"
+    )
+    v1, v2 = SCHEMAS_BY_FORMAT[1]["radhar.Tick"]["properties"], TICK["properties"]
+    assert [k for k in names if v1[k] != v2[k]] == ["plans", "posterior"]
     # The episode's record has only fields of the list, every required one among them.
     ep = sim.make_episode("doorway")
     rec = ep.step(plans=True)

@@ -86,6 +86,8 @@ The file needs the ``mcap`` package (``pip install 'mcap>=1.1,<2'``).
 
 from __future__ import annotations
 
+import base64
+import binascii
 import io
 import json
 import math
@@ -95,8 +97,8 @@ import re
 import struct
 import time
 from collections import Counter
-from collections.abc import Iterable, Iterator, Mapping
-from typing import IO, TYPE_CHECKING, Any, Union
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from typing import IO, TYPE_CHECKING, Any, NoReturn, SupportsIndex, Union, overload
 
 import numpy as np
 
@@ -110,7 +112,7 @@ except ImportError as _e:  # pragma: no cover - depends on the environment
 
 from radhar import _core
 
-from .episode_schemas import EVENT, NONFINITE_TOKENS, SCAN, SCHEMAS
+from .episode_schemas import EVENT, LOG_FORMAT, NONFINITE_TOKENS, PACKED_DTYPES, SCAN, SCHEMAS_BY_FORMAT
 from .limits import loads_json
 
 if TYPE_CHECKING:
@@ -119,6 +121,7 @@ if TYPE_CHECKING:
 __all__ = [
     "FRAME_CHAIR",
     "FRAME_WORLD",
+    "LOG_FORMAT",
     "TOPIC_EVENT",
     "TOPIC_META",
     "TOPIC_ODOM",
@@ -154,6 +157,9 @@ FRAME_WORLD = "world"
 FRAME_CHAIR = "base_link"
 
 _MAGIC = b"\x89MCAP0\r\n"
+#: The meta key of the log format (:data:`LOG_FORMAT`), written by the writer, taken
+#: out of :attr:`EpisodeLog.meta` by the reader.
+_FORMAT_KEY = "radhar_log"
 _TOKEN_VALUE = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
 _SCAN_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 
@@ -289,11 +295,16 @@ class _Checker:
         return EpisodeRecordError(self.record, field, reason)
 
     def real(self, value: Any, field: str, *, finite: bool = True) -> float:
+        if type(value) is float and (not finite or math.isfinite(value)):  # the common case, at once
+            return value
         if not finite and self.decoded and isinstance(value, str) and value in _TOKEN_VALUE:
             return _TOKEN_VALUE[value]
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
             return self._wrong_number(value, field, finite)
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:  # a JSON integer of hundreds of digits
+            raise self.fail(field, f"out of the float range, got {_show(value)}") from None
         if finite and not math.isfinite(x):
             raise self.fail(field, f"must be finite, got {x}")
         return x
@@ -305,6 +316,8 @@ class _Checker:
         raise self.fail(field, f"expected {expected}, got {_show(value)}")
 
     def integer(self, value: Any, field: str) -> int:
+        if type(value) is int:
+            return value
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
             raise self.fail(field, f"expected an integer, got {_show(value)}")
         return int(value)
@@ -324,26 +337,69 @@ class _Checker:
         raise self.fail(field, f"expected a list or array, got {_show(value)}")
 
     def vector(self, value: Any, field: str, n: int, what: str) -> list[float]:
+        if type(value) is list and len(value) == n and all(type(v) is float and math.isfinite(v) for v in value):
+            return list(value)  # the common case, at once
         items = self.sequence(value, field)
         if len(items) != n:
             raise self.fail(field, f"expected {n} numbers ({what}), got {len(items)}")
         return [self.real(v, f"{field}[{i}]") for i, v in enumerate(items)]
 
-    def reals(self, value: Any, field: str, *, finite: bool = True) -> list[float]:
-        # Fast path for what the core hands over (1000 plans a tick): a float array,
-        # or a list of plain floats, checked at once; anything else item by item,
-        # so that the error still names the entry.
-        if isinstance(value, np.ndarray) and value.ndim == 1 and value.dtype.kind == "f":
-            arr = value.astype(np.float64)
-        elif isinstance(value, list) and all(type(v) is float for v in value):
-            arr = np.array(value, dtype=np.float64)
+    def floats(self, value: Any, field: str, *, finite: bool, dtypes: tuple[str, ...]) -> np.ndarray:
+        """A 1-D float array: a packed one (read from format 2), or a list or array of
+        numbers checked at once. Its dtype is float32 where ``"<f4"`` is among `dtypes`
+        and every value is a float32 (bit for bit), else float64; the error of a bad
+        entry names it (``field[i]``)."""
+        if self.decoded and isinstance(value, Mapping):
+            arr = self.packed(value, field, dtypes)
         else:
-            arr = None
-        if arr is not None and (not finite or bool(np.isfinite(arr).all())):
-            out: list[float] = arr.tolist()
-            return out
+            arr = self._float_array(value, field, finite)
+            if "<f4" in dtypes and arr.dtype != np.float32:
+                with np.errstate(over="ignore"):  # a float64 past float32's range stays float64
+                    narrow = arr.astype(np.float32)
+                # Bits, not values: -0.0, NaN payloads and all stay as they were.
+                if np.array_equal(narrow.astype(np.float64).view(np.uint64), arr.view(np.uint64)):
+                    arr = narrow
+        if finite:
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise self.fail(f"{field}[{i}]", f"must be finite, got {float(arr[i])}")
+        return arr
+
+    def _float_array(self, value: Any, field: str, finite: bool) -> np.ndarray:
+        if isinstance(value, np.ndarray) and value.ndim == 1 and value.dtype.kind == "f":
+            return value if value.dtype == np.float32 else value.astype(np.float64)
+        if isinstance(value, list):
+            kinds = set(map(type, value))  # at C speed: the types seen
+            if kinds <= {float}:
+                return np.array(value, dtype=np.float64)
+            if kinds <= {float, str} and not finite and self.decoded:  # the tokens of non-finite numbers
+                items = [_TOKEN_VALUE.get(v, v) if type(v) is str else v for v in value]
+                if str not in set(map(type, items)):
+                    return np.array(items, dtype=np.float64)
+        # Anything else item by item, so that the error names the entry.
         items = self.sequence(value, field)
-        return [self.real(v, f"{field}[{i}]", finite=finite) for i, v in enumerate(items)]
+        return np.array([self.real(v, f"{field}[{i}]", finite=finite) for i, v in enumerate(items)], np.float64)
+
+    def packed(self, value: Mapping[str, Any], field: str, dtypes: tuple[str, ...]) -> np.ndarray:
+        """The array of a packed field (format 2): ``{"dtype", "base64"}``."""
+        dtype = value.get("dtype")
+        if not isinstance(dtype, str) or dtype not in dtypes:
+            expected = " or ".join(repr(d) for d in dtypes)
+            raise self.fail(f"{field}.dtype", f"expected {expected}, got {_show(dtype)}")
+        data = value.get("base64")
+        if not isinstance(data, str):
+            raise self.fail(f"{field}.base64", f"expected a base64 string, got {_show(data)}")
+        try:
+            raw = base64.b64decode(data, validate=True)
+        except (binascii.Error, ValueError) as e:
+            raise self.fail(f"{field}.base64", f"not base64 ({e})") from None
+        size = np.dtype(dtype).itemsize
+        if len(raw) % size:
+            raise self.fail(
+                f"{field}.base64", f"{len(raw)} bytes, not a whole number of {dtype} values ({size} bytes each)"
+            )
+        return np.frombuffer(raw, dtype=dtype)
 
     def mapping(self, value: Any, field: str) -> Mapping[str, Any]:
         if not isinstance(value, Mapping):
@@ -401,6 +457,16 @@ def _check_meta(meta: Any, *, decoded: bool) -> dict[str, Any]:
         raise c.fail("tick_hz", f"must be > 0, got {out['tick_hz']}")
     if out.get("driver") is not None:
         c.mapping(out["driver"], "driver")
+    if not decoded and _FORMAT_KEY in out:
+        raise c.fail(_FORMAT_KEY, "the log format, set by the writer (log_format=); leave it out of the meta")
+    if out.get(_FORMAT_KEY) is not None:
+        version = c.integer(out[_FORMAT_KEY], _FORMAT_KEY)
+        if not 1 <= version <= LOG_FORMAT:
+            raise c.fail(
+                _FORMAT_KEY,
+                f"log format {version}, but this radhar reads formats 1 to {LOG_FORMAT}"
+                + (" (a newer radhar wrote it: update radhar)" if version > LOG_FORMAT else ""),
+            )
     if out.get("paths") is not None:
         out["paths"] = [
             c.vector(row, f"paths[{i}]", 3, "v, omega, dt")
@@ -427,7 +493,7 @@ def _check_scan(c: _Checker, value: Any, field: str) -> dict[str, Any]:
         "angle_min": c.real(scan["angle_min"], f"{field}.angle_min"),
         "angle_increment": c.real(scan["angle_increment"], f"{field}.angle_increment"),
         "range_max": c.real(scan["range_max"], f"{field}.range_max"),
-        "ranges": c.reals(scan["ranges"], f"{field}.ranges", finite=False),
+        "ranges": c.floats(scan["ranges"], f"{field}.ranges", finite=False, dtypes=("<f4", "<f8")),
     }
     if out["t"] < 0:
         raise c.fail(f"{field}.t", f"must be >= 0, got {out['t']}")
@@ -478,12 +544,13 @@ def _check_tick_field(c: _Checker, key: str, value: Any, field: tuple[Any, ...],
     if kind == "people":
         return [c.vector(p, f"{key}[{i}]", 4, "x, y, vx, vy") for i, p in enumerate(c.sequence(value, key))]
     if kind == "plans":
-        return c.reals(value, key, finite=False)
+        return c.floats(value, key, finite=False, dtypes=PACKED_DTYPES["plans"])
     if kind == "posterior":
-        ps = c.reals(value, key)
-        for i, p in enumerate(ps):
-            if not 0.0 <= p <= 1.0:
-                raise c.fail(f"{key}[{i}]", f"must be a probability in [0, 1], got {p}")
+        ps = c.floats(value, key, finite=True, dtypes=PACKED_DTYPES["posterior"]).astype(np.float64, copy=False)
+        bad = ~((ps >= 0.0) & (ps <= 1.0))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise c.fail(f"{key}[{i}]", f"must be a probability in [0, 1], got {float(ps[i])}")
         return ps
     if kind == "scans":
         scans = [_check_scan(c, s, f"{key}[{i}]") for i, s in enumerate(c.sequence(value, key))]
@@ -551,13 +618,31 @@ def _token(x: float) -> float | str:
     return x
 
 
-def _tick_json(tick: Mapping[str, Any]) -> dict[str, Any]:
-    """The tick with its non-finite numbers as tokens (only plans and scan ranges hold any)."""
+def _tokens(values: np.ndarray) -> list[float | str]:
+    """The array as a JSON list, its non-finite numbers as tokens."""
+    out: list[Any] = values.tolist()
+    return out if np.isfinite(values).all() else [_token(x) for x in out]
+
+
+def _pack(values: np.ndarray, dtype: str) -> dict[str, str]:
+    """Format 2's packed array: base64 of the little-endian bytes, the dtype named."""
+    return {"dtype": dtype, "base64": base64.b64encode(values.astype(dtype, copy=False).tobytes()).decode("ascii")}
+
+
+def _tick_json(tick: Mapping[str, Any], log_format: int = LOG_FORMAT) -> dict[str, Any]:
+    """The (checked) tick as its JSON message: plans and posterior packed (format 2) or
+    lists (format 1), non-finite numbers of lists as tokens."""
     out = dict(tick)
-    if out.get("plans") is not None:
-        out["plans"] = [_token(x) for x in out["plans"]]
+    for key in ("plans", "posterior"):
+        values = out.get(key)
+        if values is None:
+            continue
+        if log_format >= 2:
+            out[key] = _pack(values, "<f4" if values.dtype == np.float32 else "<f8")
+        else:
+            out[key] = _tokens(values)
     if out.get("scans") is not None:
-        out["scans"] = [dict(s, ranges=[_token(r) for r in s["ranges"]]) for s in out["scans"]]
+        out["scans"] = [dict(s, ranges=_tokens(s["ranges"])) for s in out["scans"]]
     return out
 
 
@@ -628,7 +713,7 @@ def _foxglove_messages(tick: Mapping[str, Any], ns: int) -> list[tuple[str, str,
                     "pose": _pose(*scan["mount"]),
                     "start_angle": scan["angle_min"],
                     "end_angle": scan["angle_min"] + max(len(ranges) - 1, 0) * scan["angle_increment"],
-                    "ranges": [r if math.isfinite(r) else None for r in ranges],
+                    "ranges": [r if math.isfinite(r) else None for r in ranges.tolist()],
                     "intensities": [],
                 },
             )
@@ -650,12 +735,21 @@ class EpisodeLogWriter:
 
     :param path: the file to create (overwritten if it exists).
     :param meta: the episode's meta dict (JSON values; see the module doc).
+    :param log_format: the format to write (see the module doc): :data:`LOG_FORMAT`, or
+        1 for ``plans`` and ``posterior`` as JSON arrays (three times the bytes, ten
+        times slower to open, but Foxglove can plot them; older radhar reads only 1).
     :raises EpisodeRecordError: bad meta (nothing is created).
     :raises EpisodeLogError: the file cannot be created.
+    :raises ValueError: a format this version does not write.
     """
 
-    def __init__(self, path: PathLike, meta: Mapping[str, Any]) -> None:
+    def __init__(self, path: PathLike, meta: Mapping[str, Any], *, log_format: int = LOG_FORMAT) -> None:
         self.path = os.fspath(path)
+        if isinstance(log_format, bool) or log_format not in SCHEMAS_BY_FORMAT:
+            known = ", ".join(str(f) for f in SCHEMAS_BY_FORMAT)
+            raise ValueError(f"{self.path}: log_format must be one of {known}, got {log_format!r}")
+        self.log_format = int(log_format)
+        self._schemas = SCHEMAS_BY_FORMAT[self.log_format]
         self._meta = _check_meta(meta, decoded=False)
         self._n_paths = _n_paths(self._meta)
         self._last_t: float | None = None
@@ -673,7 +767,9 @@ class EpisodeLogWriter:
             self._mcap.start(
                 profile="", library=f"radhar {version}" if isinstance(version, str) else "radhar"
             )
-            self._add([(TOPIC_META, "radhar.EpisodeMeta", self._meta)], 0)
+            # Format 1 has no key: its files are byte for byte those of the versions before 2.
+            written = self._meta if self.log_format == 1 else {_FORMAT_KEY: self.log_format, **self._meta}
+            self._add([(TOPIC_META, "radhar.EpisodeMeta", written)], 0)
         except BaseException:
             self._closed = True
             self._file.close()
@@ -704,7 +800,10 @@ class EpisodeLogWriter:
                 "tick", "t", f"{checked['t']} s is before the previous tick's {self._last_t} s (time order)"
             )
         ns = _ns(checked["t"])
-        messages = [(TOPIC_TICK, "radhar.Tick", _tick_json(checked)), *_foxglove_messages(checked, ns)]
+        messages = [
+            (TOPIC_TICK, "radhar.Tick", _tick_json(checked, self.log_format)),
+            *_foxglove_messages(checked, ns),
+        ]
         self._add(messages, ns)
         self._last_t = checked["t"]
 
@@ -737,7 +836,7 @@ class EpisodeLogWriter:
         if channel is None:
             schema_id = self._schema_ids.get(schema)
             if schema_id is None:
-                data = json.dumps(SCHEMAS[schema], separators=(",", ":")).encode("utf-8")
+                data = json.dumps(self._schemas[schema], separators=(",", ":")).encode("utf-8")
                 schema_id = self._mcap.register_schema(name=schema, encoding="jsonschema", data=data)
                 self._schema_ids[schema] = schema_id
             channel = self._mcap.register_channel(topic=topic, message_encoding="json", schema_id=schema_id)
@@ -770,12 +869,15 @@ class _Raw:
         self.data = data
 
 
-def _read_raw(path: str, *, recover: bool = False) -> tuple[list[_Raw], dict[str, Any] | None]:
-    """Every message of the file, in file order, and None; or, with `recover`, of a
-    file cut short or damaged (a writer killed, a power loss), every message of the
-    complete chunks before the cut, and what was recovered: ``{"bytes": the file's
-    size, "messages": messages kept, "reason": why the rest is lost}``. A chunk is
-    checked whole (its CRC) before any of its messages is kept."""
+def _read_raw(
+    path: str, take: Callable[[_Raw], None], *, recover: bool = False
+) -> tuple[int, dict[str, Any] | None]:
+    """Hands every message of the file to `take`, in file order, as it is read (so that
+    the file's messages are never all in memory); returns how many there were and
+    None, or, with `recover`, for a file cut short or damaged (a writer killed, a power
+    loss), those of the complete chunks before the cut and what was recovered:
+    ``{"bytes": the file's size, "messages": messages kept, "reason": why the rest is
+    lost}``. A chunk is checked whole (its CRC) before any of its messages is taken."""
     try:
         with open(path, "rb") as f:
             data = f.read()
@@ -790,19 +892,20 @@ def _read_raw(path: str, *, recover: bool = False) -> tuple[list[_Raw], dict[str
         if not recover:
             raise EpisodeLogError(path, cut)
     channels: dict[int, Channel] = {}
-    messages: list[_Raw] = []
+    count = 0
     footer = False
     try:
         for record in StreamReader(io.BytesIO(data), validate_crcs=True).records:
-            if isinstance(record, Channel):
-                channels[record.id] = record
-            elif isinstance(record, Message):
+            if isinstance(record, Message):
                 channel = channels.get(record.channel_id)
                 if channel is None:
                     raise EpisodeLogError(
                         path, f"corrupt MCAP file: message on unknown channel {record.channel_id}"
                     )
-                messages.append(_Raw(channel.topic, channel.message_encoding, record.log_time, record.data))
+                count += 1
+                take(_Raw(channel.topic, channel.message_encoding, record.log_time, record.data))
+            elif isinstance(record, Channel):
+                channels[record.id] = record
             elif isinstance(record, Footer):
                 footer = True
             elif isinstance(record, Schema):
@@ -823,23 +926,233 @@ def _read_raw(path: str, *, recover: bool = False) -> tuple[list[_Raw], dict[str
         if not recover:
             raise EpisodeLogError(path, cut)
     if cut is None:
-        return messages, None
-    return messages, {"bytes": len(data), "messages": len(messages), "reason": cut}
+        return count, None
+    return count, {"bytes": len(data), "messages": count, "reason": cut}
 
 
 def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} is not JSON")
 
 
+class _Reading:
+    """The records of a file as its messages come: the meta, the ticks and events
+    checked one by one (a tick before the meta waits for it), the first error of each
+    kind kept to be raised, in the order of the checks, once the file is read."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.topics: Counter[str] = Counter()
+        self.meta: dict[str, Any] | None = None
+        self.n_paths: int | None = None
+        self.waiting: list[tuple[int, _Raw]] = []
+        self.ticks: list[tuple[int, dict[str, Any]]] = []
+        self.events: list[tuple[int, dict[str, Any]]] = []
+        self.errors: dict[str, EpisodeLogError] = {}
+
+    def take(self, message: _Raw) -> None:
+        topic = message.topic
+        index = self.topics[topic]
+        self.topics[topic] += 1
+        if topic == TOPIC_META and index == 0:
+            self._guard(TOPIC_META, lambda: self._meta(message))
+        elif topic == TOPIC_TICK:
+            if self.meta is None and TOPIC_META not in self.errors:
+                self.waiting.append((index, message))
+            else:
+                self._tick(index, message)
+        elif topic == TOPIC_EVENT:
+            self._guard(TOPIC_EVENT, lambda: self._event(index, message))
+
+    def _guard(self, topic: str, step: Callable[[], None]) -> None:
+        if topic not in self.errors:
+            try:
+                step()
+            except EpisodeLogError as e:
+                self.errors[topic] = e
+
+    def _meta(self, message: _Raw) -> None:
+        self.meta = _decode(self.path, TOPIC_META, 0, message, lambda v: _check_meta(v, decoded=True))
+        self.n_paths = _n_paths(self.meta)
+        waiting, self.waiting = self.waiting, []
+        for index, tick in waiting:
+            self._tick(index, tick)
+
+    def _tick(self, index: int, message: _Raw) -> None:
+        if self.meta is None:  # the meta is bad: its error is the file's
+            return
+        n_paths = self.n_paths
+
+        def step() -> None:
+            tick = _decode(self.path, TOPIC_TICK, index, message, lambda v: _check_tick(v, n_paths, decoded=True))
+            self.ticks.append((message.log_time, tick))
+
+        self._guard(TOPIC_TICK, step)
+
+    def _event(self, index: int, message: _Raw) -> None:
+        event = _decode(self.path, TOPIC_EVENT, index, message, lambda v: _check_event(v, decoded=True))
+        self.events.append((message.log_time, event))
+
+    def raise_first_error(self) -> None:
+        """The file's error, in the order of the checks: the meta (missing, more than
+        one, bad), then the first bad tick, then the first bad event."""
+        metas = self.topics[TOPIC_META]
+        if not metas:
+            raise EpisodeLogError(
+                self.path, f"missing meta: no message on {TOPIC_META} (not a radhar episode log?)"
+            )
+        if metas > 1:
+            raise EpisodeLogError(
+                self.path, f"{metas} messages on {TOPIC_META}, expected one", topic=TOPIC_META
+            )
+        for topic in (TOPIC_META, TOPIC_TICK, TOPIC_EVENT):
+            if topic in self.errors:
+                raise self.errors[topic]
+
+
+def _as_lists(tick: Mapping[str, Any]) -> dict[str, Any]:
+    """A tick as the module doc promises it: a fresh dict, its arrays lists of floats."""
+    out = dict(tick)
+    for key in ("plans", "posterior"):
+        values = out.get(key)
+        if isinstance(values, np.ndarray):
+            out[key] = _float_list(values)
+    scans = out.get("scans")
+    if scans:
+        out["scans"] = [
+            dict(s, ranges=_float_list(s["ranges"])) if isinstance(s.get("ranges"), np.ndarray) else s
+            for s in scans
+        ]
+    return out
+
+
+def _float_list(values: np.ndarray) -> list[float]:
+    out: list[float] = values.tolist()
+    # Every NaN the one math.nan, as format 1's reader gave: lists of them compare
+    # equal (by identity) and NaN's payload bits are the arrays' business.
+    return [math.nan if x != x else x for x in out] if np.isnan(values).any() else out
+
+
+def _read_only(*_: Any, **__: Any) -> NoReturn:
+    raise TypeError("EpisodeLog.ticks is read-only (the log keeps its arrays); take list(log.ticks) to change it")
+
+
+class _Ticks(list):  # type: ignore[type-arg]
+    """:attr:`EpisodeLog.ticks`: a read-only list of tick dicts that keeps the big
+    arrays (``plans``, ``posterior``, scan ``ranges``) as numpy and gives each tick out
+    as :func:`_as_lists` makes it, when it is taken. The list's own items (what
+    ``list.__iter__`` sees) are the stored ticks, arrays and all."""
+
+    __slots__ = ("_stacks",)
+
+    def __init__(self, ticks: Iterable[dict[str, Any]] = ()) -> None:
+        super().__init__(ticks)
+        self._stacks: dict[str, tuple[np.ndarray, np.ndarray] | None] = {}
+
+    def stored(self) -> Iterator[dict[str, Any]]:
+        """The stored ticks (arrays as numpy), without building their lists."""
+        return super().__iter__()
+
+    @overload
+    def __getitem__(self, k: SupportsIndex) -> dict[str, Any]: ...
+    @overload
+    def __getitem__(self, k: slice) -> list[dict[str, Any]]: ...
+    def __getitem__(self, k: SupportsIndex | slice) -> dict[str, Any] | list[dict[str, Any]]:
+        got = super().__getitem__(k)
+        return [_as_lists(t) for t in got] if isinstance(k, slice) else _as_lists(got)
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        return map(_as_lists, super().__iter__())
+
+    def __reversed__(self) -> Iterator[dict[str, Any]]:
+        return map(_as_lists, super().__reversed__())
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, list):
+            return NotImplemented
+        return len(self) == len(other) and all(a == b for a, b in zip(self, other))
+
+    def __ne__(self, other: object) -> bool:
+        equal = self.__eq__(other)
+        return equal if equal is NotImplemented else not equal
+
+    def __contains__(self, item: object) -> bool:
+        return any(t == item for t in self)
+
+    def __add__(self, other: list[dict[str, Any]]) -> list[dict[str, Any]]:  # type: ignore[override]
+        return [*self, *other]
+
+    def __repr__(self) -> str:
+        return repr(list(self))
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_Ticks, (list(self.stored()),))
+
+    def copy(self) -> list[dict[str, Any]]:
+        """A plain list of the ticks."""
+        return list(self)
+
+    def index(self, *args: Any, **kwargs: Any) -> int:
+        return list(self).index(*args, **kwargs)
+
+    def count(self, item: Any) -> int:
+        return sum(t == item for t in self)
+
+    def __mul__(self, n: SupportsIndex) -> list[dict[str, Any]]:
+        return list(self) * n
+
+    __rmul__ = __mul__  # type: ignore[assignment]
+    __setitem__ = __delitem__ = __iadd__ = __imul__ = _read_only  # type: ignore[assignment]
+    append = extend = insert = pop = remove = clear = sort = reverse = _read_only  # type: ignore[assignment]
+
+    def stack(self, key: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(values, ticks)``: the rows of `key` (``"plans"`` or ``"posterior"``) of every
+        tick that has them, as one read-only (M, N) array, float64 for the posterior and
+        float32 for plans unless some tick's need float64; and the (M,) int64 index of
+        those ticks. None where no tick has `key`. Made once, then kept; each stored
+        tick's row becomes a view of it, so that the values are held once.
+
+        :raises ValueError: the ticks' rows differ in length (a log without meta.paths).
+        """
+        if key in self._stacks:
+            return self._stacks[key]
+        stored = list(self.stored())
+        where = [k for k, t in enumerate(stored) if t.get(key) is not None]
+        if not where:
+            self._stacks[key] = None
+            return None
+        rows = [np.asarray(stored[k][key]) for k in where]
+        lengths = {len(r) for r in rows}
+        if len(lengths) > 1:
+            first = next(k for k, r in zip(where, rows) if len(r) != len(rows[0]))
+            raise ValueError(
+                f"the {key} of ticks {where[0]} and {first} differ in length ({len(rows[0])}, "
+                f"{len(stored[first][key])}): no (M, N) array (a log with meta.paths has one length)"
+            )
+        dtype = np.float64 if key == "posterior" or any(r.dtype != np.float32 for r in rows) else np.float32
+        n = lengths.pop()
+        values = np.empty((len(rows), n), dtype=dtype)
+        for i, r in enumerate(rows):
+            values[i] = r
+        values.flags.writeable = False
+        for i, k in enumerate(where):
+            if isinstance(stored[k][key], np.ndarray):  # our own tick: hold the row once
+                stored[k][key] = values[i]
+        self._stacks[key] = (values, np.asarray(where, dtype=np.int64))
+        return self._stacks[key]
+
+
 class EpisodeLog:
     """A whole episode read back from its MCAP file.
 
     Attributes: ``path`` (str), ``meta`` (dict), ``ticks`` (list of tick dicts in time
-    order), ``events`` (list of event dicts in time order) and ``topics`` (message count
-    of every topic in the file, Foxglove views included). The dicts are the normalised
-    records that were written (see the module doc). ``recovered`` is None for a whole
-    file; for a cut one opened with ``recover=True``, what was kept and why the rest
-    was lost (see :meth:`open`).
+    order), ``events`` (list of event dicts in time order), ``topics`` (message count
+    of every topic in the file, Foxglove views included) and ``log_format`` (the
+    file's format, see the module doc). The dicts are the normalised records that were
+    written (see the module doc). ``ticks`` is read-only and keeps the big arrays as
+    numpy (see :meth:`arrays`): each tick dict is made when it is taken, a fresh one
+    each time, its ``plans``, ``posterior`` and scan ``ranges`` lists of floats.
+    ``recovered`` is None for a whole file; for a cut one opened with
+    ``recover=True``, what was kept and why the rest was lost (see :meth:`open`).
     """
 
     def __init__(
@@ -850,13 +1163,16 @@ class EpisodeLog:
         events: list[dict[str, Any]],
         topics: dict[str, int] | None = None,
         recovered: dict[str, Any] | None = None,
+        *,
+        log_format: int = LOG_FORMAT,
     ) -> None:
         self.path = os.fspath(path)
         self.meta = meta
-        self.ticks = ticks
+        self.ticks: list[dict[str, Any]] = ticks if isinstance(ticks, _Ticks) else _Ticks(ticks)
         self.events = events
         self.topics = dict(topics) if topics is not None else {}
         self.recovered = recovered
+        self.log_format = log_format
 
     @staticmethod
     def open(path: PathLike, *, recover: bool = False) -> EpisodeLog:
@@ -874,51 +1190,54 @@ class EpisodeLog:
             record (the message names topic, index and field).
         """
         name = os.fspath(path)
-        raw, recovered = _read_raw(name, recover=recover)
-        if recovered is not None and not raw:
+        reading = _Reading(name)
+        count, recovered = _read_raw(name, reading.take, recover=recover)
+        if recovered is not None and not count:
             raise EpisodeLogError(
                 name, f"nothing to recover: cut before its first complete chunk ({recovered['reason']})"
             )
-        by_topic: dict[str, list[_Raw]] = {TOPIC_META: [], TOPIC_TICK: [], TOPIC_EVENT: []}
-        topics: Counter[str] = Counter()
-        for message in raw:
-            topics[message.topic] += 1
-            if message.topic in by_topic:
-                by_topic[message.topic].append(message)
-        metas = by_topic[TOPIC_META]
-        if not metas:
-            raise EpisodeLogError(
-                name, f"missing meta: no message on {TOPIC_META} (not a radhar episode log?)"
-            )
-        if len(metas) > 1:
-            raise EpisodeLogError(
-                name, f"{len(metas)} messages on {TOPIC_META}, expected one", topic=TOPIC_META
-            )
-        meta = _decode(name, TOPIC_META, 0, metas[0], lambda v: _check_meta(v, decoded=True))
-        n_paths = _n_paths(meta)
-        ticks = [
-            (m.log_time, _decode(name, TOPIC_TICK, i, m, lambda v: _check_tick(v, n_paths, decoded=True)))
-            for i, m in enumerate(by_topic[TOPIC_TICK])
-        ]
-        events = [
-            (m.log_time, _decode(name, TOPIC_EVENT, i, m, lambda v: _check_event(v, decoded=True)))
-            for i, m in enumerate(by_topic[TOPIC_EVENT])
-        ]
-        ticks.sort(key=lambda pair: pair[0])
-        events.sort(key=lambda pair: pair[0])
+        reading.raise_first_error()
+        assert reading.meta is not None  # else raise_first_error raised
+        meta = reading.meta
+        log_format = meta.pop(_FORMAT_KEY, None) or 1
+        reading.ticks.sort(key=lambda pair: pair[0])
+        reading.events.sort(key=lambda pair: pair[0])
+        ticks = _Ticks(t for _, t in reading.ticks)
+        for key in ("plans", "posterior"):
+            ticks.stack(key)  # now, not in arrays(): the rows are then held once
         return EpisodeLog(
-            name, meta, [t for _, t in ticks], [e for _, e in events], dict(topics), recovered=recovered
+            name,
+            meta,
+            ticks,
+            [e for _, e in reading.events],
+            dict(reading.topics),
+            recovered=recovered,
+            log_format=log_format,
         )
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The ticks' fixed-size fields as numpy arrays, one row per tick.
+        """The ticks' fixed-size fields as numpy arrays, one row per tick, and the
+        plans (and posteriors) of the ticks that have them.
 
         ``t`` (n,) [s]; ``pose`` and ``odom`` (n, 3) [m, m, rad]; ``velocity``,
         ``user_command`` and ``command`` (n, 2) [m/s, rad/s]; ``joystick`` (n, 2) in
-        [-1, 1]; all float64; ``intended_plan`` (n,) int64.
+        [-1, 1]; all float64; ``intended_plan`` (n,) int64. ``plans`` (M, N): the
+        collision-free time of each of the N paths [s] (NaN or inf: no contact within
+        the horizon) in the M ticks that have plans, float32 as the core computes them
+        (float64 where a log holds plans that float32 does not), bit for bit as written;
+        ``plans_tick`` (M,) int64: those ticks' indices into :attr:`ticks`. When some
+        tick has one, ``posterior`` (M', N) float64 and ``posterior_tick`` (M',) the
+        same way. ``plans`` and ``posterior`` are the log's own arrays, read-only (made
+        once, at :meth:`open`; copy them to change them); N is ``len(meta["paths"])``
+        where the meta has paths.
+
+        :raises ValueError: ticks' plans (or posteriors) differ in length, which only a
+            log without ``meta.paths`` can hold.
         """
+        ticks = self.ticks if isinstance(self.ticks, _Ticks) else _Ticks(self.ticks)
+        stored = list(ticks.stored())
         out: dict[str, np.ndarray] = {
-            "t": np.array([t["t"] for t in self.ticks], dtype=np.float64).reshape(-1),
+            "t": np.array([t["t"] for t in stored], dtype=np.float64).reshape(-1),
         }
         for key, width in (
             ("pose", 3),
@@ -928,8 +1247,18 @@ class EpisodeLog:
             ("user_command", 2),
             ("command", 2),
         ):
-            out[key] = np.array([t[key] for t in self.ticks], dtype=np.float64).reshape(-1, width)
-        out["intended_plan"] = np.array([t["intended_plan"] for t in self.ticks], dtype=np.int64).reshape(-1)
+            out[key] = np.array([t[key] for t in stored], dtype=np.float64).reshape(-1, width)
+        out["intended_plan"] = np.array([t["intended_plan"] for t in stored], dtype=np.int64).reshape(-1)
+        n_paths = _n_paths(self.meta)
+        plans = ticks.stack("plans")
+        if plans is None:
+            empty = np.empty((0, n_paths or 0), dtype=np.float32)
+            empty.flags.writeable = False
+            plans = (empty, np.empty(0, dtype=np.int64))
+        out["plans"], out["plans_tick"] = plans
+        posterior = ticks.stack("posterior")
+        if posterior is not None:
+            out["posterior"], out["posterior_tick"] = posterior
         return out
 
     def __len__(self) -> int:

@@ -11,8 +11,12 @@ Two kinds of schema live here:
   list of the tick record's fields (``radhar::sim::TICK_FIELDS``, ``_core.TICK_FIELDS``),
   the one definition of the record.
 
-:data:`SCHEMAS` maps each schema name to its JSON schema (a plain dict). See
-:mod:`radhar.io.episode_log` for the topics and for the rule on non-finite numbers.
+:data:`SCHEMAS` maps each schema name to its JSON schema (a plain dict) for the log
+format this version writes (:data:`LOG_FORMAT`); :data:`SCHEMAS_BY_FORMAT` has those of
+every format it writes. They differ only in ``radhar.Tick``'s ``plans`` and
+``posterior``: JSON arrays in format 1, packed floats (:data:`PACKED_DTYPES`) in format
+2. See :mod:`radhar.io.episode_log` for the topics, the formats and the rule on
+non-finite numbers.
 """
 
 from __future__ import annotations
@@ -21,10 +25,30 @@ from typing import Any
 
 from radhar import _core
 
-__all__ = ["EVENT", "NONFINITE_TOKENS", "SCAN", "SCHEMAS", "TICK"]
+__all__ = [
+    "EVENT",
+    "LOG_FORMAT",
+    "NONFINITE_TOKENS",
+    "PACKED_DTYPES",
+    "SCAN",
+    "SCHEMAS",
+    "SCHEMAS_BY_FORMAT",
+    "TICK",
+]
 
-#: How ``radhar.Tick`` writes non-finite floats (only in ``plans`` and scan ``ranges``).
+#: The episode-log format this version writes (the meta's ``radhar_log``; a log
+#: without it is format 1): 1 has ``plans`` and ``posterior`` as JSON arrays, 2 as
+#: packed little-endian floats in base64, a third of the bytes and no float parsing.
+LOG_FORMAT = 2
+
+#: How format 1's ``radhar.Tick`` writes non-finite floats (in ``plans`` and scan
+#: ``ranges``; format 2 only in scan ``ranges``).
 NONFINITE_TOKENS = ("NaN", "Infinity", "-Infinity")
+
+#: The dtypes (numpy's names, little-endian) a packed tick field may have in format 2:
+#: ``plans`` are the core's float32 (float64 only for values float32 does not hold),
+#: ``posterior`` float64.
+PACKED_DTYPES = {"plans": ("<f4", "<f8"), "posterior": ("<f8",)}
 
 Schema = dict[str, Any]
 
@@ -153,6 +177,12 @@ EPISODE_META: Schema = {
         "driver": {"type": "object"},
         "policy": {"type": "string"},
         "paths": {"type": "array", "items": _PATH_ROW},
+        "radhar_log": {
+            "type": "integer",
+            "minimum": 1,
+            "description": "Episode-log format, set by the writer (2: plans and posterior packed "
+            "as base64 of little-endian floats); a log without it is format 1 (JSON arrays)",
+        },
     },
 }
 
@@ -181,10 +211,36 @@ def _entry_bound(x: float) -> float | int:
     return int(x) if float(x).is_integer() else x
 
 
-def _field_schema(kind: str, n: int, lo: float | None, hi: float | None, doc: str) -> Schema:
-    """The JSON schema of one tick field of the core's kind (``radhar::sim::TickKind``).
-    Bounds of integers and of probabilities are in the schema; those of reals only in
-    the log's checks."""
+def _packed(dtypes: tuple[str, ...], doc: str) -> Schema:
+    """A float array of format 2: its values' bytes in base64 (RFC 4648, padded)."""
+    return {
+        "type": "object",
+        "title": "radhar.PackedFloats",
+        "description": f"{doc}; the array packed: base64 of its little-endian float bytes",
+        "properties": {
+            "dtype": {
+                "type": "string",
+                "enum": list(dtypes),
+                "description": "numpy dtype of the values: '<f4' float32, '<f8' float64",
+            },
+            "base64": {
+                "type": "string",
+                "contentEncoding": "base64",
+                "description": "the values' bytes, little-endian, in base64 (NaN and infinities as IEEE 754)",
+            },
+        },
+        "required": ["dtype", "base64"],
+    }
+
+
+def _field_schema(
+    kind: str, n: int, lo: float | None, hi: float | None, doc: str, log_format: int = LOG_FORMAT
+) -> Schema:
+    """The JSON schema of one tick field of the core's kind (``radhar::sim::TickKind``)
+    in log format `log_format`. Bounds of integers and of probabilities are in the
+    schema; those of reals only in the log's checks."""
+    if log_format >= 2 and kind in PACKED_DTYPES:
+        return _packed(PACKED_DTYPES[kind], doc)
     if kind == "number":
         return _number(doc)
     if kind == "vector":
@@ -210,12 +266,12 @@ def _field_schema(kind: str, n: int, lo: float | None, hi: float | None, doc: st
     raise AssertionError(f"tick field kind {kind!r} unknown to this module")  # pragma: no cover
 
 
-def _tick_schema() -> Schema:
-    """``radhar.Tick`` from the core's one list of the tick record's fields
-    (``radhar::sim::TICK_FIELDS``): an optional field is its schema or null."""
+def _tick_schema(log_format: int = LOG_FORMAT) -> Schema:
+    """``radhar.Tick`` of log format `log_format` from the core's one list of the tick
+    record's fields (``radhar::sim::TICK_FIELDS``): an optional field is its schema or null."""
     properties: dict[str, Schema] = {}
     for name, kind, n, _entries, required, lo, hi, doc in _core.TICK_FIELDS:
-        schema = _field_schema(kind, n, lo, hi, doc)
+        schema = _field_schema(kind, n, lo, hi, doc, log_format)
         properties[name] = schema if required else _maybe(schema)
     return {
         "type": "object",
@@ -243,7 +299,7 @@ EVENT: Schema = {
     "required": ["t", "kind", "x", "y", "speed", "detail"],
 }
 
-#: Every schema the episode log writes, by MCAP schema name.
+#: Every schema the episode log writes, by MCAP schema name (format :data:`LOG_FORMAT`).
 SCHEMAS: dict[str, Schema] = {
     "foxglove.PoseInFrame": POSE_IN_FRAME,
     "foxglove.PosesInFrame": POSES_IN_FRAME,
@@ -252,4 +308,18 @@ SCHEMAS: dict[str, Schema] = {
     "radhar.EpisodeMeta": EPISODE_META,
     "radhar.Tick": TICK,
     "radhar.Event": EVENT,
+}
+
+#: The schemas of each log format the writer can write (1: ``plans`` and ``posterior``
+#: as JSON arrays, which Foxglove can plot; 2: packed).
+SCHEMAS_BY_FORMAT: dict[int, dict[str, Schema]] = {
+    1: {
+        **SCHEMAS,
+        "radhar.EpisodeMeta": {
+            **EPISODE_META,
+            "properties": {k: v for k, v in EPISODE_META["properties"].items() if k != "radhar_log"},
+        },
+        "radhar.Tick": _tick_schema(1),
+    },
+    LOG_FORMAT: SCHEMAS,
 }
