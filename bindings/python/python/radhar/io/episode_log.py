@@ -337,7 +337,11 @@ class _Checker:
         raise self.fail(field, f"expected a list or array, got {_show(value)}")
 
     def vector(self, value: Any, field: str, n: int, what: str) -> list[float]:
-        if type(value) is list and len(value) == n and all(type(v) is float and math.isfinite(v) for v in value):
+        if (
+            type(value) is list
+            and len(value) == n
+            and all(type(v) is float and math.isfinite(v) for v in value)
+        ):
             return list(value)  # the common case, at once
         items = self.sequence(value, field)
         if len(items) != n:
@@ -379,7 +383,9 @@ class _Checker:
                     return np.array(items, dtype=np.float64)
         # Anything else item by item, so that the error names the entry.
         items = self.sequence(value, field)
-        return np.array([self.real(v, f"{field}[{i}]", finite=finite) for i, v in enumerate(items)], np.float64)
+        return np.array(
+            [self.real(v, f"{field}[{i}]", finite=finite) for i, v in enumerate(items)], np.float64
+        )
 
     def packed(self, value: Mapping[str, Any], field: str, dtypes: tuple[str, ...]) -> np.ndarray:
         """The array of a packed field (format 2): ``{"dtype", "base64"}``."""
@@ -397,7 +403,8 @@ class _Checker:
         size = np.dtype(dtype).itemsize
         if len(raw) % size:
             raise self.fail(
-                f"{field}.base64", f"{len(raw)} bytes, not a whole number of {dtype} values ({size} bytes each)"
+                f"{field}.base64",
+                f"{len(raw)} bytes, not a whole number of {dtype} values ({size} bytes each)",
             )
         return np.frombuffer(raw, dtype=dtype)
 
@@ -546,7 +553,9 @@ def _check_tick_field(c: _Checker, key: str, value: Any, field: tuple[Any, ...],
     if kind == "plans":
         return c.floats(value, key, finite=False, dtypes=PACKED_DTYPES["plans"])
     if kind == "posterior":
-        ps = c.floats(value, key, finite=True, dtypes=PACKED_DTYPES["posterior"]).astype(np.float64, copy=False)
+        ps = c.floats(value, key, finite=True, dtypes=PACKED_DTYPES["posterior"]).astype(
+            np.float64, copy=False
+        )
         bad = ~((ps >= 0.0) & (ps <= 1.0))
         if bad.any():
             i = int(np.argmax(bad))
@@ -626,7 +635,10 @@ def _tokens(values: np.ndarray) -> list[float | str]:
 
 def _pack(values: np.ndarray, dtype: str) -> dict[str, str]:
     """Format 2's packed array: base64 of the little-endian bytes, the dtype named."""
-    return {"dtype": dtype, "base64": base64.b64encode(values.astype(dtype, copy=False).tobytes()).decode("ascii")}
+    return {
+        "dtype": dtype,
+        "base64": base64.b64encode(values.astype(dtype, copy=False).tobytes()).decode("ascii"),
+    }
 
 
 def _tick_json(tick: Mapping[str, Any], log_format: int = LOG_FORMAT) -> dict[str, Any]:
@@ -983,7 +995,9 @@ class _Reading:
         n_paths = self.n_paths
 
         def step() -> None:
-            tick = _decode(self.path, TOPIC_TICK, index, message, lambda v: _check_tick(v, n_paths, decoded=True))
+            tick = _decode(
+                self.path, TOPIC_TICK, index, message, lambda v: _check_tick(v, n_paths, decoded=True)
+            )
             self.ticks.append((message.log_time, tick))
 
         self._guard(TOPIC_TICK, step)
@@ -1029,11 +1043,13 @@ def _float_list(values: np.ndarray) -> list[float]:
     out: list[float] = values.tolist()
     # Every NaN the one math.nan, as format 1's reader gave: lists of them compare
     # equal (by identity) and NaN's payload bits are the arrays' business.
-    return [math.nan if x != x else x for x in out] if np.isnan(values).any() else out
+    return [math.nan if math.isnan(x) else x for x in out] if np.isnan(values).any() else out
 
 
 def _read_only(*_: Any, **__: Any) -> NoReturn:
-    raise TypeError("EpisodeLog.ticks is read-only (the log keeps its arrays); take list(log.ticks) to change it")
+    raise TypeError(
+        "EpisodeLog.ticks is read-only (the log keeps its arrays); take list(log.ticks) to change it"
+    )
 
 
 class _Ticks(list):  # type: ignore[type-arg]
@@ -1057,8 +1073,9 @@ class _Ticks(list):  # type: ignore[type-arg]
     @overload
     def __getitem__(self, k: slice) -> list[dict[str, Any]]: ...
     def __getitem__(self, k: SupportsIndex | slice) -> dict[str, Any] | list[dict[str, Any]]:
-        got = super().__getitem__(k)
-        return [_as_lists(t) for t in got] if isinstance(k, slice) else _as_lists(got)
+        if isinstance(k, slice):
+            return [_as_lists(t) for t in super().__getitem__(k)]
+        return _as_lists(super().__getitem__(k))
 
     def __iter__(self) -> Iterator[dict[str, Any]]:
         return map(_as_lists, super().__iter__())
@@ -1204,7 +1221,10 @@ class EpisodeLog:
         reading.events.sort(key=lambda pair: pair[0])
         ticks = _Ticks(t for _, t in reading.ticks)
         for key in ("plans", "posterior"):
-            ticks.stack(key)  # now, not in arrays(): the rows are then held once
+            try:
+                ticks.stack(key)  # now, not in arrays(): the rows are then held once
+            except ValueError:
+                pass  # rows of different lengths: arrays() says so, the ticks are fine
         return EpisodeLog(
             name,
             meta,
