@@ -276,7 +276,18 @@ def _mutate_log(rng: random.Random, files: dict[str, bytes]) -> tuple[dict[str, 
             "paths": [[0.5, 0.0, 2.0], [0.5, 0.2, 2.0], [0.3, -0.2, 2.0]],
         }
     )
-    messages = [("/episode/meta", meta)] + [("/radhar/tick", json.dumps(_tick(k))) for k in range(5)]
+    ticks = [_tick(k) for k in range(5)]
+    if rng.random() < 0.5:  # format 2 (issue 21): plans and posterior packed
+        import base64
+
+        import numpy as np
+
+        meta = json.dumps({"radhar_log": 2, **json.loads(meta)})
+        for t in ticks:
+            for key, dtype in (("plans", "<f4"), ("posterior", "<f8")):
+                data = base64.b64encode(np.asarray(t[key], dtype).tobytes()).decode()
+                t[key] = {"dtype": dtype, "base64": data}
+    messages = [("/episode/meta", meta)] + [("/radhar/tick", json.dumps(t)) for t in ticks]
     k = rng.randrange(len(messages))
     text, done = mutate_text(rng, messages[k][1], False)
     messages[k] = (messages[k][0], text)

@@ -856,3 +856,248 @@ def test_the_tick_schema_and_checks_come_from_the_cores_one_list_of_fields() -> 
     bad = {**rec, "t": 0.0, "hand_force": -0.5}
     with pytest.raises(episode_log.EpisodeRecordError, match="hand_force"):
         episode_log._check_tick({k: v for k, v in bad.items() if k != "events"}, None, decoded=False)
+
+
+# --------------------------------------------------------------------------------------
+# Format 2 (issue 21): plans and posterior packed, arrays kept as numpy
+
+
+def packed(values: Any, dtype: str = "<f4") -> dict[str, str]:
+    data = values if isinstance(values, bytes) else np.asarray(values, dtype).tobytes()
+    return {"dtype": dtype, "base64": base64.b64encode(data).decode()}
+
+
+def test_packed_round_trip_is_bit_for_bit(tmp_path: Path) -> None:
+    # float32 plans with a NaN of its own payload, both infinities, subnormals, -0.0;
+    # float64 posteriors with subnormals and -0.0
+    nan = np.array([0x7FC01234], np.uint32).view(np.float32)[0]
+    plans = np.array([nan, np.inf, -np.inf, 1e-45, -0.0, 3.4028235e38], np.float32)
+    posterior = np.array([5e-324, -0.0, 1.0, 2.2250738585072014e-308, 0.5, 1 / 3])
+    rng = np.random.default_rng(21)
+    rows = [rng.random(6).astype(np.float32) for _ in range(3)]
+    path = tmp_path / "bits.mcap"
+    meta = {"paths": [[1.0, 0.0, 2.0]] * 6}
+    with EpisodeLogWriter(path, meta) as writer:
+        writer.write_tick(make_tick(0, plans=plans, posterior=posterior))
+        writer.write_tick(make_tick(1))  # no plans
+        for k, row in enumerate(rows, 2):
+            writer.write_tick(make_tick(k, plans=row.tolist(), posterior=row.astype(np.float64) / 6))
+    log = EpisodeLog.open(path)
+    assert log.log_format == 2 and "radhar_log" not in log.meta
+    arrays = log.arrays()
+    assert arrays["plans"].dtype == np.float32 and arrays["plans"].shape == (4, 6)
+    np.testing.assert_array_equal(arrays["plans_tick"], [0, 2, 3, 4])
+    assert arrays["plans"][0].tobytes() == plans.tobytes()  # NaN payload and -0.0 too
+    assert arrays["plans"][1:].tobytes() == np.stack(rows).tobytes()
+    assert arrays["posterior"].dtype == np.float64 and arrays["posterior"][0].tobytes() == posterior.tobytes()
+    np.testing.assert_array_equal(arrays["posterior_tick"], [0, 2, 3, 4])
+    # The ticks' lists hold the same values (floats; NaN as math.nan)
+    got = log.ticks[0]["plans"]
+    assert type(got) is list and all(type(x) is float for x in got)
+    assert math.isnan(got[0]) and got[1:] == plans[1:].astype(np.float64).tolist()
+    assert math.copysign(1.0, got[4]) == -1.0 and got[3] == float(np.float32(1e-45))
+    assert [x.hex() for x in log.ticks[0]["posterior"]] == [float(x).hex() for x in posterior]
+    assert log.ticks[2]["plans"] == rows[0].astype(np.float64).tolist()
+    assert "plans" not in log.ticks[1]
+
+
+def test_plans_that_float32_does_not_hold_are_packed_as_float64(tmp_path: Path) -> None:
+    path = tmp_path / "f8.mcap"
+    with EpisodeLogWriter(path, {}) as writer:
+        writer.write_tick(make_tick(0, plans=[0.1, 1e-300, 2.0]))  # not float32 values
+        writer.write_tick(make_tick(1, plans=[0.5, 1.5, 2.0]))  # float32 values
+    with open(path, "rb") as f:
+        ticks = [
+            json.loads(m.data) for _, c, m in make_reader(f).iter_messages() if c.topic == "/radhar/tick"
+        ]
+    assert [t["plans"]["dtype"] for t in ticks] == ["<f8", "<f4"]
+    log = EpisodeLog.open(path)
+    assert [x.hex() for x in log.ticks[0]["plans"]] == [x.hex() for x in (0.1, 1e-300, 2.0)]
+    plans = log.arrays()["plans"]
+    assert plans.dtype == np.float64 and plans[0].tolist() == [0.1, 1e-300, 2.0]
+
+
+def test_format_1_is_written_on_request_and_reads_back_the_same(tmp_path: Path) -> None:
+    """Format 1 (the JSON arrays of every log before issue 21) still reads, and the
+    writer still writes it (Foxglove plots its plans)."""
+    one, two = tmp_path / "one.mcap", tmp_path / "two.mcap"
+    ticks = [full_tick(k) if k % 2 == 0 else make_tick(k) for k in range(5)]
+    for path, log_format in ((one, 1), (two, 2)):
+        with EpisodeLogWriter(path, make_meta(), log_format=log_format) as writer:
+            for tick in ticks:
+                writer.write_tick(tick)
+    with open(one, "rb") as f:
+        reader = make_reader(f)
+        schemas = {s.name: json.loads(s.data) for s in reader.get_summary().schemas.values()}  # type: ignore[union-attr]
+        raw = {c.topic: json.loads(m.data) for _, c, m in reader.iter_messages() if c.topic != "/radhar/tick"}
+        f.seek(0)
+        first = next(
+            json.loads(m.data) for _, c, m in make_reader(f).iter_messages() if c.topic == "/radhar/tick"
+        )
+    from radhar.io.episode_schemas import SCHEMAS_BY_FORMAT
+
+    assert schemas["radhar.Tick"] == SCHEMAS_BY_FORMAT[1]["radhar.Tick"]
+    assert (
+        "radhar_log" not in raw["/episode/meta"]
+        and "radhar_log" not in schemas["radhar.EpisodeMeta"]["properties"]
+    )
+    assert first["plans"] == [1.5, "Infinity", 0.25] and first["posterior"] == [0.2, 0.7, 0.1]
+    a, b = EpisodeLog.open(one), EpisodeLog.open(two)
+    assert (a.log_format, b.log_format) == (1, 2)
+    assert a.meta == b.meta and a.ticks == b.ticks and a.events == b.events
+    for k, (got, wrote) in enumerate(zip(a.ticks, ticks)):
+        same(got, expected_tick(wrote), f"tick {k}")
+    for key, value in a.arrays().items():
+        other = b.arrays()[key]
+        assert value.dtype == other.dtype and value.tobytes() == other.tobytes(), key
+    with pytest.raises(ValueError, match="log_format must be one of 1, 2"):
+        EpisodeLogWriter(tmp_path / "three.mcap", {}, log_format=3)
+
+
+def test_a_format_1_file_of_the_old_writer_reads(tmp_path: Path) -> None:
+    """A fixture in the JSON of the writer before issue 21, made here message by message."""
+    path = tmp_path / "old.mcap"
+    tick = {
+        **json.loads(json.dumps(expected_tick(make_tick(0)))),
+        "plans": [1.5, "Infinity", "NaN"],
+        "posterior": [0.25, 0.75, 0.0],
+        "scans": [
+            {"name": "front", "t": 0.0, "mount": [0.6, 0.0, 0.0], "angle_min": -1.5, "angle_increment": 0.5,
+             "range_max": 8.0, "ranges": [1.0, "-Infinity", 2.0999999046325684]},
+        ],
+    }  # fmt: skip
+    raw_mcap(
+        path,
+        [
+            ("/episode/meta", 0, dumps({"scenario": "old", "paths": PATHS})),
+            ("/radhar/tick", 0, dumps(tick)),
+            ("/radhar/tick", 50_000_000, dumps({**tick, "t": 0.05, "plans": [0.1, 0.2, 0.3]})),
+        ],
+    )
+    log = EpisodeLog.open(path)
+    assert log.log_format == 1 and log.meta == {"scenario": "old", "paths": PATHS}
+    first = log.ticks[0]
+    assert first["plans"][:2] == [1.5, math.inf] and math.isnan(first["plans"][2])
+    assert first["posterior"] == [0.25, 0.75, 0.0]
+    assert first["scans"][0]["ranges"] == [1.0, -math.inf, 2.0999999046325684]
+    assert log.ticks[1]["plans"] == [0.1, 0.2, 0.3]  # float64 values, exactly
+    arrays = log.arrays()
+    assert arrays["plans"].dtype == np.float64 and arrays["plans"][1].tolist() == [0.1, 0.2, 0.3]
+    assert arrays["posterior"].tolist() == [[0.25, 0.75, 0.0], [0.25, 0.75, 0.0]]
+
+
+def _packed_log(path: Path, tick_changes: dict[str, Any], meta: dict[str, Any] | None = None) -> None:
+    tick = json.loads(json.dumps(expected_tick(make_tick(0))))
+    good = {**tick, "plans": packed([1.0, 2.0, 3.0]), "posterior": packed([0.5, 0.5, 0.0], "<f8")}
+    raw_mcap(
+        path,
+        [
+            ("/episode/meta", 0, dumps(meta or {"radhar_log": 2, "paths": PATHS})),
+            ("/radhar/tick", 0, dumps(good)),
+            ("/radhar/tick", 1, dumps({**good, **tick_changes})),
+        ],
+    )
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "reason"),
+    [
+        ({"plans": {"dtype": "<f4", "base64": "AAAA*AAA"}}, "plans.base64", "not base64"),
+        ({"plans": {"dtype": "<f4", "base64": "AAAAAAA"}}, "plans.base64", "not base64"),  # bad padding
+        ({"plans": packed(bytes(10))}, "plans.base64", "10 bytes, not a whole number"),
+        (
+            {"plans": {"dtype": "<f4", "base64": "AAAAAAAA"}},
+            "plans.base64",
+            r"6 bytes, not a whole number of <f4 values \(4 bytes",
+        ),
+        ({"plans": packed([1.0, 2.0])}, "plans", r"one entry per path of meta.paths \(3\), got 2"),
+        ({"plans": {**packed([1.0, 2.0, 3.0]), "dtype": "<f2"}}, "plans.dtype", "'<f4' or '<f8'"),
+        ({"plans": {"base64": ""}}, "plans.dtype", "got None"),
+        ({"plans": {"dtype": "<f4", "base64": 12}}, "plans.base64", "expected a base64 string"),
+        ({"plans": "AACAPw=="}, "plans", "expected a list or array"),
+        ({"posterior": packed([0.5, 0.5, 0.0])}, "posterior.dtype", "expected '<f8', got '<f4'"),
+        ({"posterior": packed([0.5, math.nan, 0.0], "<f8")}, "posterior[1]", "must be finite"),
+        ({"posterior": packed([0.5, 0.5, 1.5], "<f8")}, "posterior[2]", "probability"),
+        ({"posterior": packed([0.5, 0.5], "<f8")}, "posterior", "one entry per path"),
+    ],
+)
+def test_a_bad_packed_field_names_the_field_and_the_message(
+    tmp_path: Path, change: dict[str, Any], field: str, reason: str
+) -> None:
+    path = tmp_path / "bad.mcap"
+    _packed_log(path, change)
+    with pytest.raises(EpisodeLogError, match=reason) as info:
+        EpisodeLog.open(path)
+    error = info.value
+    assert (error.topic, error.index, error.field) == ("/radhar/tick", 1, field)
+    assert str(error).startswith(
+        f"{path}: /radhar/tick message 1: fails schema radhar.Tick: field {field!r}: "
+    )
+
+
+def test_the_log_format_in_the_meta(tmp_path: Path) -> None:
+    path = tmp_path / "f.mcap"
+    for version, reason in ((3, "log format 3, but this radhar reads formats 1 to 2 .a newer radhar"),
+                            (0, "log format 0"), ("2", "expected an integer")):  # fmt: skip
+        _packed_log(path, {}, meta={"radhar_log": version})
+        with pytest.raises(EpisodeLogError, match=reason) as info:
+            EpisodeLog.open(path)
+        assert (info.value.topic, info.value.field) == ("/episode/meta", "radhar_log")
+    _packed_log(path, {}, meta={"radhar_log": 1, "paths": PATHS})  # packed in a format-1 file reads too
+    assert EpisodeLog.open(path).log_format == 1
+    with pytest.raises(EpisodeRecordError, match="set by the writer") as record:
+        EpisodeLogWriter(tmp_path / "w.mcap", {"radhar_log": 2})
+    assert record.value.field == "radhar_log"
+
+
+def test_ticks_are_a_read_only_list_built_on_access(tmp_path: Path) -> None:
+    path = tmp_path / "ro.mcap"
+    write_log(path, n=4)
+    log = EpisodeLog.open(path)
+    ticks = log.ticks
+    assert isinstance(ticks, list) and len(ticks) == 4 and bool(ticks)
+    assert ticks[0] == ticks[0] and ticks[0] is not ticks[0]  # a fresh dict each time
+    ticks[0]["plans"][0] = -1.0  # changes the copy, not the log
+    assert ticks[0]["plans"][0] == 1.5 and log.arrays()["plans"][0, 0] == 1.5
+    assert [t["t"] for t in reversed(ticks)] == [t["t"] for t in ticks][::-1]
+    assert ticks[-1] in ticks and ticks.index(ticks[2]) == 2 and ticks.count(ticks[1]) == 1
+    assert ticks.copy() == ticks == list(ticks) and type(ticks.copy()) is list
+    for change in (
+        lambda: ticks.append({}),
+        lambda: ticks.pop(),
+        lambda: ticks.sort(key=lambda t: t["t"]),
+        lambda: ticks.__setitem__(0, {}),
+        lambda: ticks.__delitem__(0),
+    ):
+        with pytest.raises(TypeError, match="read-only"):
+            change()
+    arrays = log.arrays()
+    with pytest.raises(ValueError, match="read-only"):
+        arrays["plans"][0, 0] = 0.0
+    copy = pickle.loads(pickle.dumps(log))
+    assert copy.ticks == log.ticks and copy.arrays()["plans"].tobytes() == arrays["plans"].tobytes()
+
+
+def test_arrays_of_plans_of_different_lengths_refuse(tmp_path: Path) -> None:
+    path = tmp_path / "ragged.mcap"
+    with EpisodeLogWriter(path, {}) as writer:  # no meta.paths: nothing fixes the length
+        writer.write_tick(make_tick(0, plans=[1.0, 2.0]))
+        writer.write_tick(make_tick(1, plans=[1.0]))
+    log = EpisodeLog.open(path)
+    assert log.ticks[1]["plans"] == [1.0]
+    with pytest.raises(ValueError, match="plans of ticks 0 and 1 differ in length"):
+        log.arrays()
+
+
+def test_a_cut_packed_recording_keeps_its_arrays(long_log: Path, tmp_path: Path) -> None:
+    whole = EpisodeLog.open(long_log)
+    assert whole.log_format == 2
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(long_log.read_bytes()[: long_log.stat().st_size // 2])
+    got = EpisodeLog.open(cut, recover=True)
+    n = len(got.ticks)
+    assert got.recovered is not None and 0 < n < len(whole.ticks)
+    a, b = got.arrays(), whole.arrays()
+    m = len(a["plans_tick"])
+    assert m > 0 and a["plans_tick"].tolist() == b["plans_tick"][:m].tolist() and a["plans_tick"][-1] < n
+    assert a["plans"].tobytes() == b["plans"][:m].tobytes()
