@@ -9,7 +9,7 @@
     radhar log summary FILE.mcap [--json]
     radhar learn CALIBRATION.mcap --out MODEL.json | radhar learn --evaluate MODEL.json DRIVE.mcap
     radhar bench [--suite NAME|SUITE.yaml] [--out DIR] [--engine local|ray] [options]
-    radhar bench collision|sim|recognition|tick|suite [options]
+    radhar bench collision|sim|recognition|tick|log|suite [options]
     radhar drive [SCENARIO] [--policy NAME] [--port N] [--no-browser] [--replay FILE.mcap]
 
 ``radhar drive`` (a person drives the simulated chair in the browser) was ``radhar sim``
@@ -427,6 +427,11 @@ BENCHES = {
         "radhar.bench.sim",
         "the simulator benchmark",
         "real-time factor of the simulator (3 scanners, 1000 paths checked every tick)",
+    ),
+    "log": (
+        "radhar.bench.log",
+        "the episode-log benchmark",
+        "size, write, open and arrays() time of a calibration drive's log, format 1 (JSON) against 2 (packed)",
     ),
     "ros": (
         "radhar.bench.ros",
