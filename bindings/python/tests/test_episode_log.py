@@ -1101,3 +1101,20 @@ def test_a_cut_packed_recording_keeps_its_arrays(long_log: Path, tmp_path: Path)
     m = len(a["plans_tick"])
     assert m > 0 and a["plans_tick"].tolist() == b["plans_tick"][:m].tolist() and a["plans_tick"][-1] < n
     assert a["plans"].tobytes() == b["plans"][:m].tobytes()
+
+
+def test_the_log_benchmark_prints_its_figures(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from radhar import cli
+
+    argv = ["bench", "log", "--seconds", "0.3", "--repeats", "1", "--keep", str(tmp_path), "--json"]
+    assert cli.main(argv) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["ticks"] == 30 and res["laps"] == 1 and res["paths"] == 1000 and res["machine"]["cpu"]
+    assert [r["format"] for r in res["formats"]] == [1, 2]
+    for r in res["formats"]:
+        assert r["mb"] == (tmp_path / f"log-{r['format']}.mcap").stat().st_size / 1e6
+        assert all(r[k]["median"] > 0 for k in ("write_s", "open_s", "arrays_s"))
+    a, b = (EpisodeLog.open(tmp_path / f"log-{f}.mcap") for f in (1, 2))
+    assert a.ticks == b.ticks and a.arrays()["plans"].tobytes() == b.arrays()["plans"].tobytes()
+    assert cli.main(["bench", "log", "--seconds", "0.2", "--repeats", "1", "--format", "2"]) == 0
+    assert "2 (packed)" in capsys.readouterr().out

@@ -1,9 +1,11 @@
 """``radhar bench log``: size and speed of episode logs, format 1 against format 2.
 
 Drives a calibration drive (by default ``home_tour``, the ``spastic`` driver, seed 100,
-no stop on a collision; every tick's plans, as :func:`radhar.learn` wants them) for
-``--seconds`` of simulated time (the scenario's time limit; it may end sooner at its
-last goal), keeps its ticks, then for each log format (:mod:`radhar.io.episode_log`:
+no stop on a collision; every tick's plans, as :mod:`radhar.learn` wants them) of
+``--seconds`` of simulated time: the tour again and again (seeds 100, 101, ...; the
+tour ends at its start) until the time is driven, the last lap cut by its time
+limit, the laps' times following one another. It keeps the ticks, then for each
+log format (:mod:`radhar.io.episode_log`:
 1, plans and posterior as JSON arrays; 2, packed) writes them ``--repeats`` times
 with :class:`~radhar.io.episode_log.EpisodeLogWriter` (the writer only, not the
 simulation), opens the file as many times with
@@ -14,7 +16,7 @@ simulation), opens the file as many times with
 
 JSON (``--json``)::
 
-    {"scenario", "driver", "seed", "seconds", "ticks", "paths", "posterior", "repeats",
+    {"scenario", "driver", "seed", "laps", "seconds", "ticks", "paths", "posterior", "repeats",
      "formats": [{"format", "mb", "write_s", "open_s", "arrays_s"}, ...],
      "machine": {"cpu", "affinity"}}
 
@@ -42,6 +44,8 @@ from radhar.io.episode_log import LOG_FORMAT, EpisodeLog, EpisodeLogWriter
 
 #: The formats compared, with what each holds.
 FORMATS = {1: "JSON arrays", LOG_FORMAT: "packed"}
+#: Laps at most, so that a scenario that ends at once cannot loop for ever.
+MAX_LAPS = 1000
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -56,6 +60,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=100, help="episode seed (default 100)")
     p.add_argument(
         "--posterior", action="store_true", help="recognise while driving: log each tick's posterior too"
+    )
+    p.add_argument(
+        "--format",
+        type=int,
+        choices=sorted(FORMATS),
+        action="append",
+        help="log format to measure (repeatable; default: all)",
     )
     p.add_argument("--keep", type=Path, help="leave the written logs in this folder (log-1.mcap, log-2.mcap)")
 
@@ -72,34 +83,50 @@ def _scenario(name: str, seconds: float) -> radhar.Scenario:
     return radhar.Scenario.parse(text, str(path), str(path.parent))
 
 
-def _drive(args: argparse.Namespace, folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """The drive's meta and ticks (plans as the core's float32, ranges as arrays, to
-    keep a long drive's ticks in memory)."""
+def _drive(args: argparse.Namespace, folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]], int]:
+    """The drive's meta (its first lap's), ticks (plans as the core's float32, ranges as
+    arrays, to keep a long drive's ticks in memory) and number of laps."""
     ticks: list[dict[str, Any]] = []
+    offset = 0.0  # the lap's start in the drive [s]
 
     def keep(record: sim.StepRecord) -> None:
         tick: dict[str, Any] = {k: v for k, v in record.items() if k != "events"}
+        tick["t"] = offset + tick["t"]
         tick["plans"] = np.asarray(tick["plans"], dtype=np.float32)
         if tick.get("posterior") is not None:
             tick["posterior"] = np.asarray(tick["posterior"], dtype=np.float64)
         if tick.get("scans"):
-            tick["scans"] = [dict(s, ranges=np.asarray(s["ranges"], dtype=np.float64)) for s in tick["scans"]]
+            tick["scans"] = [
+                dict(s, t=offset + s["t"], ranges=np.asarray(s["ranges"], dtype=np.float64))
+                for s in tick["scans"]
+            ]
         ticks.append(tick)
 
-    drive = folder / "drive.mcap"
-    sim.run_episode(
-        _scenario(args.scenario, args.seconds),
-        driver=args.driver,
-        seed=args.seed,
-        log=drive,
-        plans_every=1,
-        config={"stop_on_collision": False},
-        on_tick=keep,
-        recognise=bool(args.posterior),
-    )
-    meta = EpisodeLog.open(drive).meta  # the meta run_episode writes
-    drive.unlink()
-    return meta, ticks
+    drive = folder / "drive.mcap"  # run_episode logs the plans only when it logs
+    meta: dict[str, Any] | None = None
+    laps = 0
+    while laps < MAX_LAPS and args.seconds - offset > 1e-6:
+        before = len(ticks)
+        sim.run_episode(
+            _scenario(args.scenario, args.seconds - offset),
+            driver=args.driver,
+            seed=args.seed + laps,
+            log=drive,
+            plans_every=1,
+            config={"stop_on_collision": False},
+            on_tick=keep,
+            recognise=bool(args.posterior),
+        )
+        laps += 1
+        if meta is None:
+            meta = EpisodeLog.open(drive).meta  # the meta run_episode writes
+        if len(ticks) == before:
+            break
+        dt = 1.0 / float(meta.get("tick_hz") or 100.0)
+        offset = ticks[-1]["t"] + dt
+    drive.unlink(missing_ok=True)
+    assert meta is not None
+    return meta, ticks, laps
 
 
 def _stats(seconds: list[float]) -> dict[str, float]:
@@ -107,9 +134,9 @@ def _stats(seconds: list[float]) -> dict[str, float]:
 
 
 def _measure(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
-    meta, ticks = _drive(args, folder)
+    meta, ticks, laps = _drive(args, folder)
     rows = []
-    for log_format in FORMATS:
+    for log_format in sorted(set(args.format or FORMATS)):
         path = folder / f"log-{log_format}.mcap"
         writes, opens, arrays = [], [], []
         for _ in range(args.repeats):
@@ -139,6 +166,7 @@ def _measure(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
         "scenario": args.scenario,
         "driver": args.driver,
         "seed": args.seed,
+        "laps": laps,
         "seconds": float(ticks[-1]["t"]) if ticks else 0.0,
         "ticks": len(ticks),
         "paths": len(meta.get("paths") or []),
@@ -182,7 +210,7 @@ def report(res: dict[str, Any]) -> str:
         )
     lines.append(
         f"(a calibration drive: {res['scenario']}, driver {res['driver']}, seed {res['seed']}, "
-        f"{res['seconds']:.1f} s simulated, {res['ticks']} ticks with {res['paths']} plans each"
+        f"{res['laps']} lap{'s' if res['laps'] != 1 else ''}, {res['seconds']:.1f} s simulated, {res['ticks']} ticks with {res['paths']} plans each"
         f"{' and a posterior' if res['posterior'] else ''}; medians of {res['repeats']}; "
         f"cpu {res['machine']['cpu']}; {res['machine']['affinity']})"
     )
