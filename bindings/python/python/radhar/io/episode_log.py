@@ -4,7 +4,8 @@ An episode log is an `MCAP <https://mcap.dev>`_ file whose messages are JSON
 (``message_encoding`` ``"json"``) with JSON schemas (schema encoding ``"jsonschema"``, see
 :mod:`radhar.io.episode_schemas`), so Foxglove opens it as it is. Every message's log
 time (and publish time) is the simulation time ``t`` of its record in nanoseconds; the
-meta message is at time 0.
+meta message is at time 0. The writer closes a zstd-compressed MCAP chunk about every
+megabyte of messages.
 
 Topics
 ------
@@ -45,24 +46,52 @@ never decreases) and every ``t`` (tick, scan, event) must be ≥ 0. A bad record
 :class:`EpisodeRecordError` (a ``ValueError``) naming the field, and nothing of it is
 written.
 
+Formats
+-------
+The meta message's ``radhar_log`` says the log's format (:data:`LOG_FORMAT`, set by the
+writer and taken out of :attr:`EpisodeLog.meta` again by the reader, which gives it as
+:attr:`EpisodeLog.log_format`); a log without it is format 1, as every log before it.
+They differ only in how a tick's ``plans`` and ``posterior`` are written:
+
+* format 2 (the default): packed, ``{"dtype": "<f4", "base64": "..."}``: the array's
+  little-endian IEEE 754 bytes in base64 (RFC 4648, padded), so they read back bit for
+  bit, NaN payloads and -0.0 included. ``plans`` are ``"<f4"`` (float32, what the core
+  computes; ``"<f8"`` for a tick whose plans float32 does not hold bit for bit),
+  ``posterior`` always ``"<f8"``. For 1000 paths that is about a third of the JSON's
+  bytes, and the reader decodes them without parsing a number. Foxglove shows the
+  field as a string;
+* format 1 (``EpisodeLogWriter(..., log_format=1)``): JSON arrays of numbers, which
+  Foxglove can plot, and older radhar reads.
+
+The reader reads both, in any mix, and refuses a newer format.
+
 Non-finite numbers
 ------------------
-JSON has no NaN or infinity. On ``/radhar/tick`` a non-finite number is written as the
-string ``"NaN"``, ``"Infinity"`` or ``"-Infinity"`` (the only places it may appear are
-``plans`` and scan ``ranges``, where every other entry is a number, so the strings are
-unambiguous); the reader turns them back into floats. That is lossless except for the
-payload bits of a NaN. Finite floats are written with Python's shortest round-trip
-representation, so they read back bit for bit (float32 inputs read back as the float64
-of the same value). On ``/scan/<name>`` (for Foxglove only) a non-finite range is
-``null``, "no return".
+JSON has no NaN or infinity. On ``/radhar/tick`` a non-finite number in a JSON array
+is written as the string ``"NaN"``, ``"Infinity"`` or ``"-Infinity"`` (the only places
+it may appear are scan ``ranges`` and format 1's ``plans``, where every other entry is
+a number, so the strings are unambiguous); the reader turns them back into floats.
+That is lossless except for the payload bits of a NaN. Finite floats are written with
+Python's shortest round-trip representation, so they read back bit for bit (float32
+inputs read back as the float64 of the same value). On ``/scan/<name>`` (for Foxglove
+only) a non-finite range is ``null``, "no return".
 
 Reading back
 ------------
 :meth:`EpisodeLog.open` gives back exactly what was written, in normalised form: lists
 instead of numpy arrays or tuples, floats in float fields (an int ``0`` becomes
-``0.0``), a missing optional field missing and a None one None. Errors in a file raise
-:class:`EpisodeLogError` (an ``OSError``) naming the file, and for a bad message its
-topic, its 0-based index on that topic and the field.
+``0.0``), a missing optional field missing and a None one None (a NaN in a list is
+``math.nan``; its payload bits are in :meth:`EpisodeLog.arrays`). Errors in a file
+raise :class:`EpisodeLogError` (an ``OSError``) naming the file, and for a bad message
+its topic, its 0-based index on that topic and the field.
+
+The log keeps the big arrays (``plans``, ``posterior``, scan ``ranges``) as numpy, once:
+:attr:`EpisodeLog.ticks` is a read-only list whose tick dicts are made when taken, a
+fresh dict each time, with those arrays as lists of floats (some tens of µs for
+1000 plans). Code that reads many ticks' plans should take :meth:`EpisodeLog.arrays`
+instead: ``plans`` (M, N) float32 of the M ticks that have plans and ``plans_tick``,
+their indices into ``ticks`` (and ``posterior``, ``posterior_tick``), the log's own
+read-only arrays, at no cost.
 
 Example::
 
@@ -77,7 +106,9 @@ Example::
         log.write_event({"t": 0.0, "kind": "goal", "x": 0.0, "y": 0.0, "speed": 0.0, "detail": ""})
 
     episode = EpisodeLog.open("run.mcap")
-    poses = episode.arrays()["pose"]            # (n, 3) [m, m, rad]
+    arrays = episode.arrays()
+    poses = arrays["pose"]                      # (n, 3) [m, m, rad]
+    free = arrays["plans"]                      # (M, N) float32 [s], of ticks arrays["plans_tick"]
     for tick in replay(episode, speed=1.0):     # in real time
         ...
 
