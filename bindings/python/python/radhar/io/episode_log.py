@@ -779,8 +779,9 @@ class EpisodeLogWriter:
     :param path: the file to create (overwritten if it exists).
     :param meta: the episode's meta dict (JSON values; see the module doc).
     :param log_format: the format to write (see the module doc): :data:`LOG_FORMAT`, or
-        1 for ``plans`` and ``posterior`` as JSON arrays (three times the bytes, ten
-        times slower to open, but Foxglove can plot them; older radhar reads only 1).
+        1 for ``plans`` and ``posterior`` as JSON arrays (for a calibration drive, a
+        fifth more bytes and two to three times slower to open, but Foxglove can plot
+        them, and older radhar reads only 1).
     :raises EpisodeRecordError: bad meta (nothing is created).
     :raises EpisodeLogError: the file cannot be created.
     :raises ValueError: a format this version does not write.
