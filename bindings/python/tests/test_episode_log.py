@@ -1074,6 +1074,9 @@ def test_ticks_are_a_read_only_list_built_on_access(tmp_path: Path) -> None:
     arrays = log.arrays()
     with pytest.raises(ValueError, match="read-only"):
         arrays["plans"][0, 0] = 0.0
+    assert log.values("status") == [t["status"] for t in ticks] and log.values("force")[1] is None
+    with pytest.raises(ValueError, match="arrays"):
+        log.values("plans")
     copy = pickle.loads(pickle.dumps(log))
     assert copy.ticks == log.ticks and copy.arrays()["plans"].tobytes() == arrays["plans"].tobytes()
 

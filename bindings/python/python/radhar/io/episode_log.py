@@ -91,7 +91,8 @@ fresh dict each time, with those arrays as lists of floats (some tens of µs for
 1000 plans). Code that reads many ticks' plans should take :meth:`EpisodeLog.arrays`
 instead: ``plans`` (M, N) float32 of the M ticks that have plans and ``plans_tick``,
 their indices into ``ticks`` (and ``posterior``, ``posterior_tick``), the log's own
-read-only arrays, at no cost.
+read-only arrays, at no cost; and :meth:`EpisodeLog.values` for a small field of
+every tick.
 
 Example::
 
@@ -1312,6 +1313,18 @@ class EpisodeLog:
         if posterior is not None:
             out["posterior"], out["posterior_tick"] = posterior
         return out
+
+    def values(self, key: str) -> list[Any]:
+        """Each tick's `key` (None where a tick has none), in tick order, without making
+        the tick dicts: for the small fields (``goal``, ``status``, ``clearance``, ...)
+        of a long log. ``plans`` and ``posterior`` are in :meth:`arrays`.
+
+        :raises ValueError: `key` is ``plans``, ``posterior`` or ``scans``.
+        """
+        if key in ("plans", "posterior", "scans"):
+            raise ValueError(f"values({key!r}): take arrays() for plans and posterior, ticks[k] for scans")
+        ticks = self.ticks.stored() if isinstance(self.ticks, _Ticks) else iter(self.ticks)
+        return [t.get(key) for t in ticks]
 
     def __len__(self) -> int:
         return len(self.ticks)
