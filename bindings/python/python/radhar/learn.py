@@ -95,6 +95,10 @@ WIDTH_FLOOR = 0.08
 #: Widest kernel [deflection]: the update's cost grows with it (at 0.5 each plan
 #: draws from about 125 others, and one update takes about 150 µs instead of 50).
 WIDTH_CEILING = 0.25
+#: Fastest switch rate the prior's fit may choose [1/s].
+SWITCH_CEILING = 20.0
+#: Shortest free-time scale the prior's fit may choose [s].
+FREE_SCALE_FLOOR = 0.01
 #: The transition prior's fitted parameters, in the order of the fit's vector.
 PRIOR_PARAMETERS = ("width[0]", "width[1]", "switch_rate", "free_scale")
 #: A fitted log parameter this near its bound counts as on it [ln].
@@ -254,14 +258,20 @@ def route_plans(
             f"{log.path}: cannot load its scenario {name!r} for the route ({e}); pass scenario= or use labels='motion'"
         ) from e
     paths = _paths_of(log)
-    want = range(len(log.ticks)) if ticks is None else sorted(int(i) for i in ticks)
-    rows = [k for k in want if log.ticks[k].get("plans") is not None and log.ticks[k].get("goal") is not None]
-    out = np.full(len(log.ticks), -1, dtype=np.int64)
-    if not rows:
-        return out
-    pose = np.array([log.ticks[k]["pose"] for k in rows], dtype=np.float64)
-    goal = np.array([log.ticks[k]["goal"] for k in rows], dtype=np.int64)
-    free = np.array([log.ticks[k]["plans"] for k in rows], dtype=np.float32)
+    a = log.arrays()
+    n_ticks = len(a["t"])
+    goals = np.array([-1 if g is None else g for g in log.values("goal")], dtype=np.int64)
+    # The ticks with plans (a["plans"] row i is tick a["plans_tick"][i]) and a goal.
+    idx = np.flatnonzero(goals[a["plans_tick"]] >= 0)
+    if ticks is not None:
+        idx = idx[np.isin(a["plans_tick"][idx], np.asarray(list(ticks), dtype=np.int64))]
+    rows = a["plans_tick"][idx]
+    out = np.full(n_ticks, -1, dtype=np.int64)
+    if not len(rows):
+        return np.full((n_ticks, len(paths)), -np.inf) if return_scores else out
+    pose = a["pose"][rows]
+    goal = goals[rows]
+    free = np.ascontiguousarray(a["plans"][idx], dtype=np.float32)
     cfg = sim.default_config()
     scores = _core.route_scores(
         scen,
@@ -274,7 +284,7 @@ def route_plans(
         world_resolution=float(cfg["world_resolution"]),
     )
     if return_scores:
-        full = np.full((len(log.ticks), len(paths)), -np.inf)
+        full = np.full((n_ticks, len(paths)), -np.inf)
         full[rows] = scores
         return full
     best = np.argmax(scores, axis=1)
@@ -401,8 +411,8 @@ def fit_prior_filtered(
     rows = np.flatnonzero(np.asarray(matched) >= 0)
     if len(rows) < 20:
         raise ValueError(f"only {len(rows)} ticks have a matched plan: record more driving")
-    low = np.log([WIDTH_FLOOR, WIDTH_FLOOR, 0.01, 0.01])
-    high = np.log([WIDTH_CEILING, WIDTH_CEILING, 20.0, 10.0])
+    low = np.log([WIDTH_FLOOR, WIDTH_FLOOR, 0.01, FREE_SCALE_FLOOR])
+    high = np.log([WIDTH_CEILING, WIDTH_CEILING, SWITCH_CEILING, 10.0])
 
     def prior_of(theta: np.ndarray) -> dict[str, Any]:
         wv, ww, rate, scale = np.exp(np.clip(theta, low, high))
@@ -706,8 +716,12 @@ def fit(
     say(f"opening {os.fspath(getattr(calibration, 'path', calibration))}")
     log = _open_log(calibration)
     paths = _paths_of(log)
-    end = log.ticks[-1]["t"] - MATCH_HORIZON if log.ticks else 0.0
-    rows = [k for k, tick in enumerate(log.ticks) if tick.get("plans") is not None and tick["t"] < end]
+    a = log.arrays()
+    t = a["t"]
+    end = t[-1] - MATCH_HORIZON if len(t) else 0.0
+    # Row i of a["plans"] is tick a["plans_tick"][i]; `plans_row` maps back.
+    plans_row = {int(k): i for i, k in enumerate(a["plans_tick"])}
+    rows = [int(k) for k in a["plans_tick"] if t[k] < end]
     if len(rows) < 20:
         raise ValueError(f"{log.path}: only {len(rows)} ticks with plans and a known future; record more")
     rng = np.random.default_rng(seed)
@@ -715,17 +729,17 @@ def fit(
         rows = sorted(rng.choice(rows, size=max_points, replace=False).tolist())
     if labels not in LABELS:
         raise ValueError(f"labels must be one of {', '.join(LABELS)}, got {labels!r}")
-    say(f"labelling {len(rows)} of {len(log.ticks)} ticks with {LABEL_SOURCES[labels]}")
+    say(f"labelling {len(rows)} of {len(t)} ticks with {LABEL_SOURCES[labels]}")
     match = _labels(log, rows, labels, scenario)
     rows = [k for k in rows if match[k] >= 0]
     if len(rows) < 20:
         raise ValueError(f"{log.path}: only {len(rows)} ticks have a label; record more driving")
     plan = match[rows]
-    free = np.array([log.ticks[k]["plans"][p] for k, p in zip(rows, plan)], dtype=np.float64)
-    joystick = np.array([log.ticks[k]["joystick"] for k in rows], dtype=np.float64)
+    free = np.array([a["plans"][plans_row[k], p] for k, p in zip(rows, plan)], dtype=np.float64)
+    joystick = a["joystick"][rows]
     # The signal a tick before each sample (the first tick: itself), for the lag.
-    previous = np.array([log.ticks[max(k - 1, 0)]["joystick"] for k in rows], dtype=np.float64)
-    dt = float(np.median(np.diff([tick["t"] for tick in log.ticks[:200]]))) if len(log.ticks) > 1 else 0.01
+    previous = a["joystick"][np.maximum(np.asarray(rows) - 1, 0)]
+    dt = float(np.median(np.diff(t[:200]))) if len(t) > 1 else 0.01
     chair = {**DEFAULT_CHAIR, **log.meta.get("chair", {})}
     say(f"fitting the user model (lag, outliers, Gaussian process) on {len(rows)} samples")
     # One BLAS thread: the GP's Cholesky factors are small (a few hundred rows),
@@ -737,13 +751,13 @@ def fit(
         )
     # The prior from a contiguous stretch of ticks (up to `prior_ticks`), filtered
     # with the user model just fitted, scored against their matched plans.
-    seq = [k for k, tick in enumerate(log.ticks) if tick.get("plans") is not None and tick["t"] < end]
+    seq = [int(k) for k in a["plans_tick"] if t[k] < end]
     seq = seq[:prior_ticks]
     say(f"fitting the transition prior on {len(seq)} contiguous ticks")
-    dt_seq = float(np.median(np.diff([log.ticks[k]["t"] for k in seq]))) if len(seq) > 1 else dt
+    dt_seq = float(np.median(np.diff(t[seq]))) if len(seq) > 1 else dt
     seq_match = _labels(log, seq, labels, scenario)[seq]
-    seq_free = np.array([log.ticks[k]["plans"] for k in seq], dtype=np.float64)
-    seq_joy = np.array([log.ticks[k]["joystick"] for k in seq], dtype=np.float64)
+    seq_free = a["plans"][[plans_row[k] for k in seq]].astype(np.float64)
+    seq_joy = a["joystick"][seq]
     # The prior's kernel over the plans' commands on the same chair.
     start = {**recognition.default_prior(), "limits": list(chair_limits(chair))}
     prior, prior_fit = fit_prior_filtered(
@@ -760,7 +774,7 @@ def fit(
             stacklevel=2,
         )
     # How near the labels are to the intention, where the log knows it (a simulated drive).
-    truth = np.array([log.ticks[k].get("intended_plan", -1) for k in rows], dtype=np.int64)
+    truth = a["intended_plan"][rows]
     diag["labels"] = {
         "source": labels,
         "agreement": label_agreement(match[rows], truth, _commands(paths, chair)),
@@ -836,14 +850,13 @@ def evaluate(model: PathLike | Mapping[str, Any] | None, drive: Any) -> dict[str
     follower = recognition.PlanFollower(
         radhar.PathSet(paths), doc["user_model"], doc["prior"], limits=chair_limits(log.meta.get("chair"))
     )
+    a = log.arrays()
     last_t = None
-    for tick in log.ticks:
-        plans = tick.get("plans")
-        if plans is None:
-            continue
-        dt = 0.01 if last_t is None else max(tick["t"] - last_t, 1e-6)
-        last_t = tick["t"]
-        follower.update(tick["joystick"], plans, dt, intended=tick["intended_plan"])
+    for i, k in enumerate(a["plans_tick"]):
+        t = float(a["t"][k])
+        dt = 0.01 if last_t is None else max(t - last_t, 1e-6)
+        last_t = t
+        follower.update(tuple(a["joystick"][k]), a["plans"][i], dt, intended=int(a["intended_plan"][k]))
     res = follower.score()
     if res is None:
         blocked = sum(k >= 0 and b for k, b in zip(follower.truth, follower.blocked, strict=True))

@@ -63,6 +63,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=_args.count, default=2, help="drives per driver and scenario (default 2)")
     p.add_argument("--quick", action="store_true", help="one scenario, two drivers, one seed, no learning")
     p.add_argument(
+        "--specificity",
+        action="store_true",
+        help="only the specificity table: a model learned on each of four drivers, scored on each (minutes)",
+    )
+    p.add_argument(
         "--fit-default",
         action="store_true",
         help="only fit the default user model on the expert's drives and print it beside the core's",
@@ -153,10 +158,10 @@ def pool(runs: list[dict[str, Any]], row: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def calibrate(driver: str, table: Any) -> dict[str, Any]:
-    """The learned model of a driver group: a recorded calibration drive (the home tour,
-    seed :data:`CALIBRATION_SEED`, apart from the scored drives' seeds), fitted with
-    :func:`radhar.learn.fit`."""
+def calibrate(driver: str | dict[str, Any], table: Any) -> dict[str, Any]:
+    """The learned model of a driver (a group name or parameters): a recorded
+    calibration drive (the home tour, seed :data:`CALIBRATION_SEED`, apart from the
+    scored drives' seeds), fitted with :func:`radhar.learn.fit`."""
     from radhar import learn
 
     with tempfile.TemporaryDirectory() as d:
@@ -171,6 +176,133 @@ def calibrate(driver: str, table: Any) -> dict[str, Any]:
             config={"stop_on_collision": False},
         )
         return learn.fit(log)
+
+
+#: The drivers of the specificity table (``--specificity``): the expert, two groups
+#: with physical limits, and a driver on a distorted joystick that no group has: a
+#: stick rotated by 15° to the right whose signal comes in steps of 0.1 (a worn,
+#: coarse controller; ``coarse_rotated`` of the ``signal_maps`` suite), which the
+#: driver's hand adapts to as a person does.
+SPECIFIC: dict[str, Any] = {
+    "expert": "expert",
+    "spastic": "spastic",
+    "no_left_turn": "no_left_turn",
+    "coarse_rotated": {"signal_rotation": -0.2618, "signal_step": 0.1},
+}
+#: The impaired drivers of the table, whose own model must beat the default.
+IMPAIRED = ("spastic", "no_left_turn", "coarse_rotated")
+#: How much better than the default an impaired driver's own model must recognise
+#: (top-1 within δ) [1], and how much worse than the default any learned model may
+#: be on the expert.
+GAIN, EXPERT_SLACK = 0.20, 0.02
+
+
+def _driver(spec: str | dict[str, Any]) -> str | dict[str, Any]:
+    return spec if isinstance(spec, str) else {**sim.driver_params("expert"), **spec}
+
+
+def specificity(
+    table: Any, *, seeds: range = range(2), scenarios: tuple[str, ...] = SCENARIOS
+) -> dict[str, Any]:
+    """Models learned on each driver of :data:`SPECIFIC` (its own calibration drive,
+    :func:`calibrate`), and the default, each scored on every driver's drives
+    (`scenarios` × `seeds`, none of them fitted on), pooled per scored tick; with the
+    issue's checks: on every driver its own model is best (top-1 within δ), an
+    impaired driver's own model beats the default by :data:`GAIN` with a lower log
+    loss, and no learned model is worse than the default on the expert by more than
+    :data:`EXPERT_SLACK`."""
+    models: dict[str, Any] = {"default": None}
+    for name, spec in SPECIFIC.items():
+        models[name] = calibrate(_driver(spec), table)
+    cells = []
+    for driver, spec in SPECIFIC.items():
+        for model, doc in models.items():
+            runs = [
+                sim.recognise_drive(
+                    scen,
+                    driver=_driver(spec),
+                    seed=s,
+                    table=table,
+                    user_model=None if doc is None else doc["user_model"],
+                    prior=None if doc is None else doc["prior"],
+                )
+                for scen in scenarios
+                for s in seeds
+            ]
+            cells.append(pool(runs, {"driver": driver, "model": model}))
+    at = {(c["driver"], c["model"]): c for c in cells}
+    checks = []
+    for driver in SPECIFIC:
+        own, default = at[(driver, driver)], at[(driver, "default")]
+        best = max((m for m in models if m != "default"), key=lambda m: at[(driver, m)]["top1_within"])
+        checks.append(
+            {"check": f"{driver}: its own model is the best learned one", "ok": best == driver, "best": best}
+        )
+        if driver in IMPAIRED:
+            gain = own["top1_within"] - default["top1_within"]
+            checks.append(
+                {
+                    "check": f"{driver}: own model beats the default by ≥ {GAIN} top-1 within δ, lower log loss",
+                    "ok": gain >= GAIN and own["log_loss"] < default["log_loss"],
+                    "gain": gain,
+                    "log_loss": [own["log_loss"], default["log_loss"]],
+                }
+            )
+    worst = min(at[("expert", m)]["top1_within"] for m in models if m != "default")
+    loss = at[("expert", "default")]["top1_within"] - worst
+    checks.append(
+        {
+            "check": f"expert: no learned model worse than the default by > {EXPERT_SLACK}",
+            "ok": loss <= EXPERT_SLACK,
+            "loss": loss,
+        }
+    )
+    return {
+        "models": list(models),
+        "drivers": list(SPECIFIC),
+        "cells": cells,
+        "checks": checks,
+        "diagnostics": {
+            name: {
+                "labels": doc["diagnostics"]["labels"],
+                "mean_kept": doc["diagnostics"]["mean_kept"],
+                "delay": doc["diagnostics"]["delay"],
+                "outlier": doc["diagnostics"]["outlier"],
+                "prior_at_bound": doc["diagnostics"]["prior"]["at_bound"],
+            }
+            for name, doc in models.items()
+            if doc is not None
+        },
+    }
+
+
+def specificity_report(res: dict[str, Any]) -> str:
+    """The specificity table: top-1 within δ (log loss) of each model on each driver."""
+    at = {(c["driver"], c["model"]): c for c in res["cells"]}
+    width = max(len(m) for m in res["models"]) + 2
+    lines = [
+        "specificity: top-1 within δ (log loss) of each model (columns) on each driver's drives (rows)",
+        f"{'driver':<16}" + "".join(f"{m:>{width + 8}}" for m in res["models"]),
+    ]
+    for d in res["drivers"]:
+        lines.append(
+            f"{d:<16}"
+            + "".join(
+                f"{at[(d, m)]['top1_within']:>{width}.3f} ({at[(d, m)]['log_loss']:4.2f})"
+                for m in res["models"]
+            )
+        )
+    for c in res["checks"]:
+        extra = {k: v for k, v in c.items() if k not in ("check", "ok")}
+        lines.append(f"  [{'met' if c['ok'] else 'NOT MET'}] {c['check']}  {extra}")
+    for name, d in res["diagnostics"].items():
+        a = d["labels"]["agreement"]
+        lines.append(
+            f"  {name}: labels ({d['labels']['source']}) name the meant plan on {a['exact']:.1%}, within δ "
+            f"{a['within']:.1%}; lag {d['delay']:.2f} s; outliers {d['outlier']:.3f}; GP mean kept "
+            f"{d['mean_kept']}; prior on its bounds: {d['prior_at_bound'] or 'none'}"
+        )
+    return "\n".join(lines)
 
 
 #: Drives the fair default user model is fitted on (:func:`fit_default`): the
@@ -301,6 +433,15 @@ def figure(path: Path, *, scenario: str = "doorway", tick: int = 400, ahead: int
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of ``radhar bench recognition``."""
+    if args.specificity:
+        if args.out is not None:
+            check_folder(args.out, ("specificity.json",), force=args.force)
+        spec = specificity(sim.default_table(), seeds=range(args.seeds))
+        if args.out is not None:
+            args.out.mkdir(parents=True, exist_ok=True)
+            (args.out / "specificity.json").write_text(json.dumps(spec, indent=2))
+        print(json.dumps(spec) if args.json else specificity_report(spec))
+        return 0
     if args.fit_default:
         model, diag = fit_default()
         print(
