@@ -2,7 +2,7 @@
 
 use crate::paths::PathSet;
 
-use super::model::{TransitionPrior, UserModel};
+use super::model::{Spasm, TransitionPrior, UserModel, OUTLIER_DENSITY};
 use super::RecognitionError;
 
 /// Kernel weights below this fraction of a plan's own are dropped (sparse rows).
@@ -36,7 +36,11 @@ impl FilterStatus {
 /// The posterior over a path set's plans given the joystick signals so far.
 ///
 /// One update costs a sparse kernel product (the prior) and one likelihood per plan,
-/// allocation-free once built.
+/// allocation-free once built. With the user model's [`Spasm`] state it filters the
+/// pair (plan, in a spasm) exactly: the plan meant while a spasm lasts is the one
+/// meant when it began (it neither drifts nor switches), and the spasm's signal says
+/// nothing about it. Not a product of the two marginals: the plan that a spasm
+/// interrupts must keep its weight beside the plan that the push points at.
 #[derive(Debug, Clone)]
 pub struct PlanFilter {
     paths: PathSet,
@@ -53,6 +57,12 @@ pub struct PlanFilter {
     prev: [f64; 2],
     started: bool,
     evidence: f64,
+    /// With a spasm state, p(plan, not in a spasm) and p(plan, in a spasm) [1]
+    /// (`post` is their sum); empty without.
+    normal: Vec<f64>,
+    held: Vec<f64>,
+    /// P(in a spasm | signals so far) [1]: the sum of `held`.
+    spasm: f64,
 }
 
 impl PlanFilter {
@@ -93,7 +103,6 @@ impl PlanFilter {
         }
         Ok(Self {
             paths: paths.clone(),
-            model,
             prior_model: prior,
             rows,
             cols,
@@ -104,6 +113,18 @@ impl PlanFilter {
             prev: [0.0; 2],
             started: false,
             evidence: f64::NAN,
+            normal: if model.spasm.is_some() {
+                vec![1.0 / n as f64; n]
+            } else {
+                Vec::new()
+            },
+            held: if model.spasm.is_some() {
+                vec![0.0; n]
+            } else {
+                Vec::new()
+            },
+            spasm: 0.0,
+            model,
         })
     }
 
@@ -144,6 +165,17 @@ impl PlanFilter {
         self.post.fill(1.0 / n as f64);
         self.started = false;
         self.evidence = f64::NAN;
+        self.normal.fill(1.0 / n as f64);
+        self.held.fill(0.0);
+        self.spasm = 0.0;
+    }
+
+    /// Probability that the driver is in a spasm after the last update [1], given
+    /// the signals so far: 0 without the user model's spasm state, before the first
+    /// update and after a reset. After an update that found every plan blocked or
+    /// that underflowed it is the prediction alone (the signal was not weighed).
+    pub fn spasm_probability(&self) -> f64 {
+        self.spasm
     }
 
     /// ln p(u_k | u_1..k−1) of the last update [ln of 1 / deflection²]: how well
@@ -188,6 +220,9 @@ impl PlanFilter {
         let prev = if self.started { self.prev } else { u };
         self.prev = u;
         self.started = true;
+        if let Some(spasm) = self.model.spasm {
+            return Ok(self.update_spasm(spasm, u, prev, free_time, dt));
+        }
 
         // The prior: the posterior spread over similar plans, a chance to switch,
         // then weighted by how far each plan is free.
@@ -245,6 +280,120 @@ impl PlanFilter {
         let prior_total: f64 = self.prior.iter().sum();
         self.evidence = top + total.ln() - prior_total.ln();
         Ok(FilterStatus::Updated)
+    }
+
+    /// [`Self::update`] with a spasm state, its input checked: the joint filter over
+    /// (plan, in a spasm), in linear space (each plan's likelihood is at least its
+    /// outlier floor; an underflow of the whole is caught below).
+    fn update_spasm(
+        &mut self,
+        spasm: Spasm,
+        u: [f64; 2],
+        prev: [f64; 2],
+        free_time: &[f32],
+        dt: f64,
+    ) -> FilterStatus {
+        let n = self.post.len();
+        let (stay, start) = spasm.transition(dt);
+        let eps = 1.0 - (-self.prior_model.switch_rate * dt).exp();
+        let scale = self.prior_model.free_scale;
+        // The prior of both states, each weighted by how far the plan is free: in
+        // `prior` not in a spasm (the plans' kernel and switching, or a spasm that
+        // ends); in a spasm, one that starts (into `post`, free until the end) and
+        // one that goes on (in `held`): their signals' densities differ.
+        let (mut any_free, mut prior_total) = (false, 0.0f64);
+        for (i, &tf) in free_time.iter().enumerate() {
+            let (a, b) = (self.rows[i] as usize, self.rows[i + 1] as usize);
+            let mut s = 0.0f64;
+            for (&j, &w) in self.cols[a..b].iter().zip(&self.vals[a..b]) {
+                s += w as f64 * self.normal[j as usize];
+            }
+            let tf = tf as f64;
+            let free = if scale > 0.0 {
+                1.0 - (-tf / scale).exp()
+            } else {
+                1.0
+            };
+            any_free |= free > 0.0;
+            let from_normal = ((1.0 - eps) * s + eps / n as f64) * free;
+            let from_held = self.held[i] * free;
+            self.prior[i] = (1.0 - start) * from_normal + (1.0 - stay) * from_held;
+            self.post[i] = start * from_normal;
+            self.held[i] = stay * from_held;
+            prior_total += from_normal + from_held;
+        }
+        let q_pred = stay * self.spasm + start * (1.0 - self.spasm);
+        if !(any_free && prior_total > 0.0) {
+            // Nothing to weigh: the plans uniform, the spasm as predicted.
+            self.post.fill(1.0 / n as f64);
+            self.normal.fill((1.0 - q_pred) / n as f64);
+            self.held.fill(q_pred / n as f64);
+            self.spasm = q_pred;
+            self.evidence = f64::NAN;
+            return if any_free {
+                FilterStatus::Underflow
+            } else {
+                FilterStatus::AllBlocked
+            };
+        }
+        self.model
+            .likelihood(u, prev, dt, &self.paths, free_time, &mut self.loglik);
+        // Sums of the normal prior, of it times the likelihood, and of the spasms
+        // that start and that go on.
+        let (mut s_a, mut s_al, mut s_o, mut s_h) = (0.0, 0.0, 0.0, 0.0);
+        for (((l, &p), &o), &h) in self
+            .loglik
+            .iter_mut()
+            .zip(&self.prior)
+            .zip(&self.post)
+            .zip(&self.held)
+        {
+            *l *= p;
+            s_a += p;
+            s_al += *l;
+            s_o += o;
+            s_h += h;
+        }
+        // A spasm's first sample is uniform; a held one is as likely as driving.
+        let onset = OUTLIER_DENSITY;
+        let held = if s_a > 0.0 { s_al / s_a } else { 0.0 };
+        let total = s_al + onset * s_o + held * s_h;
+        if !(total.is_finite() && total >= f64::MIN_POSITIVE) {
+            // No plan explains the signal: keep the prior alone, the spasm as
+            // predicted.
+            let mut q = 0.0;
+            for (((post, a), b), &p) in self
+                .post
+                .iter_mut()
+                .zip(&mut self.normal)
+                .zip(&mut self.held)
+                .zip(&self.prior)
+            {
+                *a = p / prior_total;
+                *b = (*b + *post) / prior_total;
+                *post = *a + *b;
+                q += *b;
+            }
+            self.spasm = q.min(1.0);
+            self.evidence = f64::NEG_INFINITY;
+            return FilterStatus::Underflow;
+        }
+        let mut q = 0.0;
+        for (((post, a), b), &l) in self
+            .post
+            .iter_mut()
+            .zip(&mut self.normal)
+            .zip(&mut self.held)
+            .zip(&self.loglik)
+        {
+            *a = l / total;
+            *b = (onset * *post + held * *b) / total;
+            *post = *a + *b;
+            q += *b;
+        }
+        self.spasm = q.min(1.0);
+        self.evidence = total.ln() - prior_total.ln();
+        FilterStatus::Updated
     }
 }
 
@@ -321,6 +470,7 @@ mod tests {
                 omega_max: 1.0,
             },
             outlier: 0.05,
+            spasm: None,
         };
         let cmds = TransitionPrior::default().commands(&paths);
         let table = UserModel {
@@ -334,6 +484,7 @@ mod tests {
                 delay,
             },
             outlier: 0.05,
+            spasm: None,
         };
         let free = vec![4.0f32; paths.len()];
         let (mut a, mut b) = (vec![0.0; paths.len()], vec![0.0; paths.len()]);
@@ -401,6 +552,7 @@ mod tests {
                 omega_max: 1.0,
             },
             outlier: 0.0,
+            spasm: None,
         };
         let paths = PathSet::paper_200();
         let mut f = PlanFilter::new(&paths, model, TransitionPrior::default()).unwrap();
@@ -422,5 +574,221 @@ mod tests {
         ));
         nan[7] = -1.0;
         assert!(f.update([0.0, 0.0], &nan, 0.1).is_err());
+    }
+}
+
+#[cfg(test)]
+mod spasm_tests {
+    use super::*;
+    use crate::recognition::{plan_commands, Spasm};
+    use proptest::prelude::*;
+
+    const SPASM: Spasm = Spasm {
+        onset_rate: 0.2,
+        duration: 0.4,
+    };
+
+    /// The plan commanding nearest to `c` [1].
+    fn nearest(cmds: &[[f64; 2]], c: [f64; 2]) -> usize {
+        let d = |a: [f64; 2]| (a[0] - c[0]).hypot(a[1] - c[1]);
+        (0..cmds.len())
+            .min_by(|&i, &j| d(cmds[i]).total_cmp(&d(cmds[j])))
+            .unwrap()
+    }
+
+    fn filter(spasm: Option<Spasm>) -> PlanFilter {
+        let model = UserModel {
+            spasm,
+            ..UserModel::default()
+        };
+        PlanFilter::new(&PathSet::paper_200(), model, TransitionPrior::default()).unwrap()
+    }
+
+    /// Posterior mass of the plans commanding within 0.1 of `c` [1].
+    fn mass_near(f: &PlanFilter, cmds: &[[f64; 2]], c: [f64; 2]) -> f64 {
+        f.posterior()
+            .iter()
+            .zip(cmds)
+            .filter(|(_, d)| (d[0] - c[0]).hypot(d[1] - c[1]) <= 0.1)
+            .map(|(p, _)| p)
+            .sum()
+    }
+
+    #[test]
+    fn without_a_spasm_the_model_and_filter_are_as_before() {
+        // The old JSON reads as no spasm, and the default writes as it did.
+        let old = r#"{"kind":{"parametric":{"sigma":[0.15,0.2],"delay":0.0,"v_max":1.0,"v_reverse_max":0.6,"omega_max":1.0}},"outlier":0.02}"#;
+        let parsed: UserModel = serde_json::from_str(old).unwrap();
+        assert_eq!(parsed, UserModel::default());
+        assert_eq!(serde_json::to_string(&UserModel::default()).unwrap(), old);
+        // Bit for bit the log-space filter: against the formula of one update.
+        let mut f = filter(None);
+        let n = f.paths().len();
+        let free: Vec<f32> = (0..n).map(|i| (i % 7) as f32 * 0.5).collect();
+        for k in 0..50 {
+            let u = [0.6 * (k as f64 * 0.1).cos(), 0.5 * (k as f64 * 0.07).sin()];
+            let before = f.clone();
+            f.update(u, &free, 0.01).unwrap();
+            let eps = 1.0 - (-0.5f64 * 0.01).exp();
+            let mut ll = vec![0.0; n];
+            let prev = if k == 0 { u } else { before.prev };
+            f.model
+                .log_likelihood(u, prev, 0.01, &f.paths, &free, &mut ll);
+            let mut l = vec![0.0; n];
+            for i in 0..n {
+                let (a, b) = (f.rows[i] as usize, f.rows[i + 1] as usize);
+                let mut s = 0.0f64;
+                for (&j, &w) in f.cols[a..b].iter().zip(&f.vals[a..b]) {
+                    s += w as f64 * before.post[j as usize];
+                }
+                let p =
+                    ((1.0 - eps) * s + eps / n as f64) * (1.0 - (-(free[i] as f64) / 0.3).exp());
+                l[i] = ll[i] + p.ln();
+            }
+            let top = l.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let e: Vec<f64> = l.iter().map(|x| (x - top).exp()).collect();
+            let total: f64 = e.iter().sum();
+            for (x, y) in f.posterior().iter().zip(&e) {
+                assert_eq!(*x, y / total);
+            }
+            assert_eq!(f.spasm_probability(), 0.0);
+        }
+    }
+
+    /// Holds plan A for 1 s, pushes toward a far plan B for 0.4 s (40 ticks), then
+    /// back to A: the mass near A at the push's last tick and at the first tick
+    /// back, and the spasm probability before, at the end of and 1 s after it.
+    fn push(spasm: Option<Spasm>) -> (f64, f64, [f64; 3]) {
+        let mut f = filter(spasm);
+        let cmds = plan_commands(f.paths(), [1.0, 0.6, 1.0]);
+        let (a, b) = (
+            cmds[nearest(&cmds, [0.6, 0.2])],
+            cmds[nearest(&cmds, [0.2, -0.8])],
+        );
+        let free = vec![4.0f32; cmds.len()];
+        let (mut end, mut back, mut q) = (0.0, 0.0, [0.0; 3]);
+        for k in 0..240 {
+            let u = if (100..140).contains(&k) { b } else { a };
+            f.update(u, &free, 0.01).unwrap();
+            match k {
+                99 => q[0] = f.spasm_probability(),
+                139 => (end, q[1]) = (mass_near(&f, &cmds, a), f.spasm_probability()),
+                140 => back = mass_near(&f, &cmds, a),
+                239 => q[2] = f.spasm_probability(),
+                _ => {}
+            }
+        }
+        (end, back, q)
+    }
+
+    #[test]
+    fn a_held_push_is_one_event() {
+        let (iid_end, iid_back, _) = push(None);
+        let (end, back, q) = push(Some(SPASM));
+        // The i.i.d. outliers give A up; the spasm keeps some of it through the push
+        // and has it back on the first tick after.
+        assert!(iid_end < 1e-3, "{iid_end}");
+        assert!(end > 10.0 * iid_end && end > 0.01, "{end} vs {iid_end}");
+        assert!(back > 0.15 && back > 2.0 * iid_back, "{back} vs {iid_back}");
+        // The spasm is likelier in the push than in steady driving, and fades after.
+        assert!(q[1] > 5.0 * q[0] && q[2] < q[1], "{q:?}");
+    }
+
+    #[test]
+    fn a_real_switch_is_followed_within_a_second() {
+        let mut f = filter(Some(SPASM));
+        let cmds = plan_commands(f.paths(), [1.0, 0.6, 1.0]);
+        let (a, b) = (
+            cmds[nearest(&cmds, [0.6, 0.2])],
+            cmds[nearest(&cmds, [0.2, -0.8])],
+        );
+        let free = vec![4.0f32; cmds.len()];
+        for k in 0..200 {
+            f.update(if k < 100 { a } else { b }, &free, 0.01).unwrap();
+        }
+        let m = cmds[f.most_likely()];
+        assert!((m[0] - b[0]).hypot(m[1] - b[1]) <= 0.1, "{m:?}");
+        assert!(mass_near(&f, &cmds, b) > 0.3 && f.spasm_probability() < 0.1);
+    }
+
+    #[test]
+    fn a_bad_spasm_is_refused_by_name() {
+        let paths = PathSet::paper_200();
+        for (spasm, what) in [
+            (
+                Spasm {
+                    onset_rate: -1.0,
+                    duration: 0.4,
+                },
+                "spasm.onset_rate",
+            ),
+            (
+                Spasm {
+                    onset_rate: f64::NAN,
+                    duration: 0.4,
+                },
+                "spasm.onset_rate",
+            ),
+            (
+                Spasm {
+                    onset_rate: 0.2,
+                    duration: 0.0,
+                },
+                "spasm.duration",
+            ),
+            (
+                Spasm {
+                    onset_rate: 0.2,
+                    duration: f64::INFINITY,
+                },
+                "spasm.duration",
+            ),
+        ] {
+            let model = UserModel {
+                spasm: Some(spasm),
+                ..UserModel::default()
+            };
+            let e = PlanFilter::new(&paths, model, TransitionPrior::default()).unwrap_err();
+            assert!(
+                matches!(e, RecognitionError::BadParameter { what: w, .. } if w == what),
+                "{e}"
+            );
+        }
+        let model: Result<UserModel, _> = serde_json::from_str(
+            r#"{"kind":{"parametric":{"sigma":[0.1,0.1],"delay":0.0,"v_max":1.0,"v_reverse_max":0.6,"omega_max":1.0}},"outlier":0.02,"spasm":{"onset_rate":0.2,"duraton":0.4}}"#,
+        );
+        assert!(model.is_err());
+    }
+
+    proptest! {
+        #[test]
+        fn the_spasm_probability_stays_a_probability(
+            ticks in proptest::collection::vec(
+                ((-1.0f64..=1.0, -1.0f64..=1.0), 0.0f32..2.0, 1e-4f64..0.5, any::<bool>()),
+                1..60,
+            ),
+            onset in 0.0f64..50.0,
+            duration in 1e-3f64..10.0,
+            outlier in 0.0f64..0.5,
+        ) {
+            let model = UserModel {
+                spasm: Some(Spasm { onset_rate: onset, duration }),
+                outlier,
+                ..UserModel::default()
+            };
+            let paths = PathSet::paper_200();
+            let mut f = PlanFilter::new(&paths, model, TransitionPrior::default()).unwrap();
+            for ((u0, u1), tf, dt, blocked) in ticks {
+                let free = vec![if blocked { 0.0 } else { tf }; paths.len()];
+                f.update([u0, u1], &free, dt).unwrap();
+                let q = f.spasm_probability();
+                prop_assert!(q.is_finite() && (0.0..=1.0).contains(&q), "{}", q);
+                let s: f64 = f.posterior().iter().sum();
+                prop_assert!(f.posterior().iter().all(|p| p.is_finite()) && (s - 1.0).abs() < 1e-9);
+                prop_assert!(!f.log_evidence().is_nan() || blocked || tf == 0.0);
+            }
+            f.reset();
+            prop_assert_eq!(f.spasm_probability(), 0.0);
+        }
     }
 }

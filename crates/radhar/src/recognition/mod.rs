@@ -31,7 +31,7 @@ mod model;
 pub mod score;
 
 pub use filter::{FilterStatus, PlanFilter};
-pub use model::{plan_commands, TransitionPrior, UserModel, UserModelKind};
+pub use model::{plan_commands, Spasm, TransitionPrior, UserModel, UserModelKind};
 
 /// Errors of recognition input; each says what to fix.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -5,7 +5,7 @@ use crate::paths::PathSet;
 use super::RecognitionError;
 
 /// Density of the outlier component: uniform over the joystick's square [−1, 1]².
-const OUTLIER_DENSITY: f64 = 0.25;
+pub(super) const OUTLIER_DENSITY: f64 = 0.25;
 
 /// The joystick signal each plan predicts for a chair whose full deflection gives
 /// `limits` = [forward speed, backward speed, turn rate] [m/s, m/s, rad/s]: the
@@ -30,7 +30,9 @@ fn clamped(d: [f64; 2]) -> [f64; 2] {
 /// A mixture: with probability 1 − `outlier` the signal is Gaussian around what the
 /// plan predicts (per [`UserModelKind`]), with probability `outlier` it comes from no
 /// plan at all (a spasm, a slip of the hand) and is uniform over the joystick's
-/// square, which keeps one wild sample from wiping out the posterior.
+/// square, which keeps one wild sample from wiping out the posterior. With a
+/// [`Spasm`] the model has memory: a hidden spasm state, so that a push lasting many
+/// ticks is one unlikely event rather than many.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UserModel {
@@ -38,6 +40,41 @@ pub struct UserModel {
     pub kind: UserModelKind,
     /// Probability that a sample belongs to no plan [1], in [0, 1).
     pub outlier: f64,
+    /// The hidden spasm state; None (the default, left out of the JSON): none, each
+    /// sample an outlier on its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spasm: Option<Spasm>,
+}
+
+/// A spasm: a push of the hand that follows no plan, as a two-state Markov chain.
+///
+/// Spasms start at rate `onset_rate` and last an exponentially distributed time of
+/// mean `duration`. A spasm's first sample is uniform over the joystick's square (it
+/// jumps anywhere, like an outlier); while it lasts the hand holds the push, each
+/// sample as predictable as driving is (the density the model gives it outside a
+/// spasm, the plans summed out), and the driver goes on meaning the plan they meant
+/// when it began. So a held push is one event: a spasm that starts, and lasts.
+/// (A spasm uniform at every sample would explain a held push some 20 times worse
+/// per tick than a plan that commands it, so 40 ticks of one would still move the
+/// posterior to that plan, whatever the spasm's duration.)
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spasm {
+    /// Rate at which a spasm starts [1/s], finite and ≥ 0.
+    pub onset_rate: f64,
+    /// Mean length of a spasm [s], finite and > 0 (exponentially distributed).
+    pub duration: f64,
+}
+
+impl Spasm {
+    /// Per tick of `dt` [s]: the probability that a spasm goes on, and that one
+    /// starts [1].
+    pub(super) fn transition(&self, dt: f64) -> (f64, f64) {
+        (
+            (-dt / self.duration).exp(),
+            -(-self.onset_rate * dt).exp_m1(),
+        )
+    }
 }
 
 /// The two kinds of user model.
@@ -95,6 +132,7 @@ impl Default for UserModel {
                 omega_max: 1.0,
             },
             outlier: 0.02,
+            spasm: None,
         }
     }
 }
@@ -105,6 +143,18 @@ impl UserModel {
         let bad = |what, value, why| Err(RecognitionError::BadParameter { what, value, why });
         if !(0.0..1.0).contains(&self.outlier) {
             return bad("outlier", self.outlier, "a probability in [0, 1)");
+        }
+        if let Some(Spasm {
+            onset_rate,
+            duration,
+        }) = self.spasm
+        {
+            if !(onset_rate.is_finite() && onset_rate >= 0.0) {
+                return bad("spasm.onset_rate", onset_rate, "finite and ≥ 0 per s");
+            }
+            if !(duration.is_finite() && duration > 0.0) {
+                return bad("spasm.duration", duration, "positive and finite [s]");
+            }
         }
         match &self.kind {
             UserModelKind::Parametric {
@@ -176,6 +226,35 @@ impl UserModel {
         free_time: &[f32],
         out: &mut [f64],
     ) {
+        self.mixture(u, prev, dt, paths, free_time, out, f64::ln);
+    }
+
+    /// The likelihood itself [1 / deflection²], as [`Self::log_likelihood`]: the
+    /// spasm filter works in linear space (no logarithm per plan).
+    pub(super) fn likelihood(
+        &self,
+        u: [f64; 2],
+        prev: [f64; 2],
+        dt: f64,
+        paths: &PathSet,
+        free_time: &[f32],
+        out: &mut [f64],
+    ) {
+        self.mixture(u, prev, dt, paths, free_time, out, |l| l);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn mixture(
+        &self,
+        u: [f64; 2],
+        prev: [f64; 2],
+        dt: f64,
+        paths: &PathSet,
+        free_time: &[f32],
+        out: &mut [f64],
+        map: impl Fn(f64) -> f64,
+    ) {
         let keep = 1.0 - self.outlier;
         let floor = self.outlier * OUTLIER_DENSITY;
         let gauss = |x: [f64; 2], m: [f64; 2], s: [f64; 2]| {
@@ -198,7 +277,7 @@ impl UserModel {
                 let x = lead(*delay);
                 for (o, p) in out.iter_mut().zip(paths.paths()) {
                     let m = clamped(p.deflection([*v_max, *v_reverse_max, *omega_max]));
-                    *o = (keep * gauss(x, m, *sigma) + floor).ln();
+                    *o = map(keep * gauss(x, m, *sigma) + floor);
                 }
             }
             UserModelKind::Table {
@@ -212,7 +291,7 @@ impl UserModel {
                 for (i, (o, &tf)) in out.iter_mut().zip(free_time).enumerate() {
                     let b = bins.partition_point(|&e| e < tf as f64).min(nb - 1);
                     let k = i * nb + b;
-                    *o = (keep * gauss(x, mean[k], std[k]) + floor).ln();
+                    *o = map(keep * gauss(x, mean[k], std[k]) + floor);
                 }
             }
         }
