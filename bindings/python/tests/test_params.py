@@ -159,3 +159,25 @@ def test_every_numeric_leaf_is_refused_by_path_or_accepted(
     assert not wrong, "\n".join(wrong)
     assert refused > 1000 and accepted > 100, (refused, accepted)
     assert "panicked" not in capfd.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("spasm", "path"),
+    [
+        ({"onset_rate": 0.2, "duration": 0.0}, "assist.user_model.spasm.duration"),
+        ({"onset_rate": 0.2, "duration": math.nan}, "assist.user_model.spasm.duration"),
+        ({"onset_rate": -1.0, "duration": 0.4}, "assist.user_model.spasm.onset_rate"),
+    ],
+)
+def test_a_user_models_spasm_is_named_beside_its_outlier(
+    spasm: dict[str, float], path: str, table: radhar.CollisionTable
+) -> None:
+    # The user model's own fields (outlier, spasm) sit beside its kind, not under it.
+    cfg = sim.merge_config(sim.default_config(), {"assist": {"user_model": {"spasm": spasm}}})
+    with pytest.raises(radhar.ConfigError) as info:
+        radhar.Episode(sim.load_scenario("doorway"), table, config=cfg)
+    assert info.value.path == path, str(info.value)
+    ok = sim.merge_config(
+        sim.default_config(), {"assist": {"user_model": {"spasm": {"onset_rate": 0.2, "duration": 0.4}}}}
+    )
+    radhar.Episode(sim.load_scenario("doorway"), table, config=ok).step()

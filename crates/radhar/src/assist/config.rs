@@ -146,14 +146,15 @@ impl PlanAssist {
 
     /// Checks the user model and the prior against `paths`.
     pub fn validate_models(&self, paths: &crate::paths::PathSet) -> Checked {
-        // The kind's own fields sit under it, as the configuration writes them.
+        // The kind's own fields sit under it, as the configuration writes them; the
+        // model's own (`outlier`, `spasm.*`) beside it.
         let kind = match self.user_model.kind {
             UserModelKind::Parametric { .. } => "kind.parametric",
             UserModelKind::Table { .. } => "kind.table",
         };
         self.user_model.validate(paths).map_err(|e| {
             let p = recognition_param(e);
-            let p = if p.path == "outlier" {
+            let p = if p.path == "outlier" || p.path.starts_with("spasm.") {
                 p
             } else {
                 p.within(kind)
@@ -338,5 +339,51 @@ pub(crate) fn recognition_param(e: RecognitionError) -> ParamError {
             ParamError::new(what, value, format!("must be {why}"))
         }
         other => ParamError::new("", "the model", other.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::paths::PathSet;
+    use crate::recognition::Spasm;
+
+    /// The path of the first error of `assist`'s models.
+    fn error_path(assist: &PlanAssist) -> String {
+        assist
+            .validate_models(&PathSet::paper_200())
+            .unwrap_err()
+            .path
+    }
+
+    #[test]
+    fn a_user_models_errors_are_named_where_the_configuration_writes_them() {
+        let mut a = PlanAssist::default();
+        assert!(a.validate_models(&PathSet::paper_200()).is_ok());
+        a.user_model.spasm = Some(Spasm {
+            onset_rate: 0.2,
+            duration: 0.4,
+        });
+        assert!(a.validate_models(&PathSet::paper_200()).is_ok());
+
+        a.user_model.spasm = Some(Spasm {
+            onset_rate: 0.2,
+            duration: 0.0,
+        });
+        assert_eq!(error_path(&a), "user_model.spasm.duration");
+        a.user_model.spasm = Some(Spasm {
+            onset_rate: f64::NAN,
+            duration: 0.4,
+        });
+        assert_eq!(error_path(&a), "user_model.spasm.onset_rate");
+
+        let mut a = PlanAssist::default();
+        a.user_model.outlier = 1.5;
+        assert_eq!(error_path(&a), "user_model.outlier");
+        let mut a = PlanAssist::default();
+        if let UserModelKind::Parametric { delay, .. } = &mut a.user_model.kind {
+            *delay = -1.0;
+        }
+        assert_eq!(error_path(&a), "user_model.kind.parametric.delay");
     }
 }
