@@ -14,7 +14,7 @@ use numpy::{
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::{PyDict, PyType};
+use pyo3::types::{PyDict, PyTuple, PyType};
 
 use radhar::recognition::{
     PlanFilter, RecognitionError as CoreRecognitionError, TransitionPrior, UserModel,
@@ -247,12 +247,22 @@ impl PyPlanFilter {
         self.with(|f| Ok(f.log_evidence()))
     }
 
+    /// Probability that the driver is in a spasm after the last update [1]: 0
+    /// without the user model's `spasm`, before the first update and after a reset;
+    /// after an update that found every plan blocked or underflowed, the prediction
+    /// alone.
+    #[getter]
+    fn spasm_probability(&self) -> PyResult<f64> {
+        self.with(|f| Ok(f.spasm_probability()))
+    }
+
     /// Filters a whole drive at once, GIL released: joystick (T, 2), collision-free
-    /// times (T, N) float32, `dt` [s]. Returns each tick's log evidence (T,) and,
-    /// with `posteriors=True`, each tick's posterior (T, N) (else None). The filter
-    /// is left after the last tick; a bad tick raises, naming it.
-    #[pyo3(signature = (joystick, free_time, dt, posteriors = false))]
-    #[allow(clippy::type_complexity)]
+    /// times (T, N) float32, `dt` [s]. Returns the pair (log evidence (T,), posteriors
+    /// (T, N) with `posteriors=True`, else None); with `spasm=True` the triple (log
+    /// evidence, posteriors or None, spasm probability (T,) float64 [1]), each tick's
+    /// value as `log_evidence`, `posterior` and `spasm_probability` after it. The
+    /// filter is left after the last tick; a bad tick raises, naming it.
+    #[pyo3(signature = (joystick, free_time, dt, posteriors = false, spasm = false))]
     fn run<'py>(
         &self,
         py: Python<'py>,
@@ -260,7 +270,8 @@ impl PyPlanFilter {
         free_time: PyReadonlyArray2<'_, f32>,
         dt: f64,
         posteriors: bool,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Option<Bound<'py, PyArray2<f64>>>)> {
+        spasm: bool,
+    ) -> PyResult<Bound<'py, PyTuple>> {
         let (js, fs) = (joystick.shape().to_vec(), free_time.shape().to_vec());
         if js.len() != 2 || js[1] != 2 || fs[0] != js[0] {
             return Err(err::<RecognitionError>(format!(
@@ -275,6 +286,7 @@ impl PyPlanFilter {
         let res = py.detach(|| {
             let mut ev = Vec::with_capacity(t);
             let mut post = Vec::with_capacity(if posteriors { t * n } else { 0 });
+            let mut q = Vec::with_capacity(if spasm { t } else { 0 });
             for k in 0..t {
                 f.update([u[2 * k], u[2 * k + 1]], &ft[k * n..(k + 1) * n], dt)
                     .map_err(|e| format!("tick {k}: {e}"))?;
@@ -282,20 +294,28 @@ impl PyPlanFilter {
                 if posteriors {
                     post.extend_from_slice(f.posterior());
                 }
+                if spasm {
+                    q.push(f.spasm_probability());
+                }
             }
-            Ok::<_, String>((ev, post))
+            Ok::<_, String>((ev, post, q))
         });
-        let (ev, post) = res.map_err(err::<RecognitionError>)?;
+        let (ev, post, q) = res.map_err(err::<RecognitionError>)?;
         self.with(|g| {
             *g = f;
             Ok(())
         })?;
+        let ev = PyArray1::from_vec(py, ev).into_any();
         let post = if posteriors {
-            Some(PyArray1::from_vec(py, post).reshape([t, n])?)
+            PyArray1::from_vec(py, post).reshape([t, n])?.into_any()
         } else {
-            None
+            py.None().into_bound(py)
         };
-        Ok((PyArray1::from_vec(py, ev), post))
+        if spasm {
+            PyTuple::new(py, [ev, post, PyArray1::from_vec(py, q).into_any()])
+        } else {
+            PyTuple::new(py, [ev, post])
+        }
     }
 
     /// Times `repeats` updates with the same input on a copy of the filter: the

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -255,3 +256,116 @@ def test_decision_ticks_take_their_models_as_dicts() -> None:
     with pytest.raises(radhar.ConfigError) as info:
         ep.time_decision_ticks(3, prior={"width": [0.1, 0.1], "switch_rat": 1.0})
     assert info.value.path == "switch_rat"
+
+
+def spasm_model(**spasm: float) -> dict[str, Any]:
+    """The default user model with a spasm state (`onset_rate` 0.2 /s, `duration` 0.4 s
+    unless given)."""
+    model = recognition.default_user_model()
+    model["spasm"] = {"onset_rate": 0.2, "duration": 0.4, **spasm}
+    return model
+
+
+def a_drive_with_a_held_push(ticks: int = 120) -> tuple[np.ndarray, np.ndarray]:
+    """Joystick (T, 2) of a steady drive at 100 Hz with a push held for 0.3 s from tick
+    50, and free times (T, N): a steady scene, every plan blocked at tick 30."""
+    rng = np.random.default_rng(11)
+    u = np.tile([0.5, 0.1], (ticks, 1)) + rng.normal(0, 0.05, (ticks, 2))
+    u[50:80] = [-0.9, 0.9]
+    free = np.tile(rng.uniform(0.5, 4.0, len(PATHS)).astype(np.float32), (ticks, 1))
+    free[30] = 0.0
+    return np.clip(u, -1, 1), free
+
+
+def test_a_spasm_model_crosses_as_a_dict_and_its_probability_is_read() -> None:
+    default = recognition.default_user_model()
+    model = {"kind": {"parametric": default["kind"]["parametric"]}, "outlier": 0.02}
+    model["spasm"] = {"onset_rate": 0.2, "duration": 0.4}
+    f = radhar.PlanFilter(PATHS, model, None)
+    assert json.loads(f.user_model()) == model
+    assert f.spasm_probability == 0.0
+    u, free = a_drive_with_a_held_push()
+    q = []
+    for k in range(len(u)):
+        f.update(tuple(u[k]), free[k], 0.01)
+        q.append(f.spasm_probability)
+        assert 0.0 <= q[-1] <= 1.0
+    assert isinstance(q[-1], float)
+    # The push is taken for a spasm when it starts, far more than the drive before it.
+    assert q[50] > 10 * max(q[:50])
+    f.reset()
+    assert f.spasm_probability == 0.0
+    # Without the spasm state the probability stays 0.
+    g = radhar.PlanFilter(PATHS, default)
+    g.update((0.5, 0.1), FREE, 0.01)
+    assert g.spasm_probability == 0.0
+
+
+def test_run_gives_the_spasm_probability_of_each_tick_as_update_does() -> None:
+    u, free = a_drive_with_a_held_push()
+    one = radhar.PlanFilter(PATHS, spasm_model())
+    want_ev, want_post, want_q = [], [], []
+    for k in range(len(u)):
+        one.update(tuple(u[k]), free[k], 0.01)
+        want_ev.append(one.log_evidence)
+        want_post.append(one.posterior)
+        want_q.append(one.spasm_probability)
+    batch = radhar.PlanFilter(PATHS, spasm_model())
+    ev, post, q = batch.run(u, free, 0.01, posteriors=True, spasm=True)
+    assert q.shape == (len(u),) and q.dtype == np.float64
+    np.testing.assert_array_equal(ev, want_ev)
+    assert post is not None
+    np.testing.assert_array_equal(post, np.array(want_post))
+    np.testing.assert_array_equal(q, want_q)
+    assert np.isnan(ev[30])  # the tick with every plan blocked
+    # The filter is left after the last tick.
+    assert batch.spasm_probability == want_q[-1]
+    np.testing.assert_array_equal(batch.posterior, want_post[-1])
+    # Without the posteriors; and without `spasm` the pair as before.
+    ev2, none, q2 = radhar.PlanFilter(PATHS, spasm_model()).run(u, free, 0.01, spasm=True)
+    assert none is None
+    np.testing.assert_array_equal(ev2, want_ev)
+    np.testing.assert_array_equal(q2, want_q)
+    pair = radhar.PlanFilter(PATHS, spasm_model()).run(u, free, 0.01)
+    assert len(pair) == 2 and pair[1] is None
+    np.testing.assert_array_equal(pair[0], want_ev)
+    # A model without the spasm state: the same evidence as before, q all 0.
+    plain = radhar.PlanFilter(PATHS).run(u, free, 0.01)[0]
+    ev3, _, q3 = radhar.PlanFilter(PATHS).run(u, free, 0.01, spasm=True)
+    np.testing.assert_array_equal(ev3, plain)
+    np.testing.assert_array_equal(q3, np.zeros(len(u)))
+
+
+def test_a_bad_spasm_is_refused_naming_its_field() -> None:
+    for field, value in [("duration", 0.0), ("duration", -1.0), ("duration", math.inf), ("onset_rate", -0.1)]:
+        with pytest.raises(ValueError, match=f"spasm\\.{field}") as info:
+            radhar.PlanFilter(PATHS, spasm_model(**{field: value}))
+        assert isinstance(info.value, radhar.RecognitionError)
+    # A misspelt or missing field inside it: a RecognitionConfigError with its path.
+    for spasm, path in [
+        ({"onset_rate": 0.2, "duration": 0.4, "amplitude": 1.0}, "spasm.amplitude"),
+        ({"onset_rate": 0.2, "duraton": 0.4}, "spasm.duraton"),
+    ]:
+        model = {**recognition.default_user_model(), "spasm": spasm}
+        for given in (model, json.dumps(model)):
+            with pytest.raises(radhar.RecognitionConfigError) as cinfo:
+                radhar.PlanFilter(PATHS, given)
+            assert cinfo.value.path == path, str(cinfo.value)
+    with pytest.raises(radhar.RecognitionConfigError, match="duration"):
+        radhar.PlanFilter(PATHS, {**recognition.default_user_model(), "spasm": {"onset_rate": 0.2}})
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="core: the normal state's kernel spreads mass onto blocked plans (free 0) and "
+    "loses it, a held spasm keeps its plans: steady driving drifts into a spasm",
+)
+def test_steady_driving_among_blocked_plans_is_not_taken_for_a_spasm() -> None:
+    rng = np.random.default_rng(11)
+    u = np.clip(np.tile([0.5, 0.1], (100, 1)) + rng.normal(0, 0.05, (100, 2)), -1, 1)
+    free = np.full((100, len(PATHS)), 4.0, np.float32)
+    free[:, ::7] = 0.0  # one plan in seven blocked, the whole second
+    q = radhar.PlanFilter(PATHS, spasm_model()).run(u, free, 0.01, spasm=True)[2]
+    # All free, the same drive stays below 0.01; the chain's own stationary share is
+    # 0.2 / (0.2 + 1 / 0.4) = 0.074.
+    assert q.max() < 0.1, q[[0, 49, 99]]

@@ -7,7 +7,7 @@ indices uint32.
 
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar, final
+from typing import Any, ClassVar, Literal, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -730,14 +730,41 @@ class PlanFilter:
     @property
     def log_evidence(self) -> float:
         """ln p(u_k | u_1..k-1) of the last update (NaN before one, -inf after an underflow)."""
+    @property
+    def spasm_probability(self) -> float:
+        """Probability that the driver is in a spasm after the last update [1]: 0
+        without the user model's ``spasm``, before the first update and after a reset."""
+    @overload
     def run(
         self,
         joystick: npt.NDArray[np.float64],
         free_time: npt.NDArray[np.float32],
         dt: float,
         posteriors: bool = False,
+        spasm: Literal[False] = False,
     ) -> tuple[_F64, npt.NDArray[np.float64] | None]:
         """Filters a whole drive: each tick's log evidence (T,) and posteriors (T, N) or None."""
+    @overload
+    def run(
+        self,
+        joystick: npt.NDArray[np.float64],
+        free_time: npt.NDArray[np.float32],
+        dt: float,
+        posteriors: bool = False,
+        *,
+        spasm: Literal[True],
+    ) -> tuple[_F64, npt.NDArray[np.float64] | None, _F64]:
+        """With ``spasm=True`` also each tick's spasm probability (T,) [1], third."""
+    @overload
+    def run(
+        self,
+        joystick: npt.NDArray[np.float64],
+        free_time: npt.NDArray[np.float32],
+        dt: float,
+        posteriors: bool = False,
+        spasm: bool = False,
+    ) -> tuple[_F64, npt.NDArray[np.float64] | None] | tuple[_F64, npt.NDArray[np.float64] | None, _F64]:
+        """The pair (log evidence, posteriors or None), or with ``spasm`` the triple."""
     def time_updates(
         self, joystick: tuple[float, float], free_time: npt.NDArray[np.float32], dt: float, repeats: int
     ) -> _F64:
