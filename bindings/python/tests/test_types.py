@@ -32,6 +32,11 @@ def _keys(td: Any) -> set[str]:
 #: TypedDicts of which a value holds exactly one key (an enum of the core).
 ONE_OF = {rt.UserModelKind}
 
+#: The one exception to `exact`: keys that the core leaves out of its defaults when
+#: unset (``skip_serializing_if``), each annotated ``NotRequired`` in radhar.types.
+#: A default may lack these and only these; a value that has one is checked as usual.
+ABSENT_WHEN_UNSET = {rt.UserModel: {"spasm"}}
+
 
 def problems(hint: Any, value: Any, at: str, exact: bool) -> list[str]:
     """Where `value` does not have the type `hint`; with `exact`, a TypedDict's value
@@ -44,6 +49,8 @@ def problems(hint: Any, value: Any, at: str, exact: bool) -> list[str]:
         if hint in ONE_OF and len(value) != 1:
             out.append(f"{at}: {sorted(value)} is not one of {sorted(keys)}")
         missing = (keys if exact and hint not in ONE_OF else set(hint.__required_keys__)) - set(value)
+        if exact:
+            missing -= ABSENT_WHEN_UNSET.get(hint, set())
         out += [f"{at}.{k}: missing" for k in sorted(missing)]
         hints = get_type_hints(hint)
         for k in sorted(set(value) & keys):
@@ -90,6 +97,25 @@ def test_the_checker_finds_a_wrong_key_and_a_wrong_type() -> None:
     assert problems(rt.ScannerParams, {"fails_at": 2.0}, "s", exact=False) == []
     assert problems(rt.ScannerParams, {"fails_at": "never"}, "s", exact=False)
     assert problems(rt.UserModelKind, {}, "kind", exact=True)
+    # The exception is for the key named, nothing else: a user model without its
+    # outlier is still incomplete, a spasm without its duration too.
+    model = {"kind": {"parametric": {}}, "outlier": 0.02}
+    assert problems(rt.UserModel, model, "m", exact=True) == ["m.kind.parametric.delay: missing"] + [
+        f"m.kind.parametric.{k}: missing" for k in ["omega_max", "sigma", "v_max", "v_reverse_max"]
+    ]
+    assert problems(rt.UserModel, {"kind": model["kind"]}, "m", exact=False) == []
+    assert "m.outlier: missing" in problems(rt.UserModel, {"kind": model["kind"]}, "m", exact=True)
+    assert problems(rt.UserModel, {**model, "spasm": {"onset_rate": 0.2}}, "m", exact=False) == [
+        "m.spasm.duration: missing"
+    ]
+
+
+def test_the_keys_absent_when_unset_are_not_required() -> None:
+    for td, keys in ABSENT_WHEN_UNSET.items():
+        for k in keys:
+            hint = td.__annotations__[k]  # the text (a ForwardRef in a TypedDict)
+            assert getattr(hint, "__forward_arg__", hint).startswith("NotRequired["), (td.__name__, k)
+            assert k in td.__optional_keys__
 
 
 def test_episode_config_has_the_keys_and_types_of_the_default() -> None:
@@ -136,6 +162,14 @@ def test_component_parameters_and_models_have_the_keys_of_the_core() -> None:
     back = json.loads(radhar.PlanFilter(paths, model).user_model())
     assert problems(rt.TableUserModel, back["kind"]["table"], "table", exact=True) == []
     assert _keys(rt.UserModelKind) == {"parametric", "table"}
+    # Unset, the spasm state is left out of the model the core writes; set, it is
+    # written back with the keys of Spasm.
+    assert "spasm" not in parametric and "spasm" not in back
+    spasm = {**parametric, "spasm": {"onset_rate": 0.2, "duration": 0.4}}
+    back = json.loads(radhar.PlanFilter(paths, spasm).user_model())
+    assert back == spasm
+    assert problems(rt.UserModel, back, "model", exact=True) == []
+    assert _keys(rt.Spasm) == set(rt.Spasm.__required_keys__) == {"onset_rate", "duration"}
 
 
 def test_tick_has_the_fields_of_tick_fields() -> None:

@@ -24,7 +24,13 @@ defaults' values have the types written here, and mypy flags a wrong key or type
 
 from __future__ import annotations
 
+import sys
 from typing import Literal, TypedDict
+
+if sys.version_info >= (3, 11):
+    from typing import NotRequired
+else:
+    from typing_extensions import NotRequired
 
 __all__ = [
     "AssistConfig",
@@ -49,6 +55,7 @@ __all__ = [
     "Scan",
     "ScannerParams",
     "ScreenParams",
+    "Spasm",
     "Status",
     "StepRecord",
     "TableUserModel",
@@ -222,11 +229,24 @@ class UserModelKind(TypedDict, total=False):
     table: TableUserModel
 
 
+class Spasm(TypedDict):
+    """A user model's hidden spasm state (``radhar::recognition::Spasm``): spasms start
+    at ``onset_rate`` and last an exponentially distributed time of mean ``duration``.
+    Both keys are required."""
+
+    onset_rate: float  #: [1/s], finite and >= 0
+    duration: float  #: [s], positive and finite
+
+
 class UserModel(TypedDict, total=False):
-    """A user model (``radhar::recognition::UserModel``; :class:`radhar.PlanFilter`)."""
+    """A user model (``radhar::recognition::UserModel``; :class:`radhar.PlanFilter`).
+
+    ``spasm`` is left out unless set (the core's default has none, and writes none
+    back): without it the filter has no spasm state."""
 
     kind: UserModelKind
     outlier: float  #: [1]
+    spasm: NotRequired[Spasm]
 
 
 class TransitionPrior(TypedDict, total=False):
