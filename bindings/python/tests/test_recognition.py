@@ -355,11 +355,6 @@ def test_a_bad_spasm_is_refused_naming_its_field() -> None:
         radhar.PlanFilter(PATHS, {**recognition.default_user_model(), "spasm": {"onset_rate": 0.2}})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core: the normal state's kernel spreads mass onto blocked plans (free 0) and "
-    "loses it, a held spasm keeps its plans: steady driving drifts into a spasm",
-)
 def test_steady_driving_among_blocked_plans_is_not_taken_for_a_spasm() -> None:
     rng = np.random.default_rng(11)
     u = np.clip(np.tile([0.5, 0.1], (100, 1)) + rng.normal(0, 0.05, (100, 2)), -1, 1)

@@ -40,7 +40,9 @@ impl FilterStatus {
 /// pair (plan, in a spasm) exactly: the plan meant while a spasm lasts is the one
 /// meant when it began (it neither drifts nor switches), and the spasm's signal says
 /// nothing about it. Not a product of the two marginals: the plan that a spasm
-/// interrupts must keep its weight beside the plan that the push points at.
+/// interrupts must keep its weight beside the plan that the push points at. Which
+/// plans are free weighs the plan in both states alike, and not the state: the
+/// prediction gives the two states exactly the chain's weights.
 #[derive(Debug, Clone)]
 pub struct PlanFilter {
     paths: PathSet,
@@ -297,45 +299,83 @@ impl PlanFilter {
         let (stay, start) = spasm.transition(dt);
         let eps = 1.0 - (-self.prior_model.switch_rate * dt).exp();
         let scale = self.prior_model.free_scale;
-        // The prior of both states, each weighted by how far the plan is free: in
-        // `prior` not in a spasm (the plans' kernel and switching, or a spasm that
-        // ends); in a spasm, one that starts (into `post`, free until the end) and
-        // one that goes on (in `held`): their signals' densities differ.
-        let (mut any_free, mut prior_total) = (false, 0.0f64);
+        let free_of = |tf: f32| {
+            if scale > 0.0 {
+                1.0 - (-(tf as f64) / scale).exp()
+            } else {
+                1.0
+            }
+        };
+        // The prediction, the standard HMM step over (plan, in a spasm): the chain
+        // moves the state, and the plan in each state before the move is weighted by
+        // how far it is free and normalised within that state. The driver means a
+        // free plan, whatever the state; that which plans are free says nothing of
+        // the state itself, so the two states' weights are exactly the chain's (a
+        // weighting normalised only over the joint would take the weight that the
+        // normal state's kernel and switching spread onto blocked plans from it, and
+        // not from a held spasm, whose plans do not spread: steady driving among
+        // blocked plans would drift into a spasm).
+        // First the plan in each state, weighted, unnormalised: not in a spasm (the
+        // plans' kernel and switching, in `prior`), in one (kept, in `held`).
+        let m = self.spasm;
+        let (mut any_free, mut z_normal, mut z_held, mut z_free) = (false, 0.0f64, 0.0f64, 0.0);
         for (i, &tf) in free_time.iter().enumerate() {
             let (a, b) = (self.rows[i] as usize, self.rows[i + 1] as usize);
             let mut s = 0.0f64;
             for (&j, &w) in self.cols[a..b].iter().zip(&self.vals[a..b]) {
                 s += w as f64 * self.normal[j as usize];
             }
-            let tf = tf as f64;
-            let free = if scale > 0.0 {
-                1.0 - (-tf / scale).exp()
-            } else {
-                1.0
-            };
+            let free = free_of(tf);
             any_free |= free > 0.0;
-            let from_normal = ((1.0 - eps) * s + eps / n as f64) * free;
-            let from_held = self.held[i] * free;
-            self.prior[i] = (1.0 - start) * from_normal + (1.0 - stay) * from_held;
-            self.post[i] = start * from_normal;
-            self.held[i] = stay * from_held;
-            prior_total += from_normal + from_held;
+            // `normal` sums to 1 − m: the switch spreads that much.
+            self.prior[i] = ((1.0 - eps) * s + eps * (1.0 - m) / n as f64) * free;
+            self.held[i] *= free;
+            z_normal += self.prior[i];
+            z_held += self.held[i];
+            z_free += free;
         }
-        let q_pred = stay * self.spasm + start * (1.0 - self.spasm);
-        if !(any_free && prior_total > 0.0) {
+        let q_pred = stay * m + start * (1.0 - m);
+        if !any_free {
             // Nothing to weigh: the plans uniform, the spasm as predicted.
             self.post.fill(1.0 / n as f64);
             self.normal.fill((1.0 - q_pred) / n as f64);
             self.held.fill(q_pred / n as f64);
             self.spasm = q_pred;
             self.evidence = f64::NAN;
-            return if any_free {
-                FilterStatus::Underflow
-            } else {
-                FilterStatus::AllBlocked
-            };
+            return FilterStatus::AllBlocked;
         }
+        // Then each state's plan normalised to its weight (1 − m and m) and moved by
+        // the chain: not in a spasm (`prior`: one that goes on, or a spasm that ends,
+        // its plan kept); in a spasm, one that starts (into `post`, its plan the
+        // normal one) and one that goes on (`held`): their signals' densities differ.
+        // A held spasm whose plans are all blocked takes the normal state's plan (the
+        // driver means one that driving would); a normal state with no free plan in
+        // its kernel (no switching), any free plan alike.
+        let by_free = z_normal <= 0.0;
+        let (c_normal, c_held) = (
+            if by_free {
+                1.0 / z_free
+            } else {
+                1.0 / z_normal
+            },
+            if z_held > 0.0 { m / z_held } else { 0.0 },
+        );
+        let held_as_normal = z_held <= 0.0 && m > 0.0;
+        let mut prior_total = 0.0f64;
+        for (i, &tf) in free_time.iter().enumerate() {
+            let plan = if by_free { free_of(tf) } else { self.prior[i] } * c_normal;
+            let held = if held_as_normal {
+                m * plan
+            } else {
+                c_held * self.held[i]
+            };
+            let normal = (1.0 - m) * plan;
+            self.prior[i] = (1.0 - start) * normal + (1.0 - stay) * held;
+            self.post[i] = start * normal;
+            self.held[i] = stay * held;
+            prior_total += self.prior[i] + self.post[i] + self.held[i];
+        }
+        // `prior_total` is 1 but for rounding: the two states' weights.
         self.model
             .likelihood(u, prev, dt, &self.paths, free_time, &mut self.loglik);
         // Sums of the normal prior, of it times the likelihood, and of the spasms
@@ -760,11 +800,104 @@ mod spasm_tests {
         assert!(model.is_err());
     }
 
+    /// The spasm probability over 2 s of steady driving of (0.5, 0.1) with a little
+    /// noise (uniform within ±0.08, fixed seed) at 100 Hz, among plans free for
+    /// `free` [s].
+    fn steady_drive(free: &[f32]) -> Vec<f64> {
+        let mut f = filter(Some(SPASM));
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut noise = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 0.16 - 0.08
+        };
+        (0..200)
+            .map(|_| {
+                let u = [0.5 + noise(), 0.1 + noise()];
+                assert_eq!(f.update(u, free, 0.01).unwrap(), FilterStatus::Updated);
+                f.spasm_probability()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn steady_driving_among_blocked_plans_is_not_taken_for_a_spasm() {
+        use crate::collision::reference::first_contact;
+        use crate::geometry::Footprint;
+        let paths = PathSet::paper_200();
+        let n = paths.len();
+        let all_free = vec![4.0f32; n];
+        let one_in_seven: Vec<f32> = (0..n).map(|i| if i % 7 == 0 { 0.0 } else { 4.0 }).collect();
+        // A doorway 0.9 m wide 0.5 m ahead of the footrests, a wall 0.12 m right of
+        // the chair: the exact free time of each plan for the wheelchair's footprint.
+        let walls = [
+            [0.8, -3.0, 0.9, -0.45],
+            [0.8, 0.45, 0.9, 3.0],
+            [-3.0, -0.55, 0.8, -0.45],
+        ];
+        let fp = Footprint::wheelchair();
+        let scene: Vec<f32> = paths
+            .paths()
+            .iter()
+            .map(|p| first_contact(p, &fp, &walls, 0.0, 0.0).unwrap_or(p.horizon) as f32)
+            .collect();
+        let short = scene.iter().filter(|&&t| t < 0.5).count();
+        assert!(
+            3 * short > n && scene.iter().any(|&t| t > 1.0),
+            "{short} of {n}"
+        );
+        let mut peaks = [0.0; 3];
+        for (k, free) in [&all_free, &one_in_seven, &scene].into_iter().enumerate() {
+            let q = steady_drive(free);
+            eprintln!(
+                "scene {k}: q at 0.1, 0.5, 1, 2 s: {:.4} {:.4} {:.4} {:.4}",
+                q[9], q[49], q[99], q[199]
+            );
+            peaks[k] = q.iter().copied().fold(0.0, f64::max);
+        }
+        // The chain alone would settle at 0.2 / (0.2 + 1 / 0.4) = 0.074; driving
+        // that the plans explain keeps it below. Which plans are free changes that
+        // little: blocked plans alone take no weight from driving.
+        assert!(peaks.iter().all(|&q| q < 0.15), "{peaks:?}");
+        assert!(
+            peaks[1] < 2.0 * peaks[0] && peaks[2] < 2.0 * peaks[0],
+            "{peaks:?}"
+        );
+    }
+
+    #[test]
+    fn a_held_plan_that_becomes_blocked_loses_its_mass_not_the_spasm() {
+        let mut f = filter(Some(SPASM));
+        let cmds = plan_commands(f.paths(), [1.0, 0.6, 1.0]);
+        let (a, b) = (
+            cmds[nearest(&cmds, [0.6, 0.2])],
+            cmds[nearest(&cmds, [0.2, -0.8])],
+        );
+        let mut free = vec![4.0f32; cmds.len()];
+        for k in 0..110 {
+            f.update(if k < 100 { a } else { b }, &free, 0.01).unwrap();
+        }
+        let q = f.spasm_probability();
+        assert!(mass_near(&f, &cmds, a) > 0.01 && q > 0.05, "{q}");
+        // Plan A and its neighbours blocked in the push: no state keeps them, and
+        // the spasm keeps its weight (which plans are free says nothing of it).
+        for (t, c) in free.iter_mut().zip(&cmds) {
+            if (c[0] - a[0]).hypot(c[1] - a[1]) <= 0.15 {
+                *t = 0.0;
+            }
+        }
+        f.update(b, &free, 0.01).unwrap();
+        assert_eq!(mass_near(&f, &cmds, a), 0.0);
+        let s: f64 = f.posterior().iter().sum();
+        assert!((s - 1.0).abs() < 1e-9 && f.spasm_probability() > 0.05);
+    }
+
     proptest! {
         #[test]
         fn the_spasm_probability_stays_a_probability(
             ticks in proptest::collection::vec(
-                ((-1.0f64..=1.0, -1.0f64..=1.0), 0.0f32..2.0, 1e-4f64..0.5, any::<bool>()),
+                ((-1.0f64..=1.0, -1.0f64..=1.0), 0.0f32..2.0, 1e-4f64..0.5, 0u8..4),
                 1..60,
             ),
             onset in 0.0f64..50.0,
@@ -778,8 +911,18 @@ mod spasm_tests {
             };
             let paths = PathSet::paper_200();
             let mut f = PlanFilter::new(&paths, model, TransitionPrior::default()).unwrap();
-            for ((u0, u1), tf, dt, blocked) in ticks {
-                let free = vec![if blocked { 0.0 } else { tf }; paths.len()];
+            // Each tick's plans all free for `tf`, all blocked, one in seven blocked,
+            // or a few in fifty free (a held spasm's plans may all be blocked).
+            for ((u0, u1), tf, dt, scene) in ticks {
+                let blocked = scene == 1;
+                let free: Vec<f32> = (0..paths.len())
+                    .map(|i| match scene {
+                        1 => 0.0,
+                        2 if i % 7 == 0 => 0.0,
+                        3 if i % 50 >= 3 => 0.0,
+                        _ => tf,
+                    })
+                    .collect();
                 f.update([u0, u1], &free, dt).unwrap();
                 let q = f.spasm_probability();
                 prop_assert!(q.is_finite() && (0.0..=1.0).contains(&q), "{}", q);
