@@ -410,8 +410,18 @@ def _learn(args: argparse.Namespace) -> int:
         f"prior       fitted on {diag['prior']['ticks']} ticks: log loss of the matched plans "
         f"{ll['fitted']:.3f} (default prior {ll['start']:.3f})"
     )
-    for name in diag["prior"].get("at_bound", []):
-        print(f"warning     the prior's {name} ended on its bound: the calibration does not pin it down")
+    sp = diag["spasm"]
+    if sp["kept"]:
+        print(
+            f"spasms      onset {sp['fitted']['onset_rate']:.2f} /s, mean duration {sp['fitted']['duration']:.2f} s: "
+            f"log loss {sp['with']:.3f} (without {sp['without']:.3f})"
+        )
+    else:
+        print(
+            f"spasms      none kept: a spasm state does not lower the log loss ({sp['with']:.3f} vs {sp['without']:.3f})"
+        )
+    for name in [*diag["prior"].get("at_bound", []), *sp["at_bound"]]:
+        print(f"warning     {name} ended on its bound: the calibration does not pin it down")
     agree = diag["labels"]["agreement"]
     if agree["ticks"]:
         print(

@@ -61,6 +61,7 @@ __all__ = [
     "fit_parametric",
     "fit_prior",
     "fit_prior_filtered",
+    "fit_spasm",
     "fit_user_model",
     "label_agreement",
     "load_model",
@@ -99,6 +100,11 @@ WIDTH_CEILING = 0.25
 SWITCH_CEILING = 20.0
 #: Shortest free-time scale the prior's fit may choose [s].
 FREE_SCALE_FLOOR = 0.01
+#: Onset rates [1/s] and mean durations [s] a fitted spasm state may have.
+SPASM_ONSET = (0.01, 5.0)
+SPASM_DURATION = (0.05, 3.0)
+#: A spasm state is kept only if it lowers the calibration log loss by this [nat].
+SPASM_GAIN = 0.01
 #: The transition prior's fitted parameters, in the order of the fit's vector.
 PRIOR_PARAMETERS = ("width[0]", "width[1]", "switch_rate", "free_scale")
 #: A fitted log parameter this near its bound counts as on it [ln].
@@ -449,6 +455,65 @@ def fit_prior_filtered(
     return prior_of(res.x), {"start": loss(x0), "fitted": float(res.fun), "at_bound": at_bound}
 
 
+def fit_spasm(
+    paths: np.ndarray,
+    user_model: Mapping[str, Any],
+    prior: Mapping[str, Any],
+    joystick: np.ndarray,
+    free: np.ndarray,
+    matched: np.ndarray,
+    dt: float,
+    *,
+    max_evals: int = 30,
+) -> tuple[dict[str, float] | None, dict[str, Any]]:
+    """The hidden spasm state of the user model (``"spasm": {"onset_rate" [1/s],
+    "duration" [s]}``) that makes the filter best recognise the labelled plans of a
+    stretch of calibration drive, as :func:`fit_prior_filtered` scores a prior: the
+    conditional log loss ``mean(-ln p(plan_k | u_1..k))`` over ticks `dt` [s] apart,
+    fitted by Nelder–Mead on the log parameters within onset rates
+    :data:`SPASM_ONSET` and durations :data:`SPASM_DURATION`. Kept only when it
+    lowers that loss by at least :data:`SPASM_GAIN` against the model without one
+    (a driver without spasms gets none); returns the spasm (or None) and the losses
+    without and with it, and the parameters that ended on a bound."""
+    from scipy.optimize import minimize
+
+    ps = radhar.PathSet(np.asarray(paths))
+    u = np.ascontiguousarray(joystick, dtype=np.float64)
+    f = np.ascontiguousarray(np.nan_to_num(free, nan=0.0, posinf=4.0), dtype=np.float32)
+    rows = np.flatnonzero(np.asarray(matched) >= 0)
+    if len(rows) < 20:
+        raise ValueError(f"only {len(rows)} ticks have a label: record more driving")
+    low, high = np.log([SPASM_ONSET[0], SPASM_DURATION[0]]), np.log([SPASM_ONSET[1], SPASM_DURATION[1]])
+
+    def loss_of(model: Mapping[str, Any]) -> float:
+        _, post = recognition.make_filter(ps, model, prior).run(u, f, dt, posteriors=True)
+        assert post is not None
+        mass = post[rows, np.asarray(matched)[rows]]
+        return float(-np.log(np.maximum(mass, recognition.LOG_LOSS_FLOOR)).mean())
+
+    def spasm_of(theta: np.ndarray) -> dict[str, float]:
+        onset, duration = np.exp(np.clip(theta, low, high))
+        return {"onset_rate": float(onset), "duration": float(duration)}
+
+    without = loss_of(user_model)
+    res = minimize(
+        lambda th: loss_of({**user_model, "spasm": spasm_of(th)}),
+        np.log([0.3, 0.4]),
+        method="Nelder-Mead",
+        options={"maxfev": max_evals, "xatol": 0.05, "fatol": 1e-3},
+    )
+    theta = np.clip(res.x, low, high)
+    at_bound = [
+        name
+        for name, x, lo, hi in zip(("spasm.onset_rate", "spasm.duration"), theta, low, high)
+        if x <= lo + BOUND_MARGIN or x >= hi - BOUND_MARGIN
+    ]
+    spasm = spasm_of(res.x)
+    kept = float(res.fun) <= without - SPASM_GAIN
+    fit = {"fitted": spasm, "kept": kept, "without": without, "with": float(res.fun), "at_bound": at_bound}
+    return (spasm if kept else None), fit
+
+
 def _prior_vector(prior: Mapping[str, Any]) -> list[float]:
     """The prior's fitted parameters in the order of :data:`PRIOR_PARAMETERS`."""
     return [
@@ -693,7 +758,7 @@ def fit(
     calibration: Any,
     *,
     max_points: int = 600,
-    prior_ticks: int = 3000,
+    prior_ticks: int = 2000,
     seed: int = 0,
     outlier: float = 0.05,
     labels: str = "motion",
@@ -773,6 +838,11 @@ def fit(
             "the calibration drive does not pin it down",
             stacklevel=2,
         )
+    say(f"fitting the spasm state on {len(seq)} contiguous ticks")
+    spasm, spasm_fit = fit_spasm(paths, user_model, prior, seq_joy, seq_free, seq_match, dt_seq)
+    if spasm is not None:
+        user_model = {**user_model, "spasm": spasm}
+    diag["spasm"] = spasm_fit
     # How near the labels are to the intention, where the log knows it (a simulated drive).
     truth = a["intended_plan"][rows]
     diag["labels"] = {
