@@ -104,7 +104,10 @@ def test_cli_learn_and_evaluate(
     got = capsys.readouterr()
     assert json.loads(got.out)["diagnostics"]["samples"] == 100
     # Issue 21: a line per stage on stderr, in order, stdout left one JSON object.
-    stages = ["opening", "labelling", "fitting the user model", "fitting the transition prior", "done"]
+    stages = [
+        *("opening", "labelling", "fitting the user model", "fitting the transition prior"),
+        *("fitting the spasm state", "done"),
+    ]
     lines = got.err.strip().splitlines()
     assert len(lines) == len(stages) and all(s in line for s, line in zip(stages, lines)), got.err
     assert cli.main([*argv, "--quiet", "--force"]) == 0
@@ -335,3 +338,41 @@ def test_fit_parametric_recovers_the_lag_noise_and_outliers_of_a_hand() -> None:
     radhar.PlanFilter(radhar.PathSet.paper_200(), model, None)  # the core takes it
     with pytest.raises(ValueError, match="only 5 samples"):
         learn.fit_parametric(cmd[:5], signal[:5], signal[:5], dt)
+
+
+def _held_drive(spasms: bool, n: int = 2000, dt: float = 0.01) -> tuple[np.ndarray, ...]:
+    """A hand holding one plan's command with a little noise, and (with `spasms`)
+    pushes of 0.4 s toward random directions about every 2 s."""
+    from radhar import recognition
+
+    paths = radhar.PathSet.paper_200()
+    cmds = learn._commands(paths.array)
+    meant = int(np.argmin(np.hypot(cmds[:, 0] - 0.5, cmds[:, 1] - 0.1)))
+    rng = np.random.default_rng(5)
+    joy = cmds[meant] + rng.normal(0, 0.03, size=(n, 2))
+    if spasms:
+        for start in range(150, n - 40, 200):
+            joy[start : start + 40] = rng.uniform(-0.9, 0.9, size=2) + rng.normal(0, 0.02, size=(40, 2))
+    joy = np.clip(joy, -1, 1)
+    free = np.full((n, len(paths)), 4.0)
+    model = recognition.default_user_model()
+    model["kind"]["parametric"]["delay"] = 0.0
+    return paths.array, model, joy, free, np.full(n, meant), np.float64(dt)
+
+
+def test_a_spasm_state_is_fitted_for_held_pushes_and_not_without_them() -> None:
+    from radhar import recognition
+
+    paths, model, joy, free, meant, dt = _held_drive(spasms=True)
+    spasm, fit = learn.fit_spasm(paths, model, recognition.default_prior(), joy, free, meant, float(dt))
+    assert spasm is not None and fit["kept"] and fit["with"] <= fit["without"] - learn.SPASM_GAIN
+    # Ten pushes of 0.4 s in 20 s. The fit is what recognition gains most from, not
+    # the pushes' statistics (it also takes in slips): a state of tenths of a
+    # second, within its bounds, not one slip per tick.
+    assert 0.1 <= spasm["duration"] <= 1.0 and 0.1 <= spasm["onset_rate"] <= 5.0, spasm
+    assert not fit["at_bound"]
+    paths, model, joy, free, meant, dt = _held_drive(spasms=False)
+    spasm, fit = learn.fit_spasm(paths, model, recognition.default_prior(), joy, free, meant, float(dt))
+    assert spasm is None and not fit["kept"]
+    with pytest.raises(ValueError, match="have a label"):
+        learn.fit_spasm(paths, model, None, joy, free, np.full(len(meant), -1), float(dt))

@@ -103,7 +103,7 @@ FREE_SCALE_FLOOR = 0.01
 #: Onset rates [1/s] and mean durations [s] a fitted spasm state may have.
 SPASM_ONSET = (0.01, 5.0)
 SPASM_DURATION = (0.05, 3.0)
-#: A spasm state is kept only if it lowers the calibration log loss by this [nat].
+#: A fitted spasm state is kept only if it lowers the calibration log loss by this [nat].
 SPASM_GAIN = 0.01
 #: The transition prior's fitted parameters, in the order of the fit's vector.
 PRIOR_PARAMETERS = ("width[0]", "width[1]", "switch_rate", "free_scale")
@@ -458,7 +458,7 @@ def fit_prior_filtered(
 def fit_spasm(
     paths: np.ndarray,
     user_model: Mapping[str, Any],
-    prior: Mapping[str, Any],
+    prior: Mapping[str, Any] | None,
     joystick: np.ndarray,
     free: np.ndarray,
     matched: np.ndarray,
@@ -467,14 +467,19 @@ def fit_spasm(
     max_evals: int = 30,
 ) -> tuple[dict[str, float] | None, dict[str, Any]]:
     """The hidden spasm state of the user model (``"spasm": {"onset_rate" [1/s],
-    "duration" [s]}``) that makes the filter best recognise the labelled plans of a
-    stretch of calibration drive, as :func:`fit_prior_filtered` scores a prior: the
-    conditional log loss ``mean(-ln p(plan_k | u_1..k))`` over ticks `dt` [s] apart,
-    fitted by Nelder–Mead on the log parameters within onset rates
-    :data:`SPASM_ONSET` and durations :data:`SPASM_DURATION`. Kept only when it
-    lowers that loss by at least :data:`SPASM_GAIN` against the model without one
-    (a driver without spasms gets none); returns the spasm (or None) and the losses
-    without and with it, and the parameters that ended on a bound."""
+    "duration" [s]}``) that makes the filter best recognise the labelled plans
+    `matched` (T,) (-1: none) of a stretch of calibration drive, ticks `dt` [s]
+    apart, as :func:`fit_prior_filtered` scores a prior: the conditional log loss
+    ``mean(-ln p(plan_k | u_1..k))``, by Nelder–Mead on the log parameters within
+    :data:`SPASM_ONSET` and :data:`SPASM_DURATION`. Kept only when it lowers that
+    loss by at least :data:`SPASM_GAIN` against the model without one: a driver
+    without spasms gets none. What it fits is what recognition gains most from, not
+    the spasms' own statistics: it also takes in the moments the hand is between
+    plans, so it comes out more frequent and shorter than the spasms are (the
+    signal's likelihood, the other choice, hardly depends on the duration: a held
+    push is foreseen as well as driving). Returns the spasm (or None) and
+    ``{"fitted", "kept", "without", "with", "at_bound"}`` (the log losses without
+    and with the fitted state, the parameters that ended on a bound)."""
     from scipy.optimize import minimize
 
     ps = radhar.PathSet(np.asarray(paths))
@@ -495,7 +500,6 @@ def fit_spasm(
         onset, duration = np.exp(np.clip(theta, low, high))
         return {"onset_rate": float(onset), "duration": float(duration)}
 
-    without = loss_of(user_model)
     res = minimize(
         lambda th: loss_of({**user_model, "spasm": spasm_of(th)}),
         np.log([0.3, 0.4]),
@@ -509,8 +513,9 @@ def fit_spasm(
         if x <= lo + BOUND_MARGIN or x >= hi - BOUND_MARGIN
     ]
     spasm = spasm_of(res.x)
-    kept = float(res.fun) <= without - SPASM_GAIN
-    fit = {"fitted": spasm, "kept": kept, "without": without, "with": float(res.fun), "at_bound": at_bound}
+    without, with_spasm = loss_of(user_model), float(res.fun)
+    kept = with_spasm <= without - SPASM_GAIN
+    fit = {"fitted": spasm, "kept": kept, "without": without, "with": with_spasm, "at_bound": at_bound}
     return (spasm if kept else None), fit
 
 
