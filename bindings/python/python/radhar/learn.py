@@ -393,7 +393,7 @@ def fit_prior_filtered(
     dt: float,
     *,
     start: Mapping[str, Any] | None = None,
-    max_evals: int = 50,
+    max_evals: int = 30,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The transition prior that makes the whole filter -- this user model and the
     prior, a DBN over the plans -- best recognise the matched plans of a stretch of
@@ -464,7 +464,7 @@ def fit_spasm(
     matched: np.ndarray,
     dt: float,
     *,
-    max_evals: int = 30,
+    max_evals: int = 20,
 ) -> tuple[dict[str, float] | None, dict[str, Any]]:
     """The hidden spasm state of the user model (``"spasm": {"onset_rate" [1/s],
     "duration" [s]}``) that makes the filter best recognise the labelled plans
@@ -763,7 +763,7 @@ def fit(
     calibration: Any,
     *,
     max_points: int = 600,
-    prior_ticks: int = 2000,
+    prior_ticks: int = 1500,
     seed: int = 0,
     outlier: float = 0.05,
     labels: str = "motion",

@@ -248,13 +248,25 @@ def specificity(
                     "log_loss": [own["log_loss"], default["log_loss"]],
                 }
             )
-    worst = min(at[("expert", m)]["top1_within"] for m in models if m != "default")
-    loss = at[("expert", "default")]["top1_within"] - worst
+    # Read as written: every learned model, the other drivers' included (which
+    # specificity expects to be worse on the expert); the expert's own beside it.
+    default_expert = at[("expert", "default")]["top1_within"]
+    worst = min((m for m in models if m != "default"), key=lambda m: at[("expert", m)]["top1_within"])
+    loss = default_expert - at[("expert", worst)]["top1_within"]
     checks.append(
         {
             "check": f"expert: no learned model worse than the default by > {EXPERT_SLACK}",
             "ok": loss <= EXPERT_SLACK,
+            "worst": worst,
             "loss": loss,
+        }
+    )
+    own = default_expert - at[("expert", "expert")]["top1_within"]
+    checks.append(
+        {
+            "check": f"expert: its own learned model not worse than the default by > {EXPERT_SLACK}",
+            "ok": own <= EXPERT_SLACK,
+            "loss": own,
         }
     )
     return {
@@ -269,6 +281,7 @@ def specificity(
                 "delay": doc["diagnostics"]["delay"],
                 "outlier": doc["diagnostics"]["outlier"],
                 "prior_at_bound": doc["diagnostics"]["prior"]["at_bound"],
+                "spasm": doc["user_model"].get("spasm"),
             }
             for name, doc in models.items()
             if doc is not None
@@ -300,7 +313,8 @@ def specificity_report(res: dict[str, Any]) -> str:
         lines.append(
             f"  {name}: labels ({d['labels']['source']}) name the meant plan on {a['exact']:.1%}, within δ "
             f"{a['within']:.1%}; lag {d['delay']:.2f} s; outliers {d['outlier']:.3f}; GP mean kept "
-            f"{d['mean_kept']}; prior on its bounds: {d['prior_at_bound'] or 'none'}"
+            f"{d['mean_kept']}; spasm state {d['spasm'] or 'none'}; prior on its bounds: "
+            f"{d['prior_at_bound'] or 'none'}"
         )
     return "\n".join(lines)
 
