@@ -266,10 +266,17 @@ def test_decision_ticks_take_their_models_as_dicts() -> None:
     assert info.value.path == "switch_rat"
 
 
+def broad_model() -> dict[str, Any]:
+    """The broad user model the assistance acts with (its default), which the spasm
+    tests' figures were measured with."""
+    model: dict[str, Any] = sim.default_config()["assist"]["user_model"]
+    return model
+
+
 def spasm_model(**spasm: float) -> dict[str, Any]:
-    """The default user model with a spasm state (`onset_rate` 0.2 /s, `duration` 0.4 s
+    """The broad user model with a spasm state (`onset_rate` 0.2 /s, `duration` 0.4 s
     unless given)."""
-    model = recognition.default_user_model()
+    model = broad_model()
     model["spasm"] = {"onset_rate": 0.2, "duration": 0.4, **spasm}
     return model
 
@@ -286,7 +293,7 @@ def a_drive_with_a_held_push(ticks: int = 120) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_a_spasm_model_crosses_as_a_dict_and_its_probability_is_read() -> None:
-    default = recognition.default_user_model()
+    default = broad_model()
     model = {"kind": {"parametric": default["kind"]["parametric"]}, "outlier": 0.02}
     model["spasm"] = {"onset_rate": 0.2, "duration": 0.4}
     f = radhar.PlanFilter(PATHS, model, None)

@@ -109,7 +109,8 @@ pub struct PlanAssist {
     /// Level of autonomy per driver [1], by the driver's name; drivers not named get
     /// [`DEFAULT_AUTONOMY`]. The defaults give more to those who need more help.
     pub levels: std::collections::BTreeMap<String, f64>,
-    /// The recognition's user model.
+    /// The recognition's user model; by default the broad one
+    /// ([`UserModel::broad`]), which suits a hand of no known kind.
     pub user_model: UserModel,
     /// The recognition's transition prior.
     pub prior: TransitionPrior,
@@ -208,7 +209,8 @@ impl Default for PlanAssist {
         Self {
             autonomy: None,
             levels: levels.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-            user_model: UserModel::default(),
+            // Broad, not the fitted ordinary hand: the assistance meets every hand.
+            user_model: UserModel::broad(),
             prior: TransitionPrior::default(),
         }
     }

@@ -639,7 +639,7 @@ mod spasm_tests {
     fn filter(spasm: Option<Spasm>) -> PlanFilter {
         let model = UserModel {
             spasm,
-            ..UserModel::default()
+            ..UserModel::broad()
         };
         PlanFilter::new(&PathSet::paper_200(), model, TransitionPrior::default()).unwrap()
     }
@@ -656,11 +656,11 @@ mod spasm_tests {
 
     #[test]
     fn without_a_spasm_the_model_and_filter_are_as_before() {
-        // The old JSON reads as no spasm, and the default writes as it did.
+        // The old JSON reads as no spasm, and a model without one writes as it did.
         let old = r#"{"kind":{"parametric":{"sigma":[0.15,0.2],"delay":0.0,"v_max":1.0,"v_reverse_max":0.6,"omega_max":1.0}},"outlier":0.02}"#;
         let parsed: UserModel = serde_json::from_str(old).unwrap();
-        assert_eq!(parsed, UserModel::default());
-        assert_eq!(serde_json::to_string(&UserModel::default()).unwrap(), old);
+        assert_eq!(parsed, UserModel::broad());
+        assert_eq!(serde_json::to_string(&UserModel::broad()).unwrap(), old);
         // Bit for bit the log-space filter: against the formula of one update.
         let mut f = filter(None);
         let n = f.paths().len();
@@ -786,7 +786,7 @@ mod spasm_tests {
         ] {
             let model = UserModel {
                 spasm: Some(spasm),
-                ..UserModel::default()
+                ..UserModel::broad()
             };
             let e = PlanFilter::new(&paths, model, TransitionPrior::default()).unwrap_err();
             assert!(
@@ -907,7 +907,7 @@ mod spasm_tests {
             let model = UserModel {
                 spasm: Some(Spasm { onset_rate: onset, duration }),
                 outlier,
-                ..UserModel::default()
+                ..UserModel::broad()
             };
             let paths = PathSet::paper_200();
             let mut f = PlanFilter::new(&paths, model, TransitionPrior::default()).unwrap();

@@ -143,6 +143,25 @@ impl Default for UserModel {
 }
 
 impl UserModel {
+    /// A broad parametric model for a hand of no known kind, on the default chair:
+    /// noise of 0.15 forward and 0.2 turn, no lag, 2 % outliers. The assistance acts
+    /// with it by default ([`crate::assist::PlanAssist`]): the fitted ordinary
+    /// hand of [`UserModel::default`] is sharp enough to follow a tremor, and plan
+    /// assistance would then steer a tremulous driver after its tremor.
+    pub fn broad() -> Self {
+        Self {
+            kind: UserModelKind::Parametric {
+                sigma: [0.15, 0.2],
+                delay: 0.0,
+                v_max: 1.0,
+                v_reverse_max: 0.6,
+                omega_max: 1.0,
+            },
+            outlier: 0.02,
+            spasm: None,
+        }
+    }
+
     /// Checks the parameters against a path set.
     pub fn validate(&self, paths: &PathSet) -> Result<(), RecognitionError> {
         let bad = |what, value, why| Err(RecognitionError::BadParameter { what, value, why });

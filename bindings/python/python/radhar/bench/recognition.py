@@ -11,7 +11,9 @@ With ``--out``, it also draws the paper's Fig. 2 for one tick of an expert's dri
 
 For the spastic driver and the driver who cannot turn left, a learned model (user
 model and prior, :func:`radhar.learn.fit` on a recorded home-tour calibration drive of
-the same group) is scored beside the default one (rows with ``"model": "learned"``),
+the same group) is scored beside the default one (rows with ``"model": "learned"``;
+the default is :func:`radhar.recognition.default_user_model`, the fitted ordinary
+hand, not the broader model the assistance acts with),
 and the update is timed with it; ``--no-learned`` (or ``--quick``) skips that.
 
 JSON (``--json``)::
@@ -116,7 +118,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                         driver=d,
                         seed=s,
                         table=table,
-                        user_model=None if doc is None else doc["user_model"],
+                        user_model=recognition.default_user_model() if doc is None else doc["user_model"],
                         prior=None if doc is None else doc["prior"],
                     )
                     for s in seeds
@@ -223,7 +225,7 @@ def specificity(
                     driver=_driver(spec),
                     seed=s,
                     table=table,
-                    user_model=None if doc is None else doc["user_model"],
+                    user_model=recognition.default_user_model() if doc is None else doc["user_model"],
                     prior=None if doc is None else doc["prior"],
                 )
                 for scen in scenarios
