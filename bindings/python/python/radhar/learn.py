@@ -384,6 +384,39 @@ def fit_prior(
     return prior, {"default": loglik(x0), "fitted": -float(res.fun)}
 
 
+def _label_log_loss(
+    paths: np.ndarray, joystick: np.ndarray, free: np.ndarray, matched: np.ndarray
+) -> Callable[[Mapping[str, Any], Mapping[str, Any] | None, float], float]:
+    """The calibration log loss of a filter over `paths` on a stretch of drive:
+    ``loss(user_model, prior, dt)`` = ``mean(-ln p(plan_k | u_1..k))`` over the
+    ticks whose label `matched` (T,) is known (-1: none), the joystick (T, 2) and
+    free times (T, N) [s] given. A ValueError when fewer than 20 ticks have one."""
+    ps = radhar.PathSet(np.asarray(paths))
+    u = np.ascontiguousarray(joystick, dtype=np.float64)
+    f = np.ascontiguousarray(np.nan_to_num(free, nan=0.0, posinf=4.0), dtype=np.float32)
+    rows = np.flatnonzero(np.asarray(matched) >= 0)
+    if len(rows) < 20:
+        raise ValueError(f"only {len(rows)} ticks have a label (a matched plan): record more driving")
+    labels = np.asarray(matched)[rows]
+
+    def loss(user_model: Mapping[str, Any], prior: Mapping[str, Any] | None, dt: float) -> float:
+        _, post = recognition.make_filter(ps, user_model, prior).run(u, f, dt, posteriors=True)
+        assert post is not None
+        mass = post[rows, labels]
+        return float(-np.log(np.maximum(mass, recognition.LOG_LOSS_FLOOR)).mean())
+
+    return loss
+
+
+def _at_bound(names: Any, theta: np.ndarray, low: np.ndarray, high: np.ndarray) -> list[str]:
+    """The names of the log parameters `theta` that ended on (within
+    :data:`BOUND_MARGIN` of) their bounds: a fit the drive does not pin down."""
+    x = np.clip(theta, low, high)
+    return [
+        n for n, v, lo, hi in zip(names, x, low, high) if v <= lo + BOUND_MARGIN or v >= hi - BOUND_MARGIN
+    ]
+
+
 def fit_prior_filtered(
     paths: np.ndarray,
     user_model: Mapping[str, Any],
@@ -411,12 +444,7 @@ def fit_prior_filtered(
     from scipy.optimize import minimize
 
     base: dict[str, Any] = dict(start or recognition.default_prior())
-    ps = radhar.PathSet(np.asarray(paths))
-    u = np.ascontiguousarray(joystick, dtype=np.float64)
-    f = np.ascontiguousarray(np.nan_to_num(free, nan=0.0, posinf=4.0), dtype=np.float32)
-    rows = np.flatnonzero(np.asarray(matched) >= 0)
-    if len(rows) < 20:
-        raise ValueError(f"only {len(rows)} ticks have a matched plan: record more driving")
+    log_loss = _label_log_loss(paths, joystick, free, matched)
     low = np.log([WIDTH_FLOOR, WIDTH_FLOOR, 0.01, FREE_SCALE_FLOOR])
     high = np.log([WIDTH_CEILING, WIDTH_CEILING, SWITCH_CEILING, 10.0])
 
@@ -430,11 +458,7 @@ def fit_prior_filtered(
         }
 
     def loss(theta: np.ndarray) -> float:
-        flt = recognition.make_filter(ps, user_model, prior_of(theta))
-        _, post = flt.run(u, f, dt, posteriors=True)
-        assert post is not None
-        mass = post[rows, np.asarray(matched)[rows]]
-        return float(-np.log(np.maximum(mass, recognition.LOG_LOSS_FLOOR)).mean())
+        return log_loss(user_model, prior_of(theta), dt)
 
     x0 = np.clip(
         np.log([base["width"][0], base["width"][1], base["switch_rate"], max(base["free_scale"], 0.01)]),
@@ -446,12 +470,7 @@ def fit_prior_filtered(
     )
     # A parameter the loss pushes onto its bound is not pinned down by the drive:
     # say so rather than pass the bound off as a fit.
-    theta = np.clip(res.x, low, high)
-    at_bound = [
-        name
-        for name, x, lo, hi in zip(PRIOR_PARAMETERS, theta, low, high)
-        if x <= lo + BOUND_MARGIN or x >= hi - BOUND_MARGIN
-    ]
+    at_bound = _at_bound(PRIOR_PARAMETERS, res.x, low, high)
     return prior_of(res.x), {"start": loss(x0), "fitted": float(res.fun), "at_bound": at_bound}
 
 
@@ -482,19 +501,11 @@ def fit_spasm(
     and with the fitted state, the parameters that ended on a bound)."""
     from scipy.optimize import minimize
 
-    ps = radhar.PathSet(np.asarray(paths))
-    u = np.ascontiguousarray(joystick, dtype=np.float64)
-    f = np.ascontiguousarray(np.nan_to_num(free, nan=0.0, posinf=4.0), dtype=np.float32)
-    rows = np.flatnonzero(np.asarray(matched) >= 0)
-    if len(rows) < 20:
-        raise ValueError(f"only {len(rows)} ticks have a label: record more driving")
+    log_loss = _label_log_loss(paths, joystick, free, matched)
     low, high = np.log([SPASM_ONSET[0], SPASM_DURATION[0]]), np.log([SPASM_ONSET[1], SPASM_DURATION[1]])
 
     def loss_of(model: Mapping[str, Any]) -> float:
-        _, post = recognition.make_filter(ps, model, prior).run(u, f, dt, posteriors=True)
-        assert post is not None
-        mass = post[rows, np.asarray(matched)[rows]]
-        return float(-np.log(np.maximum(mass, recognition.LOG_LOSS_FLOOR)).mean())
+        return log_loss(model, prior, dt)
 
     def spasm_of(theta: np.ndarray) -> dict[str, float]:
         onset, duration = np.exp(np.clip(theta, low, high))
@@ -506,12 +517,7 @@ def fit_spasm(
         method="Nelder-Mead",
         options={"maxfev": max_evals, "xatol": 0.05, "fatol": 1e-3},
     )
-    theta = np.clip(res.x, low, high)
-    at_bound = [
-        name
-        for name, x, lo, hi in zip(("spasm.onset_rate", "spasm.duration"), theta, low, high)
-        if x <= lo + BOUND_MARGIN or x >= hi - BOUND_MARGIN
-    ]
+    at_bound = _at_bound(("spasm.onset_rate", "spasm.duration"), res.x, low, high)
     spasm = spasm_of(res.x)
     without, with_spasm = loss_of(user_model), float(res.fun)
     kept = with_spasm <= without - SPASM_GAIN
