@@ -212,7 +212,9 @@ def match_arrays(
     """:func:`matched_plans` on arrays: paths (N, 3), times t (T,) [s], poses (T, 3)
     [m, m, rad], velocities (T, 2) [m/s, rad/s], the chair's limits (default
     :data:`DEFAULT_CHAIR`); the chair is stepped at the log's tick (the median
-    spacing of `t`)."""
+    spacing of `t`). With `return_errors`, instead of the plans, each plan's error
+    (T, N) [m², the mean squared pose error with heading counted as
+    :data:`HEADING_LENGTH`], NaN for ticks not matched."""
     chair = {**DEFAULT_CHAIR, **(chair or {})}
     ts = np.linspace(horizon / samples, horizon, samples)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
@@ -248,7 +250,9 @@ def route_plans(
     of the signal that the chair executes does not bend the labels. -1 for ticks
     without plans or goal, where no plan is free, and for ticks not in `ticks`
     (indices; None = all). `scenario` is the scenario driven (a name, file or
-    :class:`radhar.Scenario`; default: the log's meta ``scenario``)."""
+    :class:`radhar.Scenario`; default: the log's meta ``scenario``). With
+    `return_scores`, instead of the plans, every plan's route score (T, N) [m of
+    route], -inf where ruled out or not scored."""
     from radhar import sim
 
     log = _open_log(log)
