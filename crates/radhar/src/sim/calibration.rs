@@ -14,6 +14,7 @@
 use crate::geometry::Pose2;
 use crate::paths::PathSet;
 
+use super::chair::wrap;
 use super::navigation::NavigationField;
 use super::scenario::{Direction, Goal};
 use super::world::World;
@@ -174,11 +175,6 @@ impl RouteLabeller {
         }
         true
     }
-}
-
-fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    a - t * ((a + std::f64::consts::PI) / t).floor()
 }
 
 #[cfg(test)]
