@@ -338,6 +338,14 @@ def test_fit_parametric_recovers_the_lag_noise_and_outliers_of_a_hand() -> None:
     radhar.PlanFilter(radhar.PathSet.paper_200(), model, None)  # the core takes it
     with pytest.raises(ValueError, match="only 5 samples"):
         learn.fit_parametric(cmd[:5], signal[:5], signal[:5], dt)
+    with pytest.raises(ValueError, match="previous must be"):
+        learn.fit_parametric(cmd[1:], signal[1:], signal[:-2], dt)
+    bad = signal.copy()
+    bad[7, 0] = np.nan
+    with pytest.raises(ValueError, match="joystick must be finite"):
+        learn.fit_parametric(cmd, bad, signal, dt)
+    with pytest.raises(ValueError, match="dt 0 s"):
+        learn.fit_parametric(cmd, signal, signal, 0)
 
 
 def _held_drive(spasms: bool, n: int = 2000, dt: float = 0.01) -> tuple[np.ndarray, ...]:

@@ -634,6 +634,13 @@ def fit_parametric(
     "outlier", "rounds"}``."""
     cmds, joystick = np.asarray(cmds, dtype=np.float64), np.asarray(joystick, dtype=np.float64)
     previous = np.asarray(previous, dtype=np.float64)
+    for name, x in (("cmds", cmds), ("joystick", joystick), ("previous", previous)):
+        if x.ndim != 2 or x.shape[1] != 2 or len(x) != len(cmds):
+            raise ValueError(f"fit_parametric: {name} must be (M, 2) like cmds {cmds.shape}, got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"fit_parametric: {name} must be finite")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"fit_parametric: dt {dt} s must be positive and finite")
     if len(cmds) < 20:
         raise ValueError(f"only {len(cmds)} samples: record more driving")
     delay = fit_delay(cmds, joystick, previous, dt)
@@ -804,13 +811,17 @@ def fit(
     rows = [int(k) for k in a["plans_tick"] if t[k] < end]
     if len(rows) < 20:
         raise ValueError(f"{log.path}: only {len(rows)} ticks with plans and a known future; record more")
+    # The prior and the spasm state are fitted on a contiguous stretch (up to
+    # `prior_ticks`), the user model on a sample of all: both are labelled at once.
+    seq = rows[:prior_ticks]
     rng = np.random.default_rng(seed)
     if len(rows) > max_points:
         rows = sorted(rng.choice(rows, size=max_points, replace=False).tolist())
     if labels not in LABELS:
         raise ValueError(f"labels must be one of {', '.join(LABELS)}, got {labels!r}")
-    say(f"labelling {len(rows)} of {len(t)} ticks with {LABEL_SOURCES[labels]}")
-    match = _labels(log, rows, labels, scenario)
+    labelled = sorted(set(rows) | set(seq))
+    say(f"labelling {len(labelled)} of {len(t)} ticks with {LABEL_SOURCES[labels]}")
+    match = _labels(log, labelled, labels, scenario)
     rows = [k for k in rows if match[k] >= 0]
     if len(rows) < 20:
         raise ValueError(f"{log.path}: only {len(rows)} ticks have a label; record more driving")
@@ -831,11 +842,9 @@ def fit(
         )
     # The prior from a contiguous stretch of ticks (up to `prior_ticks`), filtered
     # with the user model just fitted, scored against their matched plans.
-    seq = [int(k) for k in a["plans_tick"] if t[k] < end]
-    seq = seq[:prior_ticks]
     say(f"fitting the transition prior on {len(seq)} contiguous ticks")
     dt_seq = float(np.median(np.diff(t[seq]))) if len(seq) > 1 else dt
-    seq_match = _labels(log, seq, labels, scenario)[seq]
+    seq_match = match[seq]
     seq_free = a["plans"][[plans_row[k] for k in seq]].astype(np.float64)
     seq_joy = a["joystick"][seq]
     # The prior's kernel over the plans' commands on the same chair.
