@@ -135,6 +135,8 @@ def test_bench_recognition_json(capsys: pytest.CaptureFixture[str]) -> None:
     res = json.loads(capsys.readouterr().out)
     assert res["plans"] == 1000
     assert 0 < res["update_us"]["min"] <= res["update_us"]["median"] <= res["update_us"]["max"]
+    assert [b["width"] for b in res["update_us_by_width"]] == [0.08, 0.25, 0.5]
+    assert all(b["median"] > 0 for b in res["update_us_by_width"])
     assert res["kernel"] == radhar.kernel() and res["machine"]["cpu"]
     names = {(d["name"], d["model"]) for d in res["drivers"]}
     assert names == {("expert", "default"), ("spastic", "default")}

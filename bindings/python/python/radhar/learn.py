@@ -93,8 +93,11 @@ LENGTH_FLOOR = 0.5
 #: intention moves between neighbouring plans more often than the matched sequence
 #: shows (in the simulator 5–7 times a second, by 0.06–0.1).
 WIDTH_FLOOR = 0.08
-#: Widest kernel [deflection]: the update's cost grows with it (at 0.5 each plan
-#: draws from about 125 others, and one update takes about 150 µs instead of 50).
+#: Widest kernel [deflection]. It no longer costs time (the filter spreads the
+#: posterior one axis at a time on a grid of plans, at any width), but the drives do
+#: not pin the forward width down: the fit goes to whatever ceiling it is given (2.0
+#: tried on the specificity drives: log loss 0.1-0.15 nat lower, top-1 within delta
+#: the same or up to 0.03 lower). The ceiling is that prior's regulariser.
 WIDTH_CEILING = 0.25
 #: Fastest switch rate the prior's fit may choose [1/s].
 SWITCH_CEILING = 20.0
@@ -361,8 +364,8 @@ def fit_prior(
 
     def loglik(theta: np.ndarray) -> float:
         wv, ww, rate, scale = np.exp(np.clip(theta, LOW, HIGH))
+        # The whole kernel, as the filter spreads it on a grid of plans.
         k = np.exp(-0.5 * ((diff[..., 0] / wv) ** 2 + (diff[..., 1] / ww) ** 2))
-        k[k < 1e-3] = 0.0
         k /= k.sum(axis=0, keepdims=True)
         eps = 1.0 - math.exp(-rate * dt)
         weight = 1.0 - np.exp(-w_free / scale)

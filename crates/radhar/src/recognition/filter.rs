@@ -3,10 +3,8 @@
 use crate::paths::PathSet;
 
 use super::model::{Spasm, TransitionPrior, UserModel, OUTLIER_DENSITY};
+use super::spread::Spread;
 use super::RecognitionError;
-
-/// Kernel weights below this fraction of a plan's own are dropped (sparse rows).
-const KERNEL_CUT: f64 = 1e-3;
 
 /// What an update did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -35,8 +33,9 @@ impl FilterStatus {
 
 /// The posterior over a path set's plans given the joystick signals so far.
 ///
-/// One update costs a sparse kernel product (the prior) and one likelihood per plan,
-/// allocation-free once built. With the user model's [`Spasm`] state it filters the
+/// One update costs a kernel product (the prior's spread over similar plans: two
+/// small matrix products on a grid of commands, see [`Spread`]) and one likelihood
+/// per plan, allocation-free once built. With the user model's [`Spasm`] state it filters the
 /// pair (plan, in a spasm) exactly: the plan meant while a spasm lasts is the one
 /// meant when it began (it neither drifts nor switches), and the spasm's signal says
 /// nothing about it. Not a product of the two marginals: the plan that a spasm
@@ -48,11 +47,8 @@ pub struct PlanFilter {
     paths: PathSet,
     model: UserModel,
     prior_model: TransitionPrior,
-    /// CSR rows of the column-normalised transition kernel: plan i draws from plans
-    /// `cols[rows[i]..rows[i + 1]]` with weights `vals[..]`.
-    rows: Vec<u32>,
-    cols: Vec<u32>,
-    vals: Vec<f32>,
+    /// The transition kernel's product.
+    spread: Spread,
     post: Vec<f64>,
     prior: Vec<f64>,
     loglik: Vec<f64>,
@@ -78,37 +74,11 @@ impl PlanFilter {
         prior.validate()?;
         let cmds = prior.commands(paths);
         let n = cmds.len();
-        let [wv, ww] = prior.width;
-        let k = |a: [f64; 2], b: [f64; 2]| {
-            let (x, y) = ((a[0] - b[0]) / wv, (a[1] - b[1]) / ww);
-            (-0.5 * (x * x + y * y)).exp()
-        };
-        // Columns normalised: all of plan j's probability goes somewhere.
-        let col_sum: Vec<f64> = (0..n)
-            .map(|j| {
-                (0..n)
-                    .map(|i| k(cmds[i], cmds[j]))
-                    .filter(|&w| w >= KERNEL_CUT)
-                    .sum()
-            })
-            .collect();
-        let (mut rows, mut cols, mut vals) = (vec![0u32], Vec::new(), Vec::new());
-        for i in 0..n {
-            for j in 0..n {
-                let w = k(cmds[i], cmds[j]);
-                if w >= KERNEL_CUT {
-                    cols.push(j as u32);
-                    vals.push((w / col_sum[j]) as f32);
-                }
-            }
-            rows.push(cols.len() as u32);
-        }
+        let spread = Spread::new(&cmds, prior.width);
         Ok(Self {
             paths: paths.clone(),
             prior_model: prior,
-            rows,
-            cols,
-            vals,
+            spread,
             post: vec![1.0 / n as f64; n],
             prior: vec![0.0; n],
             loglik: vec![0.0; n],
@@ -231,12 +201,9 @@ impl PlanFilter {
         let eps = 1.0 - (-self.prior_model.switch_rate * dt).exp();
         let scale = self.prior_model.free_scale;
         let mut any_free = false;
+        self.spread.apply(&self.post, &mut self.prior);
         for (i, &tf) in free_time.iter().enumerate() {
-            let (a, b) = (self.rows[i] as usize, self.rows[i + 1] as usize);
-            let mut s = 0.0f64;
-            for (&j, &w) in self.cols[a..b].iter().zip(&self.vals[a..b]) {
-                s += w as f64 * self.post[j as usize];
-            }
+            let s = self.prior[i];
             let tf = tf as f64;
             let free = if scale > 0.0 {
                 1.0 - (-tf / scale).exp()
@@ -319,12 +286,9 @@ impl PlanFilter {
         // plans' kernel and switching, in `prior`), in one (kept, in `held`).
         let m = self.spasm;
         let (mut any_free, mut z_normal, mut z_held, mut z_free) = (false, 0.0f64, 0.0f64, 0.0);
+        self.spread.apply(&self.normal, &mut self.prior);
         for (i, &tf) in free_time.iter().enumerate() {
-            let (a, b) = (self.rows[i] as usize, self.rows[i + 1] as usize);
-            let mut s = 0.0f64;
-            for (&j, &w) in self.cols[a..b].iter().zip(&self.vals[a..b]) {
-                s += w as f64 * self.normal[j as usize];
-            }
+            let s = self.prior[i];
             let free = free_of(tf);
             any_free |= free > 0.0;
             // `normal` sums to 1 − m: the switch spreads that much.
@@ -675,12 +639,10 @@ mod spasm_tests {
             f.model
                 .log_likelihood(u, prev, 0.01, &f.paths, &free, &mut ll);
             let mut l = vec![0.0; n];
+            let mut spread = vec![0.0; n];
+            f.spread.clone().apply(&before.post, &mut spread);
             for i in 0..n {
-                let (a, b) = (f.rows[i] as usize, f.rows[i + 1] as usize);
-                let mut s = 0.0f64;
-                for (&j, &w) in f.cols[a..b].iter().zip(&f.vals[a..b]) {
-                    s += w as f64 * before.post[j as usize];
-                }
+                let s = spread[i];
                 let p =
                     ((1.0 - eps) * s + eps / n as f64) * (1.0 - (-(free[i] as f64) / 0.3).exp());
                 l[i] = ll[i] + p.ln();

@@ -29,6 +29,7 @@
 mod filter;
 mod model;
 pub mod score;
+mod spread;
 
 pub use filter::{FilterStatus, PlanFilter};
 pub use model::{plan_commands, Spasm, TransitionPrior, UserModel, UserModelKind};

@@ -19,6 +19,7 @@ and the update is timed with it; ``--no-learned`` (or ``--quick``) skips that.
 JSON (``--json``)::
 
     {"update_us": {"min", "median", "max"}, "update_model", "plans",
+     "update_us_by_width": [{"width", "median"}, ...],
      "drivers": [{"name", "scenario", "model", "top1", "top5", "true_plan_mass",
                   "log_loss", "top1_within", "top5_within", "mass_within",
                   "command_error", "delta", "ticks", "blocked_ticks"}, ...],
@@ -51,6 +52,9 @@ from radhar.io.outputs import check_folder
 DRIVERS = ("expert", "starter", "spastic", "tremor", "no_left_turn")
 #: Driver groups that also get a learned model (the issue's cases).
 LEARNED = ("spastic", "no_left_turn")
+#: Kernel widths of the transition prior [deflection] at which the update is also
+#: timed (``update_us_by_width``).
+WIDTHS = (0.08, 0.25, 0.5)
 #: Seed of the calibration drives (the scored drives use 0, 1, ...).
 CALIBRATION_SEED = 100
 SCENARIOS = ("doorway", "home_tour")
@@ -105,6 +109,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     )
     f.update((0.5, 0.1), free, 0.01)
     us = f.time_updates((0.5, 0.1), free, 0.01, args.repeats)
+    # The prior's kernel width does not change the cost (a product per axis on the
+    # paper's grid of plans): the default models, with the kernel at each width.
+    by_width = []
+    for w in WIDTHS:
+        fw = recognition.make_filter(table.paths, None, {**recognition.default_prior(), "width": [w, w]})
+        fw.update((0.5, 0.1), free, 0.01)
+        uw = fw.time_updates((0.5, 0.1), free, 0.01, max(1, args.repeats // 4))
+        by_width.append({"width": w, "median": float(np.median(uw))})
     rows = []
     for scen in scenarios:
         for d in drivers:
@@ -127,6 +139,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     return {
         "update_us": {"min": float(us.min()), "median": float(np.median(us)), "max": float(us.max())},
         "update_model": "default" if timed_model is None else "learned",
+        "update_us_by_width": by_width,
         "plans": len(table),
         "drivers": rows,
         # The update runs no kernel path of its own; the drives' queries do.
@@ -370,8 +383,10 @@ def report(res: dict[str, Any]) -> str:
         f"cpu {res['machine']['cpu']}, kernel path {res['kernel']}"
     )
     delta = next((r["delta"] for r in res["drivers"]), recognition.DEFAULT_DELTA)
+    widths = ", ".join(f"{b['width']:g}: {b['median']:.1f} µs" for b in res.get("update_us_by_width", []))
     lines = [
         head,
+        f"one update, default models, by the prior's kernel width: {widths}",
         "",
         (
             f"{'driver':<14} {'scenario':<10} {'model':<8} {'top-1':>6} {'top-5':>6} {'mass':>6} {'log loss':>8} "
