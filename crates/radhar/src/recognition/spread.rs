@@ -8,9 +8,9 @@
 //! 5 × 40) the product is two small matrix products, one axis after the other:
 //! O(n_v²·n_ω + n_v·n_ω²) whatever the widths (65,000 multiply-adds for 1000 plans),
 //! and exact. A sparse product costs its number of kept weights, which grows with the
-//! square of the widths (1000 plans: about 380 µs an update at widths 0.25, against
-//! 78 µs at 0.08), and had to drop weights to stay cheap. Other path sets keep the
-//! sparse rows, cut below [`KERNEL_CUT`] of a plan's own weight.
+//! square of the widths (1000 plans, on a Zen 3: about 380 µs an update at widths
+//! 0.25, against 78 µs at 0.08), and had to drop weights to stay cheap. Other path
+//! sets keep the sparse rows, cut below [`KERNEL_CUT`] of a plan's own weight.
 
 /// Kernel weights below this fraction of a plan's own are dropped, on path sets
 /// that are not a grid (sparse rows).
@@ -20,35 +20,81 @@ pub(super) const KERNEL_CUT: f64 = 1e-3;
 /// empty (then the sparse rows are cheaper).
 const GRID_FILL: usize = 2;
 
+/// Kernel weights below this are left out of the grid's products: far under a
+/// rounding error of the plan's own weight (1), so the product is the full kernel's
+/// to within rounding, and a narrow kernel costs less than a wide one.
+const NEGLIGIBLE: f64 = 1e-18;
+
 #[derive(Debug, Clone)]
 pub(super) enum Spread {
-    /// Plans on an `nv` × `nw` grid of commands: plan j sits in cell `cell[j]` (row
-    /// major, forward index first; a cell may hold several plans or none).
-    Grid {
-        nv: usize,
-        nw: usize,
-        cell: Vec<u32>,
-        /// The 1-D kernels between the grid's forward values (`nv` × `nv`) and turn
-        /// values (`nw` × `nw`), row major, and each row's stretch of weights that
-        /// are not negligible.
-        kv: Vec<f64>,
-        kw: Vec<f64>,
-        kv_band: Vec<(u32, u32)>,
-        kw_band: Vec<(u32, u32)>,
-        /// 1 / column sum of the kernel, per plan.
-        inv_col: Vec<f64>,
-        /// Scratch: the input binned on the grid (then the result), and it spread
-        /// along forward.
-        binned: Vec<f64>,
-        along_v: Vec<f64>,
-    },
-    /// Compressed rows of the column-normalised, cut kernel: plan i draws from plans
-    /// `cols[rows[i]..rows[i + 1]]` with weights `vals[..]`.
-    Sparse {
-        rows: Vec<u32>,
-        cols: Vec<u32>,
-        vals: Vec<f32>,
-    },
+    Grid(GridSpread),
+    Sparse(SparseRows),
+}
+
+/// Plans on an `nv` × `nw` grid of commands.
+#[derive(Debug, Clone)]
+pub(super) struct GridSpread {
+    nw: usize,
+    /// Plan j's cell (row major, forward index first; a cell may hold several plans
+    /// or none).
+    cell: Vec<u32>,
+    /// The 1-D kernels between the grid's forward values and between its turn values.
+    v: Axis,
+    w: Axis,
+    /// 1 / column sum of the kernel, per plan.
+    inv_col: Vec<f64>,
+    /// Scratch: the input binned on the grid (then the result), and it spread along
+    /// forward.
+    binned: Vec<f64>,
+    along_v: Vec<f64>,
+}
+
+/// The Gaussian kernel between one axis's sorted values, row major, with each row's
+/// stretch of weights that are not negligible (they fall away from the diagonal, so
+/// that stretch is one).
+#[derive(Debug, Clone)]
+struct Axis {
+    n: usize,
+    k: Vec<f64>,
+    band: Vec<(usize, usize)>,
+}
+
+impl Axis {
+    fn new(vals: &[f64], width: f64) -> Self {
+        let n = vals.len();
+        let mut k = Vec::with_capacity(n * n);
+        let mut band = Vec::with_capacity(n);
+        for &a in vals {
+            let row = k.len();
+            k.extend(
+                vals.iter()
+                    .map(|&b| (-0.5 * ((a - b) / width).powi(2)).exp()),
+            );
+            let r = &k[row..];
+            let lo = r.iter().position(|&w| w >= NEGLIGIBLE).unwrap_or(0);
+            let hi = r
+                .iter()
+                .rposition(|&w| w >= NEGLIGIBLE)
+                .map_or(0, |h| h + 1);
+            band.push((lo, hi));
+        }
+        Self { n, k, band }
+    }
+
+    /// Row `a`'s weights that are not negligible, and the index of the first.
+    fn row(&self, a: usize) -> (usize, &[f64]) {
+        let (lo, hi) = self.band[a];
+        (lo, &self.k[a * self.n + lo..a * self.n + hi])
+    }
+}
+
+/// Compressed rows of the column-normalised, cut kernel: plan i draws from plans
+/// `cols[rows[i]..rows[i + 1]]` with weights `vals[..]`.
+#[derive(Debug, Clone)]
+pub(super) struct SparseRows {
+    rows: Vec<u32>,
+    cols: Vec<u32>,
+    vals: Vec<f32>,
 }
 
 /// The distinct values of `xs`, sorted, and each x's index among them; `None` when
@@ -71,41 +117,33 @@ fn levels(xs: impl Iterator<Item = f64>, most: usize) -> Option<(Vec<f64>, Vec<u
     Some((vals, idx))
 }
 
-/// Kernel weights below this are left out of the grid's products: far under a
-/// rounding error of the plan's own weight (1), so the product is the full kernel's
-/// to within rounding, and a narrow kernel costs less than a wide one.
-const NEGLIGIBLE: f64 = 1e-18;
-
-/// The 1-D Gaussian kernel of `width` between the sorted `vals`, row major, and per
-/// row the range of columns where it is not negligible (the weights fall away from
-/// the diagonal, so that range is one stretch).
-fn kernel_1d(vals: &[f64], width: f64) -> (Vec<f64>, Vec<(u32, u32)>) {
-    let mut k = Vec::with_capacity(vals.len() * vals.len());
-    let mut band = Vec::with_capacity(vals.len());
-    for &a in vals {
-        let row = k.len();
-        for &b in vals {
-            let x = (a - b) / width;
-            k.push((-0.5 * x * x).exp());
-        }
-        let r = &k[row..];
-        let lo = r.iter().position(|&w| w >= NEGLIGIBLE).unwrap_or(0);
-        let hi = r
-            .iter()
-            .rposition(|&w| w >= NEGLIGIBLE)
-            .map_or(0, |h| h + 1);
-        band.push((lo as u32, hi as u32));
-    }
-    (k, band)
-}
-
 impl Spread {
     /// The kernel of `width` [1] over the normalised commands `cmds` (finite).
     pub(super) fn new(cmds: &[[f64; 2]], width: [f64; 2]) -> Self {
-        Self::grid(cmds, width).unwrap_or_else(|| Self::sparse(cmds, width))
+        match GridSpread::new(cmds, width) {
+            Some(g) => Self::Grid(g),
+            None => Self::Sparse(SparseRows::new(cmds, width)),
+        }
     }
 
-    fn grid(cmds: &[[f64; 2]], width: [f64; 2]) -> Option<Self> {
+    /// `out_i = Σ_j K_ij x_j` (`out` as long as `x`, one entry per plan).
+    pub(super) fn apply(&mut self, x: &[f64], out: &mut [f64]) {
+        match self {
+            Self::Grid(g) => g.apply(x, out),
+            Self::Sparse(s) => s.apply(x, out),
+        }
+    }
+
+    /// Whether the product is the grid's (exact) one.
+    #[cfg(test)]
+    pub(super) fn is_grid(&self) -> bool {
+        matches!(self, Self::Grid(_))
+    }
+}
+
+impl GridSpread {
+    /// `None` when the commands are no grid (more cells than [`GRID_FILL`] per plan).
+    fn new(cmds: &[[f64; 2]], width: [f64; 2]) -> Option<Self> {
         let n = cmds.len();
         let (v_vals, v_idx) = levels(cmds.iter().map(|c| c[0]), n)?;
         let (w_vals, w_idx) = levels(cmds.iter().map(|c| c[1]), n)?;
@@ -113,38 +151,72 @@ impl Spread {
         if nv * nw > GRID_FILL * n {
             return None;
         }
-        let cell: Vec<u32> = v_idx
-            .iter()
-            .zip(&w_idx)
-            .map(|(&a, &b)| (a * nw + b) as u32)
-            .collect();
-        let ((kv, kv_band), (kw, kw_band)) =
-            (kernel_1d(&v_vals, width[0]), kernel_1d(&w_vals, width[1]));
-        let mut s = Self::Grid {
-            nv,
+        let mut g = Self {
             nw,
-            cell,
-            kv,
-            kw,
-            kv_band,
-            kw_band,
+            cell: v_idx
+                .iter()
+                .zip(&w_idx)
+                .map(|(&a, &b)| (a * nw + b) as u32)
+                .collect(),
+            v: Axis::new(&v_vals, width[0]),
+            w: Axis::new(&w_vals, width[1]),
             inv_col: vec![1.0; n],
             binned: vec![0.0; nv * nw],
             along_v: vec![0.0; nv * nw],
         };
         // The kernel is symmetric: column j's sum is the kernel applied to all ones,
-        // at j. Spread with `inv_col` = 1 gives it.
+        // at j (spread while `inv_col` is 1).
         let mut col = vec![0.0; n];
-        s.apply(&vec![1.0; n], &mut col);
-        if let Self::Grid { inv_col, .. } = &mut s {
-            for (i, c) in inv_col.iter_mut().zip(&col) {
-                *i = 1.0 / c; // ≥ 1: each plan's own weight
-            }
+        g.apply(&vec![1.0; n], &mut col);
+        for (i, c) in g.inv_col.iter_mut().zip(&col) {
+            *i = 1.0 / c; // ≥ 1: each plan's own weight
         }
-        Some(s)
+        Some(g)
     }
 
-    fn sparse(cmds: &[[f64; 2]], width: [f64; 2]) -> Self {
+    fn apply(&mut self, x: &[f64], out: &mut [f64]) {
+        let nw = self.nw;
+        self.binned.fill(0.0);
+        for ((&c, &xj), &ic) in self.cell.iter().zip(x).zip(&self.inv_col) {
+            self.binned[c as usize] += xj * ic;
+        }
+        // Along forward: row a of the result is Σ_b kv[a][b] · row b.
+        self.along_v.fill(0.0);
+        for (a, dst) in self.along_v.chunks_exact_mut(nw).enumerate() {
+            let (lo, weights) = self.v.row(a);
+            for (b, &k) in weights.iter().enumerate() {
+                let src = &self.binned[(lo + b) * nw..(lo + b + 1) * nw];
+                for (d, &s) in dst.iter_mut().zip(src) {
+                    *d += k * s;
+                }
+            }
+        }
+        // Along turn, the same way (the kernel is symmetric, so row b of kw is its
+        // column b): axpys with no chain of sums, which vectorise.
+        self.binned.fill(0.0);
+        for (src, dst) in self
+            .along_v
+            .chunks_exact(nw)
+            .zip(self.binned.chunks_exact_mut(nw))
+        {
+            for (b, &s) in src.iter().enumerate() {
+                if s == 0.0 {
+                    continue;
+                }
+                let (lo, weights) = self.w.row(b);
+                for (d, &k) in dst[lo..lo + weights.len()].iter_mut().zip(weights) {
+                    *d += s * k;
+                }
+            }
+        }
+        for (o, &c) in out.iter_mut().zip(&self.cell) {
+            *o = self.binned[c as usize];
+        }
+    }
+}
+
+impl SparseRows {
+    fn new(cmds: &[[f64; 2]], width: [f64; 2]) -> Self {
         let n = cmds.len();
         let [wv, ww] = width;
         let k = |a: [f64; 2], b: [f64; 2]| {
@@ -170,80 +242,18 @@ impl Spread {
             }
             rows.push(cols.len() as u32);
         }
-        Self::Sparse { rows, cols, vals }
+        Self { rows, cols, vals }
     }
 
-    /// `out_i = Σ_j K_ij x_j` (`out` as long as `x`, one entry per plan).
-    pub(super) fn apply(&mut self, x: &[f64], out: &mut [f64]) {
-        match self {
-            Self::Grid {
-                nv,
-                nw,
-                cell,
-                kv,
-                kw,
-                kv_band,
-                kw_band,
-                inv_col,
-                binned,
-                along_v,
-            } => {
-                let (nv, nw) = (*nv, *nw);
-                binned.fill(0.0);
-                for ((&c, &xj), &ic) in cell.iter().zip(x).zip(inv_col.iter()) {
-                    binned[c as usize] += xj * ic;
-                }
-                // Along forward: row a of the result is Σ_b' kv[a][b'] · row b'.
-                along_v.fill(0.0);
-                for a in 0..nv {
-                    let dst = &mut along_v[a * nw..(a + 1) * nw];
-                    let (lo, hi) = (kv_band[a].0 as usize, kv_band[a].1 as usize);
-                    for b in lo..hi {
-                        let w = kv[a * nv + b];
-                        for (d, &s) in dst.iter_mut().zip(&binned[b * nw..(b + 1) * nw]) {
-                            *d += w * s;
-                        }
-                    }
-                }
-                // Along turn, the same way (the kernel is symmetric, so row b of kw is
-                // its column b): axpys with no chain of sums, which vectorise.
-                binned.fill(0.0);
-                for a in 0..nv {
-                    let src = &along_v[a * nw..(a + 1) * nw];
-                    let dst = &mut binned[a * nw..(a + 1) * nw];
-                    for ((&s, k), &(lo, hi)) in
-                        src.iter().zip(kw.chunks_exact(nw)).zip(kw_band.iter())
-                    {
-                        if s == 0.0 {
-                            continue;
-                        }
-                        let (lo, hi) = (lo as usize, hi as usize);
-                        for (d, &w) in dst[lo..hi].iter_mut().zip(&k[lo..hi]) {
-                            *d += s * w;
-                        }
-                    }
-                }
-                for (o, &c) in out.iter_mut().zip(cell.iter()) {
-                    *o = binned[c as usize];
-                }
-            }
-            Self::Sparse { rows, cols, vals } => {
-                for (i, o) in out.iter_mut().enumerate() {
-                    let (a, b) = (rows[i] as usize, rows[i + 1] as usize);
-                    let mut s = 0.0f64;
-                    for (&j, &w) in cols[a..b].iter().zip(&vals[a..b]) {
-                        s += w as f64 * x[j as usize];
-                    }
-                    *o = s;
-                }
-            }
+    fn apply(&self, x: &[f64], out: &mut [f64]) {
+        for (o, w) in out.iter_mut().zip(self.rows.windows(2)) {
+            let (a, b) = (w[0] as usize, w[1] as usize);
+            *o = self.cols[a..b]
+                .iter()
+                .zip(&self.vals[a..b])
+                .map(|(&j, &v)| v as f64 * x[j as usize])
+                .sum();
         }
-    }
-
-    /// Whether the product is the grid's (exact) one.
-    #[cfg(test)]
-    pub(super) fn is_grid(&self) -> bool {
-        matches!(self, Self::Grid { .. })
     }
 }
 
