@@ -14,7 +14,7 @@
 
 /// Kernel weights below this fraction of a plan's own are dropped, on path sets
 /// that are not a grid (sparse rows).
-pub(super) const KERNEL_CUT: f64 = 1e-3;
+const KERNEL_CUT: f64 = 1e-3;
 
 /// A grid needs no more cells than this many per plan; more, and it would be mostly
 /// empty (then the sparse rows are cheaper).
@@ -97,16 +97,12 @@ pub(super) struct SparseRows {
     vals: Vec<f32>,
 }
 
-/// The distinct values of `xs`, sorted, and each x's index among them; `None` when
-/// there are more than `most`.
-fn levels(xs: impl Iterator<Item = f64>, most: usize) -> Option<(Vec<f64>, Vec<usize>)> {
+/// The distinct values of `xs`, sorted, and each x's index among them.
+fn levels(xs: impl Iterator<Item = f64>) -> (Vec<f64>, Vec<usize>) {
     let xs: Vec<f64> = xs.collect();
     let mut vals = xs.clone();
     vals.sort_by(f64::total_cmp);
     vals.dedup();
-    if vals.len() > most {
-        return None;
-    }
     let idx = xs
         .iter()
         .map(|x| {
@@ -114,7 +110,7 @@ fn levels(xs: impl Iterator<Item = f64>, most: usize) -> Option<(Vec<f64>, Vec<u
                 .expect("a value of xs")
         })
         .collect();
-    Some((vals, idx))
+    (vals, idx)
 }
 
 impl Spread {
@@ -145,8 +141,8 @@ impl GridSpread {
     /// `None` when the commands are no grid (more cells than [`GRID_FILL`] per plan).
     fn new(cmds: &[[f64; 2]], width: [f64; 2]) -> Option<Self> {
         let n = cmds.len();
-        let (v_vals, v_idx) = levels(cmds.iter().map(|c| c[0]), n)?;
-        let (w_vals, w_idx) = levels(cmds.iter().map(|c| c[1]), n)?;
+        let (v_vals, v_idx) = levels(cmds.iter().map(|c| c[0]));
+        let (w_vals, w_idx) = levels(cmds.iter().map(|c| c[1]));
         let (nv, nw) = (v_vals.len(), w_vals.len());
         if nv * nw > GRID_FILL * n {
             return None;
